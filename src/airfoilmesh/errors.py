@@ -1,0 +1,46 @@
+"""Exception types of airfoilmesh.
+
+Every error a user can cause by bad input is an :class:`InputError`; the CLI prints its message as one line
+to stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import os
+
+
+class InputError(ValueError):
+    """Bad input given by the user (a file, a config, an argument)."""
+
+
+class MeshError(InputError):
+    """A mesh that breaks an invariant of :class:`airfoilmesh.Mesh` (shapes, index range, finiteness)."""
+
+
+class GriError(InputError):
+    """A malformed ``.gri`` file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    line : int or None
+        1-based line number where the problem was found (None when it concerns the whole file).
+    message : str
+        What was found and what was expected.
+    """
+
+    def __init__(self, path: str | os.PathLike, line: int | None, message: str):
+        self.path = os.fspath(path)
+        self.line = line
+        self.detail = message
+        where = f"{self.path}:{line}" if line is not None else self.path
+        super().__init__(f"{where}: {message}")
+
+
+class GeometryError(InputError):
+    """Malformed airfoil geometry (coordinate file, NACA code, placement, overlapping elements)."""
+
+
+class ConfigError(InputError):
+    """A bad configuration file or option (unknown key, wrong type, impossible value)."""

@@ -1,0 +1,248 @@
+"""The immutable mesh object every stage of the pipeline takes and returns."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from .errors import MeshError
+
+__all__ = ["Mesh", "order_of", "corner_columns"]
+
+
+def order_of(nodes_per_element: int) -> int:
+    """Geometric order q of a TriLagrange element with (q+1)(q+2)/2 nodes.
+
+    Raises
+    ------
+    MeshError
+        If ``nodes_per_element`` is not a triangular number >= 3.
+    """
+    q = int(round((np.sqrt(8 * nodes_per_element + 1) - 3) / 2))
+    if q < 1 or (q + 1) * (q + 2) // 2 != nodes_per_element:
+        raise MeshError(
+            f"{nodes_per_element} nodes per element is not a TriLagrange count (q+1)(q+2)/2 = 3, 6, 10, ..."
+        )
+    return q
+
+
+def corner_columns(q: int) -> tuple[int, int, int]:
+    """0-based columns of the three corner nodes in a TriLagrange element of order q."""
+    return 0, q, (q + 1) * (q + 2) // 2 - 1
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, copy=True) if a.flags.writeable or not a.flags.c_contiguous else a
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+def _index_array(a: Any, what: str, width: int | None, n_nodes: int) -> np.ndarray:
+    arr = np.asarray(a)
+    if arr.size == 0:
+        arr = arr.reshape(0, width if width is not None else (arr.shape[1] if arr.ndim == 2 else 0))
+    if arr.ndim != 2 or (width is not None and arr.shape[1] != width):
+        want = f"(K, {width})" if width is not None else "(K, k)"
+        raise MeshError(f"{what} must be a {want} array of node indices, got shape {arr.shape}")
+    if arr.size and not np.issubdtype(arr.dtype, np.integer):
+        raise MeshError(f"{what} must hold integers, got dtype {arr.dtype}")
+    arr = arr.astype(np.int64, copy=False)
+    if arr.size:
+        lo, hi = int(arr.min()), int(arr.max())
+        if lo < 0 or hi >= n_nodes:
+            bad = lo if lo < 0 else hi
+            raise MeshError(f"{what} refers to node {bad}, outside 0..{n_nodes - 1} (0-based)")
+    return _frozen(arr)
+
+
+class Mesh:
+    """An unstructured triangular mesh, immutable.
+
+    Parameters
+    ----------
+    nodes : (N, 2) array_like of float64
+        Node coordinates.
+    elements : (M, k) array_like of int, or a sequence of such arrays
+        0-based node indices of each element, counter-clockwise corners. ``k = (q+1)(q+2)/2`` for
+        TriLagrange elements of order ``q`` (node order as in the ``.gri`` format). A sequence of arrays
+        gives several element groups, which may differ in order; elements are numbered across groups in
+        sequence order.
+    boundaries : mapping of str to (K, 2) array_like of int
+        Named boundary groups, in group order; each row is the pair of 0-based corner nodes of one face.
+    periodic : sequence of (str, (P, 2) array_like of int), optional
+        Periodic groups: the type (e.g. ``"Translational"``) and pairs (a, b), node a the image of node b.
+
+    Notes
+    -----
+    Arrays are copied on construction and made read-only, so derived data cached on the mesh (its
+    connectivity) can never go stale. Only cheap checks are made here (shapes, dtypes, index range, finite
+    coordinates); :func:`airfoilmesh.verify` checks orientation, conformity and closure.
+    """
+
+    __slots__ = ("_nodes", "_groups", "_boundaries", "_periodic", "_cache")
+
+    def __init__(
+        self,
+        nodes: Any,
+        elements: Any,
+        boundaries: Mapping[str, Any] | None = None,
+        periodic: Sequence[tuple[str, Any]] | None = None,
+    ):
+        pts = np.asarray(nodes)
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            raise MeshError(f"nodes must be an (N, 2) array, got shape {pts.shape}")
+        if not (np.issubdtype(pts.dtype, np.floating) or np.issubdtype(pts.dtype, np.integer)):
+            raise MeshError(f"nodes must be numbers, got dtype {pts.dtype}")
+        pts = pts.astype(np.float64, copy=False)
+        if not np.isfinite(pts).all():
+            bad = int(np.flatnonzero(~np.isfinite(pts).all(axis=1))[0])
+            raise MeshError(f"node {bad} (0-based) has a non-finite coordinate {pts[bad].tolist()}")
+        n = pts.shape[0]
+
+        if isinstance(elements, np.ndarray) or (
+            isinstance(elements, Sequence) and len(elements) and np.isscalar(np.asarray(elements[0]).flat[0])
+            and np.asarray(elements[0]).ndim == 1
+        ):
+            raw_groups = [elements]
+        else:
+            raw_groups = list(elements)
+        if not raw_groups:
+            raise MeshError("a mesh needs at least one element group")
+        groups = []
+        for g, arr in enumerate(raw_groups):
+            what = "elements" if len(raw_groups) == 1 else f"element group {g}"
+            idx = _index_array(arr, what, None, n)
+            order_of(idx.shape[1])
+            groups.append(idx)
+
+        bnd: dict[str, np.ndarray] = {}
+        for name, faces in (boundaries or {}).items():
+            if not isinstance(name, str) or not name:
+                raise MeshError(f"boundary group names must be non-empty strings, got {name!r}")
+            bnd[name] = _index_array(faces, f"boundary group {name!r}", 2, n)
+
+        per = []
+        for item in periodic or ():
+            try:
+                kind, pairs = item
+            except (TypeError, ValueError):
+                raise MeshError("periodic must be a sequence of (type, (P, 2) pairs)") from None
+            per.append((str(kind), _index_array(pairs, f"periodic group {kind!r}", 2, n)))
+
+        object.__setattr__(self, "_nodes", _frozen(pts))
+        object.__setattr__(self, "_groups", tuple(groups))
+        object.__setattr__(self, "_boundaries", MappingProxyType(bnd))
+        object.__setattr__(self, "_periodic", tuple(per))
+        object.__setattr__(self, "_cache", {})
+
+    def __setattr__(self, name, value):
+        raise AttributeError("Mesh is immutable; use Mesh.replace(...) to make a changed copy")
+
+    def __delattr__(self, name):
+        raise AttributeError("Mesh is immutable")
+
+    def __reduce__(self):
+        groups = self._groups[0] if len(self._groups) == 1 else list(self._groups)
+        return (Mesh, (self._nodes, groups, dict(self._boundaries), list(self._periodic)))
+
+    # ----------------------------------------------------------------------------------------- arrays
+    @property
+    def nodes(self) -> np.ndarray:
+        """(N, 2) float64 node coordinates, read-only."""
+        return self._nodes
+
+    @property
+    def element_groups(self) -> tuple[np.ndarray, ...]:
+        """The element groups, each an (M_g, k_g) int64 array of 0-based node indices, read-only."""
+        return self._groups
+
+    @property
+    def elements(self) -> np.ndarray:
+        """(M, k) int64 0-based node indices of all elements (all groups, one order), read-only.
+
+        Raises
+        ------
+        MeshError
+            If the groups have different orders (use :attr:`element_groups` or :attr:`corners`).
+        """
+        if len(self._groups) == 1:
+            return self._groups[0]
+        widths = {g.shape[1] for g in self._groups}
+        if len(widths) != 1:
+            raise MeshError("element groups differ in order; use Mesh.element_groups or Mesh.corners")
+        return self._cached("elements", lambda: _frozen(np.concatenate(self._groups)))
+
+    @property
+    def corners(self) -> np.ndarray:
+        """(M, 3) int64 0-based corner nodes of every element (the order-1 triangle), read-only."""
+        if len(self._groups) == 1 and self._groups[0].shape[1] == 3:
+            return self._groups[0]
+
+        def build():
+            parts = [g[:, list(corner_columns(order_of(g.shape[1])))] for g in self._groups]
+            return _frozen(np.concatenate(parts))
+
+        return self._cached("corners", build)
+
+    @property
+    def boundaries(self) -> Mapping[str, np.ndarray]:
+        """Read-only mapping: group name -> (K, 2) int64 0-based corner-node pairs, in group order."""
+        return self._boundaries
+
+    @property
+    def periodic(self) -> tuple[tuple[str, np.ndarray], ...]:
+        """Periodic groups: (type, (P, 2) int64 node pairs), read-only."""
+        return self._periodic
+
+    @property
+    def orders(self) -> tuple[int, ...]:
+        """Geometric order q of each element group."""
+        return tuple(order_of(g.shape[1]) for g in self._groups)
+
+    @property
+    def order(self) -> int:
+        """The geometric order q, when all element groups share it (else the highest)."""
+        return max(self.orders)
+
+    @property
+    def n_nodes(self) -> int:
+        return self._nodes.shape[0]
+
+    @property
+    def n_elements(self) -> int:
+        return sum(g.shape[0] for g in self._groups)
+
+    def __repr__(self) -> str:
+        groups = ", ".join(f"{k}:{len(v)}" for k, v in self._boundaries.items())
+        return (
+            f"Mesh(nodes={self.n_nodes}, elements={self.n_elements}, order={self.orders}, "
+            f"boundaries={{{groups}}}, periodic={len(self._periodic)})"
+        )
+
+    # -------------------------------------------------------------------------------------- derived
+    def _cached(self, key: str, build):
+        cache = self._cache
+        if key not in cache:
+            cache[key] = build()
+        return cache[key]
+
+    def replace(self, **changes) -> Mesh:
+        """A new mesh with some of ``nodes``, ``elements``, ``boundaries``, ``periodic`` replaced."""
+        unknown = set(changes) - {"nodes", "elements", "boundaries", "periodic"}
+        if unknown:
+            raise TypeError(f"Mesh.replace() got unknown fields {sorted(unknown)}")
+        groups = self._groups[0] if len(self._groups) == 1 else list(self._groups)
+        args = dict(nodes=self._nodes, elements=groups, boundaries=dict(self._boundaries),
+                    periodic=list(self._periodic))
+        args.update(changes)
+        new = Mesh(**args)
+        if set(changes) == {"nodes"}:
+            # Topology is unchanged; derived data that depends only on it can be shared.
+            for key in ("edges",):
+                if key in self._cache:
+                    new._cache[key] = self._cache[key]
+        return new
