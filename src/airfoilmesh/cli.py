@@ -1,0 +1,166 @@
+"""The ``airfoilmesh`` command line: a thin layer over the public functions.
+
+Each subcommand has an ``_args_<name>(parser)`` that declares its options and a ``_cmd_<name>(args)``
+handler returning the exit status. Bad input raises :class:`~airfoilmesh.errors.InputError`; ``main``
+prints its one-line message to stderr and returns 2 (``--debug`` shows the traceback instead).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import warnings
+from pathlib import Path
+
+from . import __version__
+from .errors import InputError
+
+log = logging.getLogger("airfoilmesh")
+
+
+# ------------------------------------------------------------------------------------------- commands
+def _args_info(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mesh", type=Path, help="a .gri file")
+
+
+def _cmd_info(args) -> int:
+    from .gri import read_gri
+
+    mesh = read_gri(args.mesh)
+    lo = mesh.nodes.min(axis=0)
+    hi = mesh.nodes.max(axis=0)
+    print(f"mesh          {args.mesh}")
+    print(f"nodes         {mesh.n_nodes}")
+    print(f"elements      {mesh.n_elements}")
+    for i, (g, q) in enumerate(zip(mesh.element_groups, mesh.orders)):
+        print(f"  group {i + 1:<5} {len(g)} elements, order {q} (TriLagrange, {g.shape[1]} nodes each)")
+    print(f"boundary      {len(mesh.boundaries)} groups, {sum(len(f) for f in mesh.boundaries.values())} faces")
+    for i, (name, faces) in enumerate(mesh.boundaries.items()):
+        print(f"  {i + 1:>3} {name:<20} {len(faces)} faces")
+    for kind, pairs in mesh.periodic:
+        print(f"periodic      {kind}: {len(pairs)} node pairs")
+    print(f"bounding box  x [{lo[0]:.6g}, {hi[0]:.6g}]  y [{lo[1]:.6g}, {hi[1]:.6g}]")
+    return 0
+
+
+def _args_verify(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mesh", type=Path, help="a .gri file")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+
+
+def _cmd_verify(args) -> int:
+    from .gri import read_gri
+    from .verify import verify
+
+    report = verify(read_gri(args.mesh))
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2))
+    else:
+        print(f"mesh                 {args.mesh}")
+        print(report.format())
+    return 0 if report.ok else 1
+
+
+def _args_connectivity(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mesh", type=Path, help="a .gri file")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
+                   help="folder for I2E.txt, B2E.txt, In.txt, Bn.txt, Area.txt (created if needed)")
+
+
+def _cmd_connectivity(args) -> int:
+    from .gri import read_gri
+    from .topology import connectivity, write_connectivity_tables
+
+    c = connectivity(read_gri(args.mesh))
+    written = write_connectivity_tables(c, args.output)
+    log.info("%d interior and %d boundary faces", len(c.I2E), len(c.B2E))
+    for path in written:
+        print(path)
+    return 0
+
+
+COMMANDS = {
+    "info": (_args_info, _cmd_info, "nodes, elements per group and order, boundary groups, bounding box"),
+    "verify": (_args_verify, _cmd_verify, "closure, conformity and orientation; exit 1 if any check fails"),
+    "connectivity": (_args_connectivity, _cmd_connectivity, "write the seed's I2E, B2E, In, Bn, Area tables"),
+}
+
+
+# ---------------------------------------------------------------------------------------------- main
+def _versions() -> str:
+    import numpy
+
+    try:
+        import gmsh
+
+        gmsh_version = getattr(gmsh, "__version__", "unknown")
+    except Exception as exc:  # gmsh's shared library may be missing on a broken install
+        gmsh_version = f"unavailable ({exc.__class__.__name__})"
+    return f"airfoilmesh {__version__} (numpy {numpy.__version__}, gmsh {gmsh_version})"
+
+
+class _VersionAction(argparse.Action):
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, help="print the versions of airfoilmesh, numpy, gmsh")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(_versions())
+        parser.exit()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="airfoilmesh",
+        description="Unstructured triangular meshes around single- and multi-element airfoils for 2D CFD.",
+    )
+    parser.add_argument("--version", action=_VersionAction)
+    parser.add_argument("-v", "--verbose", action="store_true", help="show progress and Gmsh's log")
+    parser.add_argument("--debug", action="store_true", help="show a traceback on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (add_args, handler, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        add_args(p)
+        p.set_defaults(handler=handler)
+    return parser
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"airfoilmesh: warning: {message}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="airfoilmesh: %(message)s", stream=sys.stderr, force=True)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    previous = warnings.showwarning
+    warnings.showwarning = _show_warning
+    try:
+        return int(args.handler(args))
+    except InputError as exc:
+        if args.debug:
+            raise
+        print(f"airfoilmesh: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if args.debug:
+            raise
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"airfoilmesh: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("airfoilmesh: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        warnings.showwarning = previous
+
+
+def entry() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

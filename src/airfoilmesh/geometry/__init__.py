@@ -1,0 +1,31 @@
+"""Airfoil geometry: NACA sections, coordinate files, placement, boundary curves and checks.
+
+Knows nothing about meshes. An :class:`AirfoilElement` is a named, placed outline with its exact boundary
+curve (a :class:`BoundaryCurve` spline keeping the trailing-edge corner, or a :class:`CircleCurve`).
+"""
+
+from .checks import check_elements, check_outline, points_in_polygon, segment_crossings, self_intersections
+from .coordinates import read_coordinates
+from .curve import BoundaryCurve, CircleCurve, curve_from_dict
+from .naca import naca4
+from .placement import AirfoilElement, normalized, place
+from .presets import PRESETS, preset, three_element
+
+__all__ = [
+    "AirfoilElement",
+    "BoundaryCurve",
+    "CircleCurve",
+    "curve_from_dict",
+    "naca4",
+    "read_coordinates",
+    "place",
+    "normalized",
+    "three_element",
+    "preset",
+    "PRESETS",
+    "check_elements",
+    "check_outline",
+    "self_intersections",
+    "segment_crossings",
+    "points_in_polygon",
+]

@@ -1,0 +1,471 @@
+"""Boundary curves: a cubic spline through an airfoil outline keeping the trailing-edge corner; a circle.
+
+Both curves share one interface: ``length``, ``points``, ``evaluate(t)``, ``sample(spacing)``,
+``project(points)``, ``orientation()``, ``to_dict()``; :func:`curve_from_dict` inverts ``to_dict``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cached_property
+from typing import Any, Union
+
+import numpy as np
+from scipy.interpolate import CubicSpline, PPoly
+from scipy.spatial import cKDTree
+
+from ..errors import GeometryError
+
+__all__ = ["BoundaryCurve", "CircleCurve", "Curve", "curve_from_dict", "Spacing"]
+
+Spacing = Union[float, Callable[[np.ndarray], np.ndarray]]
+
+_MIN_SAMPLES = 8
+_DENSE_PER_INTERVAL = 8  # dense sub-samples per spline interval (projection start, arc length table)
+_PROJECT_NEIGHBOURS = 6  # nearest dense samples whose segments (and their neighbours) are tried
+_NEWTON_STEPS = 12
+_CHUNK = 4096  # points projected at once (bounds the memory of the vectorised Newton)
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=np.float64, copy=True)
+    a.flags.writeable = False
+    return a
+
+
+def _as_points(points: Any, what: str = "points") -> np.ndarray:
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim == 1 and arr.shape == (2,):
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise GeometryError(f"{what} must be an (n, 2) array of x y, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise GeometryError(f"{what} contain NaN or infinite coordinates; expected finite numbers")
+    return arr
+
+
+def _local_size(spacing: Spacing, xy: np.ndarray) -> np.ndarray:
+    """Evaluate a spacing (a number or a callable of (k, 2) positions) at ``xy``; (k,) sizes > 0."""
+    if callable(spacing):
+        h = np.asarray(spacing(xy), dtype=np.float64)
+        if h.ndim == 0:
+            h = np.full(len(xy), float(h))
+        if h.shape != (len(xy),):
+            raise GeometryError(
+                f"spacing function returned shape {h.shape} for {len(xy)} points; expected ({len(xy)},)"
+            )
+    else:
+        try:
+            value = float(spacing)
+        except (TypeError, ValueError):
+            raise GeometryError(f"spacing = {spacing!r}; expected a number > 0 or a callable") from None
+        h = np.full(len(xy), value)
+    if not np.all(np.isfinite(h)) or np.any(h <= 0):
+        bad = h[~(np.isfinite(h) & (h > 0))][0]
+        raise GeometryError(f"spacing {bad!r} found; expected finite sizes > 0")
+    return h
+
+
+def _signed_area(xy: np.ndarray) -> float:
+    x, y = xy[:, 0], xy[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+class Curve:
+    """Shared behaviour of closed boundary curves parameterised by ``t`` in ``[0, length]``.
+
+    Subclasses provide ``length``, ``evaluate`` and ``_pieces`` (the dense parameter tables of the smooth
+    pieces between corners, in order, covering ``[0, length]``).
+    """
+
+    _length: float
+    _corners: np.ndarray
+
+    @property
+    def length(self) -> float:
+        """The parameter range: ``t`` runs over ``[0, length]``."""
+        return self._length
+
+    @property
+    def corners(self) -> np.ndarray:
+        """(c,) parameters of the corners, where the curve's tangent jumps; always kept by ``sample``."""
+        return self._corners
+
+    def evaluate(self, t, nu: int = 0) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _pieces(self) -> list[np.ndarray]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _wrap(self, t) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        if not np.all(np.isfinite(t)):
+            raise GeometryError("curve parameter t contains NaN or infinity; expected finite numbers")
+        outside = (t < 0) | (t > self.length)
+        return np.where(outside, np.mod(t, self.length), t) if np.any(outside) else t
+
+    def sample(self, spacing: Spacing) -> np.ndarray:
+        """Points along the curve at a given spacing, as a closed polygon.
+
+        Parameters
+        ----------
+        spacing : float or callable
+            The wanted distance between neighbouring points, measured along the curve: a number, or a
+            function ``f(xy)`` of ``(k, 2)`` positions returning ``(k,)`` local sizes.
+
+        Returns
+        -------
+        (m, 2) ndarray of float64
+            Points in curve order; ``[0]`` is the curve's start (the trailing-edge corner of an airfoil),
+            every corner is a point, the last point is not repeated; ``m >= 8``.
+        """
+        pieces = self._pieces()
+        tables = []
+        for t_dense in pieces:
+            xy = self.evaluate(t_dense)
+            s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+            inv_h = 1.0 / _local_size(spacing, xy)
+            # Number of cells wanted up to each dense point: the integral of ds / h(s).
+            count = np.concatenate([[0.0], np.cumsum(0.5 * (inv_h[1:] + inv_h[:-1]) * np.diff(s))])
+            tables.append((t_dense, count))
+        totals = np.array([c[-1] for _, c in tables])
+        cells = np.maximum(1, np.rint(totals)).astype(int)
+        if cells.sum() < _MIN_SAMPLES:
+            cells = np.maximum(1, np.ceil(_MIN_SAMPLES * totals / totals.sum())).astype(int)
+        t_out = []
+        for (t_dense, count), k in zip(tables, cells):
+            targets = np.arange(k) * (count[-1] / k)
+            t_out.append(np.interp(targets, count, t_dense))
+            t_out[-1][0] = t_dense[0]  # the corner itself, not an interpolation of it
+        out = self.evaluate(np.concatenate(t_out))
+        out[0] = self.evaluate(0.0)[0]
+        return out
+
+    def orientation(self) -> int:
+        """+1 if the curve runs counter-clockwise, -1 if clockwise."""
+        return 1 if _signed_area(self.sample(self.length / 256)) > 0 else -1
+
+
+class BoundaryCurve(Curve):
+    """Cubic spline through a closed outline, keeping the corner at its first point.
+
+    The spline runs from ``points[0]`` round to ``points[0]`` again with the corner as its two ends (no
+    periodic condition, so a sharp trailing edge stays sharp). It is parameterised by cumulative chord
+    length ``t`` (``scipy.interpolate.CubicSpline`` per coordinate, not-a-knot ends). If the last point
+    differs from the first (an open, blunt trailing edge), the outline is closed by the straight segment
+    from the last point back to the first, which is part of the curve; both its ends are corners.
+
+    Parameters
+    ----------
+    points : (n, 2) array_like of float
+        The outline, full resolution, starting at the corner. The first point may be repeated at the end
+        (a closed trailing edge); a last point within 1e-10 of the outline's size from the first counts
+        as a repeat.
+
+    Attributes
+    ----------
+    points : (n, 2) ndarray, read-only
+        The points as given.
+    length : float
+        The parameter range: the perimeter of the polygon of the points (slightly shorter than the arc
+        length of the spline).
+    corners : (c,) ndarray
+        Parameters of the corners (``0``, and the start of the closing segment of an open outline).
+    """
+
+    def __init__(self, points):
+        pts = _as_points(points)
+        knots = pts
+        extent = float(np.max(np.ptp(pts, axis=0))) if len(pts) else 0.0
+        closed = len(pts) > 1 and float(np.hypot(*(pts[-1] - pts[0]))) <= 1e-10 * extent
+        if closed:
+            knots = pts[:-1]
+        if len(knots) < 3:
+            raise GeometryError(f"an outline needs at least 3 distinct points, got {len(knots)}")
+        loop = np.vstack([knots, knots[:1]])
+        seg = np.hypot(*np.diff(loop, axis=0).T)
+        zero = np.flatnonzero(seg == 0)
+        if zero.size:
+            i = int(zero[0])
+            raise GeometryError(
+                f"outline points {i} and {(i + 1) % len(knots)} (0-based) are the same point; "
+                "expected distinct consecutive points"
+            )
+        t = np.concatenate([[0.0], np.cumsum(seg)])
+        if closed:
+            spline = CubicSpline(t, loop, axis=0)
+            coeffs, breaks = spline.c, spline.x
+        else:
+            # Spline through the outline; then the straight closing segment, unit speed like chord length.
+            spline = CubicSpline(t[:-1], knots, axis=0)
+            line = np.zeros((4, 1, 2))
+            line[2, 0] = (knots[0] - knots[-1]) / seg[-1]
+            line[3, 0] = knots[-1]
+            coeffs = np.concatenate([spline.c, line], axis=1)
+            breaks = t
+        self._points = _readonly(pts)
+        self._closed = closed
+        self._breaks = _readonly(breaks)
+        self._coeffs = _readonly(coeffs)
+        self._pp = PPoly(self._coeffs, self._breaks, extrapolate=False)
+        self._start = knots[0].copy()
+        self._length = float(breaks[-1])
+        self._corners = _readonly([0.0] if closed else [0.0, t[-2]])
+
+    # -- basic queries ------------------------------------------------------------------------------------
+    @property
+    def points(self) -> np.ndarray:
+        """(n, 2) read-only: the outline points as given."""
+        return self._points
+
+    @property
+    def closed_te(self) -> bool:
+        """True if the outline closes at a single corner point (first == last)."""
+        return self._closed
+
+    def __repr__(self) -> str:
+        kind = "closed" if self._closed else "open"
+        return f"BoundaryCurve({len(self._points)} points, {kind} corner, length={self.length:.6g})"
+
+    def evaluate(self, t, nu: int = 0) -> np.ndarray:
+        """Point (or derivative ``nu`` with respect to t) on the curve.
+
+        Parameters
+        ----------
+        t : float or (k,) array_like
+            Parameters in ``[0, length]``; values outside are wrapped round the closed curve.
+        nu : int
+            Derivative order (0, 1 or 2).
+
+        Returns
+        -------
+        (k, 2) ndarray of float64
+        """
+        t = self._wrap(t)
+        out = self._pp(t, nu)
+        if nu == 0:
+            out[t == 0] = self._start  # the corner exactly, also at t == length
+            out[t == self.length] = self._start
+        return out
+
+    def _pieces(self) -> list[np.ndarray]:
+        dense = self._dense_params
+        if self._closed:
+            return [np.append(dense, self.length)]
+        split = int(np.searchsorted(dense, self.corners[1]))
+        return [np.append(dense[:split], self.corners[1]), np.append(dense[split:], self.length)]
+
+    @cached_property
+    def _dense_params(self) -> np.ndarray:
+        """Parameters of a dense sampling, ``_DENSE_PER_INTERVAL`` per interval, end excluded."""
+        b = self._breaks
+        frac = np.arange(_DENSE_PER_INTERVAL) / _DENSE_PER_INTERVAL
+        return (b[:-1, None] + frac[None, :] * np.diff(b)[:, None]).ravel()
+
+    @cached_property
+    def _tree(self) -> cKDTree:
+        return cKDTree(self._pp(self._dense_params))
+
+    # -- projection -----------------------------------------------------------------------------------------
+    def project(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Closest points on the curve.
+
+        Parameters
+        ----------
+        points : (k, 2) array_like
+
+        Returns
+        -------
+        closest : (k, 2) ndarray
+            The nearest curve points.
+        t : (k,) ndarray
+            Their parameters, in ``[0, length)`` (the corner is 0).
+        distance : (k,) ndarray
+            Distances from ``points`` to ``closest``.
+
+        Notes
+        -----
+        Starts from the nearest points of a dense sampling (k-d tree), then runs safeguarded Newton steps
+        on squared distance, clamped to each candidate spline interval; the candidates are the intervals
+        of the few nearest samples and their neighbours (cyclically, so the corner is handled).
+        """
+        p = _as_points(points)
+        closest = np.empty_like(p)
+        t = np.empty(len(p))
+        dist = np.empty(len(p))
+        for lo in range(0, len(p), _CHUNK):
+            sl = slice(lo, lo + _CHUNK)
+            closest[sl], t[sl], dist[sl] = self._project_chunk(p[sl])
+        return closest, t, dist
+
+    def _project_chunk(self, p: np.ndarray):
+        n_seg = len(self._breaks) - 1
+        k = min(_PROJECT_NEIGHBOURS, len(self._dense_params))
+        _, idx = self._tree.query(p, k=k)
+        idx = idx.reshape(len(p), k)
+        own = idx // _DENSE_PER_INTERVAL
+        segs = np.concatenate([(own - 1) % n_seg, own, (own + 1) % n_seg], axis=1)  # (K, 3k)
+        width = np.diff(self._breaks)[segs]
+        u0_own = self._dense_params[idx] - self._breaks[own]
+        u = np.concatenate([width[:, :k], u0_own, np.zeros_like(u0_own)], axis=1)
+        c = np.moveaxis(self._coeffs[:, segs], 0, -2)  # (K, 3k, 4, 2)
+        q = p[:, None, :]
+
+        def curve(u):
+            uu = u[..., None]
+            pos = ((c[..., 0, :] * uu + c[..., 1, :]) * uu + c[..., 2, :]) * uu + c[..., 3, :]
+            d1 = (3 * c[..., 0, :] * uu + 2 * c[..., 1, :]) * uu + c[..., 2, :]
+            d2 = 6 * c[..., 0, :] * uu + 2 * c[..., 1, :]
+            return pos, d1, d2
+
+        pos, d1, d2 = curve(u)
+        f = np.sum((pos - q) ** 2, axis=-1)
+        for _ in range(_NEWTON_STEPS):
+            r = pos - q
+            g = np.sum(r * d1, axis=-1)
+            speed2 = np.sum(d1 * d1, axis=-1)
+            hess = speed2 + np.sum(r * d2, axis=-1)
+            # Newton where the squared distance is convex, else a Gauss-Newton step (always descends).
+            hess = np.where(hess > 0.1 * speed2, hess, speed2)
+            u_new = np.clip(u - g / hess, 0.0, width)
+            pos_new, d1_new, d2_new = curve(u_new)
+            f_new = np.sum((pos_new - q) ** 2, axis=-1)
+            # Halve the step where it overshot; the slack keeps rounding (f changes at the eps level next
+            # to the minimum) from stalling the last, most accurate steps.
+            slack = 1e-10 * f + 1e-300
+            worse = f_new > f + slack
+            if np.any(worse):
+                u_half = np.where(worse, 0.5 * (u + u_new), u_new)
+                pos_new, d1_new, d2_new = curve(u_half)
+                f_new = np.sum((pos_new - q) ** 2, axis=-1)
+                keep = f_new > f + slack
+                u_new = np.where(keep, u, u_half)
+                pos_new = np.where(keep[..., None], pos, pos_new)
+                d1_new = np.where(keep[..., None], d1, d1_new)
+                d2_new = np.where(keep[..., None], d2, d2_new)
+                f_new = np.where(keep, f, f_new)
+            moved = np.max(np.abs(u_new - u), initial=0.0)
+            u, pos, d1, d2, f = u_new, pos_new, d1_new, d2_new, f_new
+            if moved <= 1e-15 * self.length:
+                break
+        best = np.argmin(f, axis=1)
+        rows = np.arange(len(p))
+        closest = pos[rows, best]
+        t = self._breaks[segs[rows, best]] + u[rows, best]
+        at_corner = (t <= 0) | (t >= self.length)
+        closest[at_corner] = self._start
+        t[at_corner] = 0.0
+        return closest, t, np.hypot(*(closest - p).T)
+
+    def orientation(self) -> int:
+        """+1 if the outline runs counter-clockwise, -1 if clockwise (sign of its polygon's area)."""
+        knots = self._points[:-1] if self._closed else self._points
+        return 1 if _signed_area(knots) > 0 else -1
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable description: ``{"type": "spline", "points": [[x, y], ...]}``."""
+        return {"type": "spline", "points": self._points.tolist()}
+
+
+class CircleCurve(Curve):
+    """A circle, exact: ``t`` is the arc length counter-clockwise from the point at angle 0.
+
+    Parameters
+    ----------
+    center : (2,) array_like
+    radius : float
+        > 0.
+
+    Attributes
+    ----------
+    points : (256, 2) ndarray, read-only
+        A polygon of the circle (for overlap checks and plots), starting at angle 0.
+    length : float
+        ``2 pi radius``.
+    """
+
+    n_polygon = 256
+
+    def __init__(self, center, radius: float):
+        c = np.asarray(center, dtype=np.float64)
+        if c.shape != (2,) or not np.all(np.isfinite(c)):
+            raise GeometryError(f"circle center = {center!r}; expected two finite numbers (x, y)")
+        r = float(radius)
+        if not np.isfinite(r) or r <= 0:
+            raise GeometryError(f"circle radius = {radius!r}; expected a finite number > 0")
+        self._center = _readonly(c)
+        self._radius = r
+        self._length = 2 * np.pi * r
+        self._corners = _readonly(np.zeros(0))
+        self._points = _readonly(self.evaluate(np.arange(self.n_polygon) * (self.length / self.n_polygon)))
+
+    @property
+    def points(self) -> np.ndarray:
+        """(256, 2) read-only polygon of the circle, starting at angle 0."""
+        return self._points
+
+    @property
+    def center(self) -> np.ndarray:
+        """(2,) read-only centre."""
+        return self._center
+
+    @property
+    def radius(self) -> float:
+        return self._radius
+
+    def __repr__(self) -> str:
+        return f"CircleCurve(center={tuple(self.center.tolist())}, radius={self.radius!r})"
+
+    def evaluate(self, t, nu: int = 0) -> np.ndarray:
+        """Point (or derivative ``nu``) at arc length ``t``; (k, 2) for (k,) or scalar ``t``."""
+        a = self._wrap(t) / self.radius
+        u = np.column_stack([np.cos(a), np.sin(a)])
+        if nu == 0:
+            return self.center + self.radius * u
+        if nu == 1:
+            return np.column_stack([-u[:, 1], u[:, 0]])
+        if nu == 2:
+            return -u / self.radius
+        raise GeometryError(f"derivative order nu = {nu!r}; expected 0, 1 or 2")
+
+    def _pieces(self) -> list[np.ndarray]:
+        return [np.linspace(0.0, self.length, 1025)]
+
+    def project(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Exact closest points; see :meth:`BoundaryCurve.project`. The center projects to angle 0."""
+        p = _as_points(points)
+        v = p - self.center
+        rho = np.hypot(v[:, 0], v[:, 1])
+        a = np.where(rho > 0, np.arctan2(v[:, 1], v[:, 0]), 0.0)
+        a = np.mod(a, 2 * np.pi)
+        closest = self.center + self.radius * np.column_stack([np.cos(a), np.sin(a)])
+        return closest, a * self.radius, np.abs(rho - self.radius)
+
+    def orientation(self) -> int:
+        """+1: the circle runs counter-clockwise."""
+        return 1
+
+    def to_dict(self) -> dict:
+        """``{"type": "circle", "center": [x, y], "radius": r}``."""
+        return {"type": "circle", "center": self.center.tolist(), "radius": self.radius}
+
+
+def curve_from_dict(d: dict) -> BoundaryCurve | CircleCurve:
+    """Rebuild a curve from :meth:`BoundaryCurve.to_dict` or :meth:`CircleCurve.to_dict`.
+
+    Raises
+    ------
+    GeometryError
+        For an unknown ``type`` or missing keys.
+    """
+    if not isinstance(d, dict) or "type" not in d:
+        raise GeometryError(f"curve description {d!r}: expected a dict with a 'type' key")
+    kind = d["type"]
+    try:
+        if kind == "spline":
+            return BoundaryCurve(d["points"])
+        if kind == "circle":
+            return CircleCurve(d["center"], d["radius"])
+    except KeyError as exc:
+        raise GeometryError(f"curve description of type {kind!r} lacks the key {exc.args[0]!r}") from None
+    raise GeometryError(f"curve type {kind!r}: expected 'spline' or 'circle'")

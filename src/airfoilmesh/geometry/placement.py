@@ -1,0 +1,212 @@
+"""Placing sections (scale, rotate about the leading edge, translate; and the inverse) and placed elements."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import GeometryError
+from .checks import check_outline
+from .coordinates import read_coordinates
+from .curve import BoundaryCurve, CircleCurve
+from .naca import naca4
+
+__all__ = ["place", "normalized", "leading_edge_index", "trailing_edge", "AirfoilElement"]
+
+
+def _xy(points, what: str = "points") -> np.ndarray:
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise GeometryError(f"{what} must be an (n, 2) array of x y, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise GeometryError(f"{what} contain NaN or infinite coordinates; expected finite numbers")
+    return arr
+
+
+def _rotation(angle_deg: float) -> np.ndarray:
+    """Matrix turning a vector clockwise by ``angle_deg`` (so +angle moves a trailing edge at +x down)."""
+    a = np.deg2rad(angle_deg)
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, s], [-s, c]])
+
+
+def place(points, chord: float = 1.0, leading_edge=(0.0, 0.0), angle: float = 0.0) -> np.ndarray:
+    """Scale, rotate and translate section coordinates that have their leading edge at the origin.
+
+    Parameters
+    ----------
+    points : (n, 2) array_like
+        Section coordinates, leading edge at (0, 0) (e.g. from :func:`naca4`).
+    chord : float
+        Scale factor (> 0); the chord of the placed element for a unit-chord section.
+    leading_edge : (2,) array_like
+        Where the leading edge goes.
+    angle : float
+        Rotation about the leading edge in degrees; positive turns the trailing edge down (clockwise),
+        as a flap deflection. A slat turned trailing edge up has a negative angle.
+
+    Returns
+    -------
+    (n, 2) ndarray of float64
+        A new array; ``points`` is not modified.
+    """
+    xy = _xy(points)
+    chord = float(chord)
+    if not np.isfinite(chord) or chord <= 0:
+        raise GeometryError(f"chord = {chord!r}; expected a finite number > 0")
+    angle = float(angle)
+    if not np.isfinite(angle):
+        raise GeometryError(f"angle = {angle!r}; expected a finite number of degrees")
+    le = np.asarray(leading_edge, dtype=np.float64)
+    if le.shape != (2,) or not np.all(np.isfinite(le)):
+        raise GeometryError(f"leading_edge = {leading_edge!r}; expected two finite numbers (x, y)")
+    return (chord * xy) @ _rotation(angle).T + le
+
+
+def trailing_edge(points) -> np.ndarray:
+    """Trailing-edge point of an outline that starts and ends at the trailing edge.
+
+    For an open (blunt) trailing edge this is the midpoint of the first and last points.
+
+    Returns
+    -------
+    (2,) ndarray of float64
+    """
+    xy = _xy(points)
+    return 0.5 * (xy[0] + xy[-1])
+
+
+def leading_edge_index(points) -> int:
+    """0-based index of the leading-edge point: the point farthest from the trailing edge."""
+    xy = _xy(points)
+    return int(np.argmax(np.sum((xy - trailing_edge(xy)) ** 2, axis=1)))
+
+
+def normalized(points) -> np.ndarray:
+    """Outline moved, turned and scaled to unit chord, leading edge at the origin, trailing edge at (1, 0).
+
+    The leading edge is the point farthest from the trailing edge (the midpoint of the first and last
+    points), as in the Selig convention.
+
+    Parameters
+    ----------
+    points : (n, 2) array_like
+        Outline ordered from trailing edge round to trailing edge.
+
+    Returns
+    -------
+    (n, 2) ndarray of float64
+    """
+    xy = _xy(points)
+    le = xy[leading_edge_index(xy)]
+    chord_vec = trailing_edge(xy) - le
+    chord = float(np.hypot(*chord_vec))
+    if chord == 0:
+        raise GeometryError("outline has zero chord (leading edge equals trailing edge)")
+    angle = -np.rad2deg(np.arctan2(chord_vec[1], chord_vec[0]))  # clockwise angle of the chord line
+    # Undo place(): rotate back by -angle about the leading edge and scale to unit chord.
+    return ((xy - le) @ _rotation(-angle).T) / chord
+
+
+# -- placed elements -----------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class AirfoilElement:
+    """One element of a (multi-element) airfoil: its name, placed outline and boundary curve.
+
+    Parameters
+    ----------
+    name : str
+        Non-empty; becomes the name of the element's boundary group in a mesh.
+    points : (n, 2) array_like of float64
+        The placed outline at full resolution (stored as a read-only copy), trailing edge first.
+    curve : BoundaryCurve or CircleCurve
+        The exact boundary, through ``points``.
+
+    Use the constructors :meth:`from_naca`, :meth:`from_file` and :meth:`circle`.
+    """
+
+    name: str
+    points: np.ndarray
+    curve: BoundaryCurve | CircleCurve
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise GeometryError(f"element name {self.name!r}: expected a non-empty string")
+        pts = np.array(_xy(self.points, f"element {self.name!r} points"), copy=True)
+        pts.flags.writeable = False
+        object.__setattr__(self, "points", pts)
+        if not isinstance(self.curve, (BoundaryCurve, CircleCurve)):
+            raise GeometryError(
+                f"element {self.name!r}: curve of type {type(self.curve).__name__}; "
+                "expected a BoundaryCurve or CircleCurve"
+            )
+
+    def __repr__(self) -> str:
+        return f"AirfoilElement(name={self.name!r}, {len(self.points)} points, {self.curve!r})"
+
+    @classmethod
+    def from_points(cls, name: str, points) -> AirfoilElement:
+        """An element from a placed outline (trailing edge first); checked not to cross itself."""
+        xy = _xy(points, f"element {name!r} points")
+        check_outline(xy, name=f"element {name!r}")
+        return cls(name, xy, BoundaryCurve(xy))
+
+    @classmethod
+    def from_naca(
+        cls,
+        name: str,
+        code: str,
+        chord: float = 1.0,
+        leading_edge=(0.0, 0.0),
+        angle: float = 0.0,
+        n: int = 201,
+        closed_te: bool = True,
+        thickness: str = "vertical",
+    ) -> AirfoilElement:
+        """A NACA 4-digit element, placed; see :func:`naca4` and :func:`place` for the parameters."""
+        section = naca4(code, n=n, closed_te=closed_te, thickness=thickness)
+        return cls.from_points(name, place(section, chord, leading_edge, angle))
+
+    @classmethod
+    def from_file(
+        cls, name: str, path: str | os.PathLike, chord: float | None = None, leading_edge=None, angle=None
+    ) -> AirfoilElement:
+        """An element read with :func:`read_coordinates`.
+
+        The coordinates are used as they are unless a placement argument is given; then the outline is
+        first normalised (unit chord, leading edge at the origin, chord along +x, see :func:`normalized`)
+        and placed with ``chord`` (default 1), ``leading_edge`` (default (0, 0)) and ``angle`` (default 0).
+        """
+        xy = read_coordinates(path)
+        if chord is not None or leading_edge is not None or angle is not None:
+            xy = place(
+                normalized(xy),
+                chord=1.0 if chord is None else chord,
+                leading_edge=(0.0, 0.0) if leading_edge is None else leading_edge,
+                angle=0.0 if angle is None else angle,
+            )
+        return cls.from_points(name, xy)
+
+    @classmethod
+    def circle(cls, name: str, center, radius: float) -> AirfoilElement:
+        """A circular element (a cylinder); ``points`` is a polygon of the exact :class:`CircleCurve`."""
+        curve = CircleCurve(center, radius)
+        return cls(name, curve.points, curve)
+
+    @property
+    def trailing_edge(self) -> np.ndarray:
+        """(2,) trailing-edge point (midpoint of the two corners of an open one); a circle has none."""
+        self._require_airfoil("trailing edge")
+        return trailing_edge(self.points)
+
+    @property
+    def leading_edge(self) -> np.ndarray:
+        """(2,) leading-edge point: the outline point farthest from the trailing edge; a circle has none."""
+        self._require_airfoil("leading edge")
+        return self.points[leading_edge_index(self.points)].copy()
+
+    def _require_airfoil(self, what: str) -> None:
+        if isinstance(self.curve, CircleCurve):
+            raise GeometryError(f"element {self.name!r} is a circle; it has no {what}")

@@ -1,0 +1,63 @@
+"""Named airfoil configurations."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ..errors import GeometryError
+from .placement import AirfoilElement
+
+__all__ = ["three_element", "PRESETS", "preset"]
+
+
+def three_element(n: int = 201) -> list[AirfoilElement]:
+    """The seed's three-element airfoil: slat, main element and flap.
+
+    NACA 4-digit sections with the closed trailing edge and vertical thickness, which reproduce the
+    seed's coordinate files to 1e-4 chord (``docs/geometry.md``):
+
+    ====  =========  =====  ==============  ===========================================
+    name  section    chord  leading edge    rotation about the leading edge
+    ====  =========  =====  ==============  ===========================================
+    Slat  NACA 8420  0.20   (-0.19, -0.10)  35 deg counter-clockwise (``angle=-35``)
+    Main  NACA 2412  1.00   (0, 0)          0
+    Flap  NACA 4415  0.25   (1.04, -0.02)   25 deg clockwise (``angle=+25``)
+    ====  =========  =====  ==============  ===========================================
+
+    Parameters
+    ----------
+    n : int
+        Points per element (the seed's files have 201).
+
+    Returns
+    -------
+    list of AirfoilElement
+        ``[Slat, Main, Flap]``.
+    """
+    table = [
+        ("Slat", "8420", 0.20, (-0.19, -0.10), -35.0),
+        ("Main", "2412", 1.00, (0.0, 0.0), 0.0),
+        ("Flap", "4415", 0.25, (1.04, -0.02), 25.0),
+    ]
+    return [
+        AirfoilElement.from_naca(name, code, chord, le, angle, n=n, closed_te=True, thickness="vertical")
+        for name, code, chord, le, angle in table
+    ]
+
+
+PRESETS: dict[str, Callable[[], list[AirfoilElement]]] = {"three-element": three_element}
+
+
+def preset(name: str) -> list[AirfoilElement]:
+    """The elements of a named preset (``"three-element"``).
+
+    Raises
+    ------
+    GeometryError
+        For an unknown name; the message lists the valid ones.
+    """
+    try:
+        make = PRESETS[name]
+    except (KeyError, TypeError):
+        raise GeometryError(f"unknown geometry preset {name!r}; expected one of {sorted(PRESETS)}") from None
+    return make()

@@ -1,0 +1,192 @@
+"""Fast, exact text tables and atomic file writes.
+
+Formatting a million floats with Python's ``repr`` takes about half a second; here the decimal digits are
+computed with numpy over the whole array instead. A float is written with 17 significant digits, correctly
+rounded through extended precision, which always reads back to the identical double.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["atomic_write", "format_floats", "format_ints", "float_table", "int_table"]
+
+_DIGITS = 17
+_LONG_OK = np.finfo(np.longdouble).nmant >= 63  # 80-bit x87 or binary128: enough guard digits
+
+
+def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
+    """Write ``data`` to ``path`` through a temporary file in the same folder, then rename it into place.
+
+    A failure (or an interruption) never leaves a half-written or clobbered file at ``path``.
+    """
+    path = Path(path)
+    if isinstance(data, str):
+        data = data.encode()
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file private; give it the usual permissions
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+_PAIRS = np.array([[48 + i // 10, 48 + i % 10] for i in range(100)], dtype=np.uint8)
+_POW10 = np.power(np.longdouble(10), np.arange(-340, 341).astype(np.longdouble))
+
+
+def _digits_to_chars(values: np.ndarray, width: int, out: np.ndarray | None = None) -> np.ndarray:
+    """(K, width) uint8 ASCII digits of non-negative int64 ``values`` (< 10**18), zero-padded on the left."""
+    if out is None:
+        out = np.empty((values.size, width), dtype=np.uint8)
+    if width > 9:
+        # Split into two halves that fit uint32, whose divisions numpy vectorises far better than int64's.
+        high, low = np.divmod(values, 10**9)
+        _digits_to_chars(high, width - 9, out[:, : width - 9])
+        _digits_to_chars(low, 9, out[:, width - 9 :])
+        return out
+    v = values.astype(np.uint32)
+    col = width
+    while col >= 2:
+        q = v // 100
+        out[:, col - 2 : col] = _PAIRS[v - q * 100]
+        v = q
+        col -= 2
+    if col == 1:
+        out[:, 0] = (v % 10).astype(np.uint8) + 48
+    return out
+
+
+def _write_floats(v: np.ndarray, out: np.ndarray) -> None:
+    """Write float64 values ``v`` (K,) as 24-character fields into the (K, 24) uint8 view ``out``."""
+    a = np.abs(v)
+    zero = a == 0
+    special = ((a < 1e-290) & ~zero) | (a > 1e290) | ~np.isfinite(a)  # extreme or non-finite: rare, use repr
+    if not _LONG_OK:
+        special[:] = True
+    any_special = bool(special.any())
+    if any_special or zero.any():
+        a = np.where(special | zero, 1.0, a)
+    e10 = np.floor(np.log10(a)).astype(np.int64)
+    mant = np.rint(a.astype(np.longdouble) * _POW10[_DIGITS - 1 - e10 + 340]).astype(np.int64)
+    # log10 can be off by one next to a power of ten; fix the exponent so the mantissa has 17 digits.
+    off = (mant >= 10**_DIGITS).astype(np.int64) - (mant < 10 ** (_DIGITS - 1))
+    if off.any():
+        fix = np.flatnonzero(off)
+        e10[fix] += off[fix]
+        m = np.rint(a[fix].astype(np.longdouble) * _POW10[_DIGITS - 1 - e10[fix] + 340]).astype(np.int64)
+        over = m >= 10**_DIGITS
+        m[over] //= 10
+        e10[fix[over]] += 1
+        mant[fix] = m
+    if zero.any():
+        mant[zero] = 0
+        e10[zero] = 0
+    digits = _digits_to_chars(mant, _DIGITS)
+    out[:, 0] = np.where(np.signbit(v), 45, 32)
+    out[:, 1] = digits[:, 0]
+    out[:, 2] = 46
+    out[:, 3:19] = digits[:, 1:]
+    out[:, 19] = 101
+    out[:, 20] = np.where(e10 < 0, 45, 43)
+    ae = np.abs(e10)
+    big = ae >= 100
+    out[:, 21:23] = _PAIRS[np.where(big, ae // 10, ae)]
+    out[:, 23] = np.where(big, 48 + ae % 10, 32)
+    if any_special:
+        for i in np.flatnonzero(special):
+            text = repr(float(v[i])).encode()
+            if not text.startswith(b"-"):
+                text = b" " + text
+            out[i] = 32
+            out[i, : len(text)] = np.frombuffer(text, dtype=np.uint8)
+
+
+def format_floats(values: np.ndarray) -> np.ndarray:
+    """Format float64 values as fixed-width scientific text with 17 significant digits.
+
+    Parameters
+    ----------
+    values : (K,) float64
+
+    Returns
+    -------
+    (K, 24) uint8 ASCII, e.g. ``' 1.2345678901234567e+00'`` or ``'-1.2345678901234567e-05'``; every finite
+    value reads back as the identical double.
+    """
+    v = np.asarray(values, dtype=np.float64).ravel()
+    out = np.empty((v.size, 24), dtype=np.uint8)
+    _write_floats(v, out)
+    return out
+
+
+def format_ints(values: np.ndarray, width: int | None = None) -> np.ndarray:
+    """Format integers as right-aligned fixed-width ASCII (K, width) uint8; ``width`` defaults to the widest."""
+    v = np.asarray(values, dtype=np.int64).ravel()
+    neg = v < 0
+    a = np.abs(v)
+    ndig_max = len(str(int(a.max()))) if a.size else 1
+    width = max(width or 0, ndig_max + int(neg.any()))
+    out = _digits_to_chars(a, width)
+    ndig = np.ones(v.size, dtype=np.int64)
+    for k in range(1, ndig_max):
+        ndig += a >= 10**k
+    first = width - ndig  # column of the leading digit
+    for col in range(width - 1):
+        blank = first > col
+        out[blank, col] = 32
+    if neg.any():
+        rows = np.flatnonzero(neg)
+        out[rows, first[rows] - 1] = 45
+    return out
+
+
+def _join_columns(cols: list[np.ndarray]) -> bytes:
+    """Join (K, w_i) uint8 column blocks with single spaces and end each row with a newline."""
+    k = cols[0].shape[0]
+    width = sum(c.shape[1] for c in cols) + len(cols)
+    buf = np.full((k, width), 32, dtype=np.uint8)
+    pos = 0
+    for c in cols:
+        buf[:, pos : pos + c.shape[1]] = c
+        pos += c.shape[1] + 1
+    buf[:, -1] = 10
+    return buf.tobytes()
+
+
+def float_table(a: np.ndarray) -> bytes:
+    """A (K, C) float array as K text lines of C values at full double precision (17 digits)."""
+    a = np.asarray(a, dtype=np.float64)
+    if a.ndim == 1:
+        a = a[:, None]
+    k, c = a.shape
+    if k == 0:
+        return b""
+    buf = np.empty((k, 25 * c), dtype=np.uint8)
+    for i in range(c):
+        _write_floats(np.ascontiguousarray(a[:, i]), buf[:, 25 * i : 25 * i + 24])
+        buf[:, 25 * i + 24] = 32
+    buf[:, -1] = 10
+    return buf.tobytes()
+
+
+def int_table(a: np.ndarray) -> bytes:
+    """A (K, C) int array as K text lines, columns right-aligned."""
+    a = np.asarray(a, dtype=np.int64)
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.shape[0] == 0:
+        return b""
+    return _join_columns([format_ints(a[:, i]) for i in range(a.shape[1])])
