@@ -132,6 +132,15 @@ class MeshSpec:
     algorithm : int or str
         Gmsh ``Mesh.Algorithm``: 5 = Delaunay (the seed's), 6 = Frontal-Delaunay, 1 = MeshAdapt,
         2 = automatic, 7 = BAMG, 8 = Frontal-Delaunay for quads; or its name in :data:`ALGORITHMS`.
+    smoothing : int
+        Gmsh ``Mesh.Smoothing``: Laplacian smoothing steps after meshing (1 is Gmsh's default; 0 is about
+        twice as fast for very large meshes, at a small cost in quality).
+    split_above : int or None
+        Targets above this count are meshed by Gmsh at ``elements / 4**k`` (the smallest k that brings it
+        to ``split_above`` or less) and then split uniformly k times (``gmsh.model.mesh.refine``: every
+        triangle into 4), the new airfoil boundary nodes moved onto their curves. A split mesh keeps the
+        quality of the Gmsh mesh and is made several times faster than meshing the full count directly.
+        None always meshes the full count with Gmsh.
     seed : int
         Gmsh ``Mesh.RandomSeed``; with one thread, equal inputs give byte-identical meshes.
     """
@@ -150,6 +159,8 @@ class MeshSpec:
     farfield_size: float = 50.0
     growth: float = 0.5
     algorithm: int = 5
+    smoothing: int = 1
+    split_above: int | None = 300_000
     seed: int = 1
 
     def __post_init__(self):
@@ -208,6 +219,16 @@ class MeshSpec:
             raise ConfigError(f"algorithm must be one of {choices}, got {self.algorithm!r}")
         put("algorithm", int(alg))
 
+        if isinstance(self.smoothing, bool) or not isinstance(self.smoothing, numbers.Integral) or not 0 <= self.smoothing <= 100:
+            raise ConfigError(f"smoothing must be a whole number of Gmsh smoothing steps in 0..100, got {self.smoothing!r}")
+        put("smoothing", int(self.smoothing))
+
+        if self.split_above is not None:
+            sa = self.split_above
+            if isinstance(sa, bool) or not isinstance(sa, numbers.Integral) or sa < 1000:
+                raise ConfigError(f"split_above must be a whole number >= 1000 or None, got {sa!r}")
+            put("split_above", int(sa))
+
         if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral) or self.seed < 0:
             raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
         put("seed", int(self.seed))
@@ -243,7 +264,11 @@ class GenerateResult:
     size_factor : float
         The factor all sizes were scaled by (1.0 when no target was given).
     history : tuple of (float, int)
-        Every (size factor, element count) meshed by the count search, in order.
+        Every (size factor, element count) meshed by Gmsh during the count search, in order (counts
+        before splitting).
+    splits : int
+        How many times the Gmsh mesh was split uniformly (see ``MeshSpec.split_above``); the final count
+        is ``4**splits`` times the last count of ``history``.
     spec : MeshSpec
         The spec used.
     """
@@ -254,6 +279,7 @@ class GenerateResult:
     log: tuple[str, ...]
     size_factor: float
     history: tuple[tuple[float, int], ...]
+    splits: int
     spec: MeshSpec
 
 
@@ -456,6 +482,7 @@ def _model(elements, tables: Sequence[_WallTable], spec: MeshSpec, box, gaps, fa
         ("Mesh.MaxNumThreads1D", 1.0),
         ("Mesh.MaxNumThreads2D", 1.0),
         ("Mesh.RandomSeed", float(spec.seed)),
+        ("Mesh.Smoothing", float(spec.smoothing)),
     )
     return _Model(spec.farfield_half_width, tuple(e.name for e in elements), tuple(polygons),
                   tuple(fields), options)
@@ -479,7 +506,7 @@ def _ranges(tags: Sequence[int]) -> str:
     return "{" + ", ".join(out) + "}"
 
 
-def geo_script(model: _Model) -> str:
+def geo_script(model: _Model, splits: int = 0) -> str:
     """The Gmsh ``.geo`` script of a model (built-in kernel): open it in Gmsh and mesh 2D.
 
     Deterministic: equal models give equal text. Coordinates are written with ``repr`` so the points read
@@ -524,6 +551,9 @@ def geo_script(model: _Model) -> str:
     lines.append("")
     for key, val in model.options:
         lines.append(f"{key} = {int(val) if float(val).is_integer() and key != 'Mesh.MeshSizeFactor' else _fmt(val)};")
+    if splits:
+        lines.append(f"// airfoilmesh then split this mesh uniformly {splits} time(s) (Mesh > Refine by splitting)")
+        lines.append("// and moved the new airfoil nodes onto the curves.")
     return "\n".join(lines) + "\n"
 
 
@@ -808,6 +838,7 @@ def generate(elements: Sequence[Any], spec: MeshSpec = MeshSpec()) -> GenerateRe
     gaps = _auto_gaps(elements, spec)
     tables = [_wall_table(e, spec, box, gaps) for e in elements]
 
+    splits = _splits(spec)
     log: list[str] = []
     state: dict[str, Any] = {}
     with _gmsh_session(log) as gmsh:
@@ -818,36 +849,83 @@ def generate(elements: Sequence[Any], spec: MeshSpec = MeshSpec()) -> GenerateRe
             _build(gmsh, model)
             gmsh.model.mesh.generate(2)
             state["model"], state["factor"] = model, factor
-            return len(gmsh.model.mesh.getElementsByType(2)[0])
+            n = len(gmsh.model.mesh.getElementsByType(2)[0])
+            log.append(f"airfoilmesh: size factor {factor:.6g}: {n} triangles")
+            return n
 
         if spec.elements is None:
             history = [(1.0, count_at(1.0))]
         else:
-            history = _search(count_at, spec.elements, spec.tolerance)
+            goal = spec.elements / 4**splits
+            history = _search(count_at, goal, spec.tolerance)
             f, n = history[-1]
-            if abs(n - spec.elements) > spec.tolerance * spec.elements:
-                best = min(history, key=lambda fn: abs(fn[1] - spec.elements))
+            if abs(n - goal) > spec.tolerance * goal:
+                best = min(history, key=lambda fn: abs(fn[1] - goal))
                 raise InputError(
                     f"could not make {spec.elements} elements to within {spec.tolerance:.0%}: the closest was "
-                    f"{best[1]} (size factor {best[0]:.4g}) after {len(history)} meshes; ask for a different "
-                    "count, change the sizes, or use elements=None"
+                    f"{best[1] * 4**splits} (size factor {best[0]:.4g}) after {len(history)} meshes; ask for a "
+                    "different count, change the sizes, or use elements=None"
                 )
+        for _ in range(splits):
+            gmsh.model.mesh.refine()  # each triangle into 4, each boundary span into 2
+            log.append("airfoilmesh: split every triangle into 4")
         model = state["model"]
         nodes, tri, faces = _mesh_arrays(gmsh, model)
 
+    log = _quiet(log)
     for line in log:
         logger.debug("gmsh: %s", line)
     nodes, tri, faces = _oriented(nodes, tri, faces, spec.farfield_half_width)
+    if splits:
+        nodes = _snapped(nodes, tri, faces, elements)
     mesh = Mesh(nodes, tri, faces)
     return GenerateResult(
         mesh=mesh,
         curves=MappingProxyType({e.name: e.curve for e in elements}),
-        geo=geo_script(model),
+        geo=geo_script(model, splits),
         log=tuple(log),
         size_factor=float(state["factor"]),
         history=tuple((float(f), int(n)) for f, n in history),
+        splits=splits,
         spec=spec,
     )
+
+
+def _splits(spec: MeshSpec) -> int:
+    """How many times the Gmsh mesh is split uniformly to reach the target (see ``MeshSpec.split_above``)."""
+    if spec.elements is None or spec.split_above is None:
+        return 0
+    k = 0
+    while spec.elements / 4**k > spec.split_above:
+        k += 1
+    return k
+
+
+def _quiet(log: list[str]) -> list[str]:
+    """Gmsh's log without its one-line-per-curve and progress messages (thousands for a fine mesh)."""
+    keep = [line for line in log if not (line.startswith("Progress:") or line.startswith("Info: Meshing curve"))]
+    dropped = len(log) - len(keep)
+    return keep + ([f"airfoilmesh: {dropped} per-curve and progress lines of the Gmsh log left out"] if dropped else [])
+
+
+def _snapped(nodes: np.ndarray, tri: np.ndarray, faces: Mapping[str, np.ndarray], elements) -> np.ndarray:
+    """Nodes with the airfoil boundary nodes added by splitting moved onto their curves.
+
+    Raises GeometryError if that turns a triangle over (it cannot for spans finer than the wall curvature).
+    """
+    nodes = nodes.copy()
+    for e in elements:
+        idx = np.unique(faces[e.name])
+        closest, _, dist = e.curve.project(nodes[idx])
+        moved = dist > 0
+        nodes[idx[moved]] = closest[moved]
+    p = nodes[tri]
+    area2 = ((p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
+             - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0]))
+    if not (area2 > 0).all():
+        raise GeometryError(f"moving the split boundary nodes onto the curves turned {int((area2 <= 0).sum())} "
+                            "triangles over; use a finer wall_size or split_above=None")
+    return nodes
 
 
 def generate_preset(**overrides: Any) -> GenerateResult:

@@ -214,6 +214,8 @@ def read_gri(path: str | os.PathLike) -> Mesh:
     for g in range(n_bgroup):
         k, toks = r.header(f"header of boundary group {g + 1}", "'nBFace nf Title'", 1)
         n_face = r.integer(k, toks[0], "nBFace", "a non-negative integer")
+        if len(toks) == 2 and not toks[1].lstrip(b"+-").isdigit():
+            toks = [toks[0], b"2", toks[1]]  # 'nBFace Title': nf left out, the title given
         nf = r.integer(k, toks[1], "nf", "the number of nodes per face (2)", 1) if len(toks) >= 2 else 2
         title = toks[2].decode(errors="replace") if len(toks) >= 3 else f"BoundaryGroup{g + 1}"
         if len(toks) > 3:
@@ -235,6 +237,8 @@ def read_gri(path: str | os.PathLike) -> Mesh:
             f"header of an element group ({n_read} of nElemTot = {n_elem_tot} elements read)",
             "'nElem Order Basis'", 1)
         n_elem = r.integer(k, toks[0], "nElem", "a positive integer", 1)
+        if len(toks) == 2 and toks[1].decode(errors="replace") in BASES + ("QuadLagrange",):
+            toks = [toks[0], b"1", toks[1]]  # 'nElem Basis': the order left out
         order = r.integer(k, toks[1], "Order", "a positive integer", 1) if len(toks) >= 2 else 1
         basis = toks[2].decode(errors="replace") if len(toks) >= 3 else "TriLagrange"
         if basis not in BASES:

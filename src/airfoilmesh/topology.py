@@ -233,7 +233,8 @@ class Connectivity:
     I2Edge, B2Edge : (NI,), (NB,) int64
         Index of each interior / boundary face in ``topology.edges``.
     unmatched : (K,) int64
-        Edges used by one element only that belong to no boundary group (empty on a valid mesh).
+        Edges used by one element only that belong to no boundary group and have no periodic partner
+        (empty on a valid mesh). Periodic edge pairs not listed in a boundary group become I2E rows.
     topology : EdgeTopology
     """
 
@@ -291,6 +292,31 @@ def connectivity(mesh: Mesh) -> Connectivity:
     return mesh._cached("connectivity", lambda: _connectivity(mesh))
 
 
+def _periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray):
+    """Pair one-sided, ungrouped edges that are periodic images of each other.
+
+    Returns the half-edges of the smaller and the larger element of each pair (they become interior faces,
+    I2E rows across the periodic boundary) and the edges left unmatched.
+    """
+    image = np.full(mesh.n_nodes, -1, dtype=np.int64)
+    for _, pairs in mesh.periodic:
+        image[pairs[:, 0]] = pairs[:, 1]
+        image[pairs[:, 1]] = pairs[:, 0]
+    e = topo.edges[unmatched]
+    ia, ib = image[e[:, 0]], image[e[:, 1]]
+    partner = np.full(unmatched.size, -1, dtype=np.int64)
+    ok = (ia >= 0) & (ib >= 0)
+    partner[ok] = match_faces(topo, np.stack([ia[ok], ib[ok]], axis=1), mesh.n_nodes)
+    good = (partner >= 0) & np.isin(partner, unmatched) & (partner != unmatched)
+    u, p = unmatched[good], partner[good]
+    keep = u < p
+    u, p = u[keep], p[keep]
+    h1, h2 = topo.first[u], topo.first[p]
+    left = np.minimum(h1, h2)
+    right = np.maximum(h1, h2)
+    return left, right, np.setdiff1d(unmatched, np.concatenate([u, p]))
+
+
 def _connectivity(mesh: Mesh) -> Connectivity:
     topo = mesh_edges(mesh)
     corners = mesh.corners
@@ -304,13 +330,21 @@ def _connectivity(mesh: Mesh) -> Connectivity:
         edge_group[ids[ids >= 0]] = g
 
     one_sided = topo.second < 0
+    unmatched = np.flatnonzero(one_sided & (edge_group < 0))
     # Rows in the order the seed's element loop meets them: sorted by the left element's half-edge.
     hL = np.sort(topo.first[~one_sided])
     iedge = topo.he_edge[hL]
     hR = topo.second[iedge]
+    if mesh.periodic and unmatched.size:
+        pL, pR, unmatched = _periodic_face_pairs(mesh, topo, unmatched)
+        if pL.size:
+            hL = np.concatenate([hL, pL])
+            hR = np.concatenate([hR, pR])
+            order = np.argsort(hL)
+            hL, hR = hL[order], hR[order]
+            iedge = topo.he_edge[hL]
     hb = np.sort(topo.first[one_sided & (edge_group >= 0)])
     bedge = topo.he_edge[hb]
-    unmatched = np.flatnonzero(one_sided & (edge_group < 0))
 
     I2E = np.empty((hL.size, 4), dtype=np.int64)
     np.floor_divide(hL, 3, out=I2E[:, 0])

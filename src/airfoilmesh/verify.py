@@ -139,7 +139,8 @@ def _hanging_nodes(nodes: np.ndarray, edges: np.ndarray) -> int:
                 continue
             d = b[e] - a[e]
             t = np.dot(nodes[v] - a[e], d) / np.dot(d, d)
-            off = abs(np.cross(d, nodes[v] - a[e])) / np.sqrt(np.dot(d, d))
+            w = nodes[v] - a[e]
+            off = abs(d[0] * w[1] - d[1] * w[0]) / np.sqrt(np.dot(d, d))
             if 0 < t < 1 and off <= 1e-9 * np.sqrt(np.dot(d, d)):
                 count += 1
                 break
@@ -176,12 +177,6 @@ def verify(mesh: Mesh) -> VerifyReport:
         faces_on_interior += int((topo.second[ids] >= 0).sum())
         np.add.at(claimed, ids, 1)
     unmatched = c.unmatched
-    if mesh.periodic and unmatched.size:
-        per = np.zeros(mesh.n_nodes, dtype=bool)
-        for _, pairs in mesh.periodic:
-            per[pairs.ravel()] = True
-        e = topo.edges[unmatched]
-        unmatched = unmatched[~(per[e[:, 0]] & per[e[:, 1]])]
 
     used = np.zeros(mesh.n_nodes, dtype=bool)
     for g in mesh.element_groups:

@@ -1,0 +1,67 @@
+"""Shared fixtures: the seed's data (skipped where ../shared is absent) and random meshes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from airfoilmesh import Mesh
+
+SHARED = Path(__file__).resolve().parents[1] / ".." / "shared"
+COURSE = SHARED / "data" / "course"
+
+
+def course_file(name: str) -> Path:
+    path = COURSE / name
+    if not path.exists():
+        pytest.skip(f"the seed's data {path} is absent (it lives in ../shared/data/course)")
+    return path
+
+
+@pytest.fixture
+def test_gri() -> Path:
+    return course_file("test.gri")
+
+
+def random_mesh(n_points: int = 200, seed: int = 0, shuffle: bool = True) -> Mesh:
+    """A Delaunay mesh of random points, boundary groups by the side the hull edge faces, shuffled order."""
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(seed)
+    pts = rng.random((n_points, 2))
+    tri = Delaunay(pts).simplices.astype(np.int64)
+    d1 = pts[tri[:, 1]] - pts[tri[:, 0]]
+    d2 = pts[tri[:, 2]] - pts[tri[:, 0]]
+    cw = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0] < 0
+    tri[cw] = tri[cw][:, [0, 2, 1]]
+    used = np.unique(tri)
+    renum = np.full(n_points, -1)
+    perm = rng.permutation(used.size) if shuffle else np.arange(used.size)
+    renum[used] = perm
+    nodes = np.empty((used.size, 2))
+    nodes[perm] = pts[used]
+    tri = renum[tri]
+    if shuffle:
+        tri = tri[rng.permutation(len(tri))]
+        tri = np.roll(tri, rng.integers(0, 3), axis=1)  # any starting corner
+    # boundary: one-sided edges, oriented with the domain on the left
+    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    key = np.sort(e, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    b = e[cnt[inv.ravel()] == 1]
+    d = nodes[b[:, 1]] - nodes[b[:, 0]]
+    normal_angle = np.degrees(np.arctan2(-d[:, 0], d[:, 1]))  # outward normal (dy, -dx)
+    side = np.select([(normal_angle > -135) & (normal_angle <= -45), (normal_angle > -45) & (normal_angle <= 45),
+                      (normal_angle > 45) & (normal_angle <= 135)], [0, 1, 2], 3)
+    names = ["Bottom", "Right", "Top", "Left"]
+    groups = {names[s]: b[side == s] for s in range(4) if (side == s).any()}
+    if shuffle:  # either direction in files
+        groups = {k: np.where(rng.random(len(v))[:, None] < 0.5, v, v[:, ::-1]) for k, v in groups.items()}
+    return Mesh(nodes, tri, groups)
+
+
+@pytest.fixture
+def rmesh() -> Mesh:
+    return random_mesh(300, seed=1)

@@ -1,0 +1,102 @@
+"""The command line, in-process through main() and end to end through a subprocess."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import random_mesh
+
+from airfoilmesh import __version__, write_gri
+from airfoilmesh.cli import main
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "airfoilmesh", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+
+
+def test_version_and_help_subprocess():
+    r = run("--version")
+    assert r.returncode == 0
+    assert f"airfoilmesh {__version__}" in r.stdout and "numpy" in r.stdout and "gmsh" in r.stdout
+    r = run("--help")
+    assert r.returncode == 0 and "connectivity" in r.stdout and "verify" in r.stdout
+
+
+def test_connectivity_reproduces_seed_tables(test_gri, tmp_path):
+    out = tmp_path / "tables"
+    r = run("connectivity", test_gri, "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert sorted(os.listdir(out)) == ["Area.txt", "B2E.txt", "Bn.txt", "I2E.txt", "In.txt"]
+    read = lambda name: np.loadtxt(out / name, ndmin=2)  # noqa: E731
+    np.testing.assert_array_equal(read("I2E.txt"), [[1, 1, 2, 2]])
+    np.testing.assert_array_equal(read("B2E.txt"), [[1, 3, -1], [1, 2, -4], [2, 3, -2], [2, 1, -3]])
+    np.testing.assert_allclose(read("In.txt"), [[0.7071, 0.7071]], atol=1e-4)
+    np.testing.assert_array_equal(read("Bn.txt"), [[0, -1], [-1, 0], [1, 0], [0, 1]])
+    np.testing.assert_array_equal(read("Area.txt"), [[0.5], [0.5]])
+
+
+def test_verify_and_info_in_process(test_gri, capsys):
+    assert main(["verify", str(test_gri)]) == 0
+    assert "PASS" in capsys.readouterr().out
+    assert main(["verify", str(test_gri), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["ok"] and d["closure_max_relative"] == 0.0
+    assert main(["info", str(test_gri)]) == 0
+    out = capsys.readouterr().out
+    assert "nodes         4" in out and "Bottom" in out and "order 1" in out
+
+
+def test_verify_exit_1_on_failing_mesh(tmp_path, capsys):
+    # a file the reader accepts (its open sides are periodic) but whose periodic pairs match no faces
+    text = ("4 2 2\n0 0\n1 0\n0 1\n1 1\n2\n1 2 Bottom\n1 2\n1 2 Top\n4 3\n2 1 TriLagrange\n1 2 3\n2 4 3\n"
+            "1 PeriodicGroup\n3 Translational\n1 2\n3 3\n4 4\n")
+    p = tmp_path / "bad_periodic.gri"
+    p.write_text(text)
+    assert main(["verify", str(p)]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out and "2 boundary edges in no group" in out
+
+
+def test_bad_input_one_line_exit_2_nothing_written(tmp_path):
+    bad = tmp_path / "bad.gri"
+    bad.write_text("4 2 2\n0 0\n1 zero\n0 1\n1 1\n0\n2 1 TriLagrange\n1 2 3\n2 4 3\n")
+    out = tmp_path / "out"
+    r = run("connectivity", bad, "-o", out)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr
+    assert lines[0].startswith("airfoilmesh: error: ") and f"{bad}:3:" in lines[0] and "'zero'" in lines[0]
+    assert not out.exists()
+    r = run("--debug", "verify", bad)
+    assert r.returncode != 0 and "Traceback" in r.stderr
+
+
+def test_missing_file_exit_2(tmp_path, capsys):
+    assert main(["info", str(tmp_path / "none.gri")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+
+
+def test_warnings_go_to_stderr_once(tmp_path, capsys):
+    m = random_mesh(40)
+    p = tmp_path / "m.gri"
+    write_gri(m, p)
+    text = p.read_text().splitlines()
+    header = text[0].split()
+    # reverse every element (clockwise) to trigger the one reorientation warning
+    n_node, n_elem = int(header[0]), int(header[1])
+    start = len(text) - n_elem
+    text[start:] = [" ".join(reversed(line.split())) for line in text[start:]]
+    p.write_text("\n".join(text) + "\n")
+    assert main(["verify", str(p)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("warning:") == 1 and f"{n_elem} clockwise element(s) reoriented" in err
+
+
+@pytest.mark.parametrize("argv", [[], ["--verbose"]])
+def test_no_command_prints_help(argv, capsys):
+    assert main(argv) == 0
+    assert "usage" in capsys.readouterr().out

@@ -1,0 +1,71 @@
+"""The Mesh object: cheap construction checks and real immutability."""
+
+import numpy as np
+import pytest
+
+from airfoilmesh import Mesh, MeshError
+
+NODES = [[0, 0], [1, 0], [0, 1], [1, 1]]
+TRI = [[0, 1, 2], [1, 3, 2]]
+
+
+def test_arrays_are_copied_and_readonly():
+    nodes = np.array(NODES, dtype=float)
+    m = Mesh(nodes, TRI, {"wall": [[0, 1]]})
+    nodes[0, 0] = 99
+    assert m.nodes[0, 0] == 0
+    for a in (m.nodes, m.elements, m.boundaries["wall"]):
+        assert not a.flags.writeable
+    with pytest.raises(AttributeError):
+        m.nodes = nodes
+    with pytest.raises(TypeError):
+        m.boundaries["new"] = np.zeros((0, 2), int)
+    assert m.elements.dtype == np.int64 and m.nodes.dtype == np.float64
+
+
+@pytest.mark.parametrize("nodes, elements, boundaries, match", [
+    ([[0, 0, 0]], TRI, {}, r"nodes must be an \(N, 2\) array"),
+    (NODES, [[0, 1]], {}, "not a TriLagrange count"),
+    (NODES, [[0, 1, 4]], {}, "refers to node 4, outside 0..3"),
+    (NODES, [[0, -1, 2]], {}, "refers to node -1"),
+    (NODES, [[0.0, 1.5, 2.0]], {}, "must hold integers"),
+    ([[0, 0], [1, np.nan], [0, 1]], [[0, 1, 2]], {}, "non-finite coordinate"),
+    (NODES, TRI, {"wall": [[0, 1, 2]]}, r"must be a \(K, 2\) array"),
+    (NODES, TRI, {"": [[0, 1]]}, "non-empty strings"),
+])
+def test_construction_checks(nodes, elements, boundaries, match):
+    with pytest.raises(MeshError, match=match):
+        Mesh(nodes, elements, boundaries)
+
+
+def test_high_order_and_mixed_groups():
+    nodes = [[0, 0], [0.5, 0], [1, 0], [0, 0.5], [0.5, 0.5], [0, 1], [1, 1]]
+    q2 = [[0, 1, 2, 3, 4, 5]]
+    q1 = [[2, 6, 5]]
+    m = Mesh(nodes, [q2, q1], {})
+    assert m.orders == (2, 1) and m.n_elements == 2
+    np.testing.assert_array_equal(m.corners, [[0, 2, 5], [2, 6, 5]])
+    with pytest.raises(MeshError, match="differ in order"):
+        m.elements
+    m2 = Mesh(nodes, q2, {})
+    assert m2.order == 2 and m2.elements.shape == (1, 6)
+
+
+def test_replace_keeps_topology_cache():
+    from airfoilmesh.topology import mesh_edges
+
+    m = Mesh(NODES, TRI, {"wall": [[0, 1]]}, periodic=[("Translational", [[1, 0]])])
+    topo = mesh_edges(m)
+    moved = m.replace(nodes=np.asarray(NODES, float) * 2)
+    assert mesh_edges(moved) is topo
+    assert moved.periodic[0][0] == "Translational"
+    with pytest.raises(TypeError):
+        m.replace(colour="red")
+
+
+def test_pickle_round_trip():
+    import pickle
+
+    m = Mesh(NODES, TRI, {"wall": [[0, 1]]})
+    back = pickle.loads(pickle.dumps(m))
+    assert np.array_equal(back.nodes, m.nodes) and list(back.boundaries) == ["wall"]

@@ -1,0 +1,142 @@
+"""Connectivity: the seed's tables on test.gri, and agreement with a slow, obviously-correct version."""
+
+import numpy as np
+import pytest
+from conftest import random_mesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from airfoilmesh import Mesh, connectivity, read_gri
+from airfoilmesh.topology import connectivity_tables, edge_topology, match_faces
+
+
+def test_seed_equations_5_to_9(test_gri):
+    c = connectivity(read_gri(test_gri))
+    np.testing.assert_array_equal(c.I2E + 1, [[1, 1, 2, 2]])                                      # eq. 5
+    b2e = np.column_stack([c.B2E[:, :2] + 1, -(c.B2E[:, 2] + 1)])
+    np.testing.assert_array_equal(b2e, [[1, 3, -1], [1, 2, -4], [2, 3, -2], [2, 1, -3]])           # eq. 6
+    np.testing.assert_allclose(c.In, [[0.7071, 0.7071]], atol=1e-4)                                # eq. 7
+    np.testing.assert_allclose(c.Bn, [[0, -1], [-1, 0], [1, 0], [0, 1]], atol=1e-15)               # eq. 8
+    np.testing.assert_allclose(c.area, [0.5, 0.5], rtol=1e-15)                                     # eq. 9
+    np.testing.assert_allclose(c.face_length.interior, [np.sqrt(2)])
+    np.testing.assert_allclose(c.face_length.boundary, [1, 1, 1, 1])
+    assert c.group_names == ("Bottom", "Right", "Top", "Left")
+
+
+def test_seed_tables_text(test_gri):
+    t = connectivity_tables(connectivity(read_gri(test_gri)))
+    assert t["I2E.txt"].split() == b"1 1 2 2".split()
+    assert [r.split() for r in t["B2E.txt"].decode().splitlines()] == [
+        ["1", "3", "-1"], ["1", "2", "-4"], ["2", "3", "-2"], ["2", "1", "-3"]]
+    bn = np.array(t["Bn.txt"].split(), dtype=float).reshape(-1, 2)
+    np.testing.assert_array_equal(bn, [[0, -1], [-1, 0], [1, 0], [0, 1]])
+    assert b"-0.0" not in t["Bn.txt"]  # zeros are written as 0, as in the seed
+    np.testing.assert_allclose(np.array(t["In.txt"].split(), dtype=float), [np.sqrt(0.5)] * 2, rtol=2e-16)
+    assert np.array(t["Area.txt"].split(), dtype=float).tolist() == [0.5, 0.5]
+
+
+def slow_connectivity(mesh: Mesh):
+    """The seed's loop, written plainly: a dict of edges, faces in the order (n1n2), (n2n3), (n3n1)."""
+    nodes, tri = mesh.nodes, mesh.corners
+    group_of = {}
+    for g, faces in enumerate(mesh.boundaries.values()):
+        for a, b in faces:
+            group_of[frozenset((int(a), int(b)))] = g
+    seen = {}
+    order = []
+    for e, t in enumerate(tri):
+        for j in range(3):
+            a, b = int(t[j]), int(t[(j + 1) % 3])
+            face = (j + 2) % 3
+            key = frozenset((a, b))
+            if key in seen:
+                seen[key].append((e, face))
+            else:
+                seen[key] = [(e, face)]
+                order.append(key)
+    i2e, b2e, i_n, b_n = [], [], [], []
+    for key in order:
+        uses = seen[key]
+        (e, f) = uses[0]
+        t = tri[e]
+        a, b = nodes[t[(f + 1) % 3]], nodes[t[(f + 2) % 3]]
+        length = np.hypot(*(b - a))
+        n = np.array([b[1] - a[1], a[0] - b[0]]) / length
+        if len(uses) == 2:
+            (e2, f2) = uses[1]
+            i2e.append((e, f, e2, f2))
+            i_n.append(n)
+        else:
+            b2e.append((e, f, group_of[key]))
+            b_n.append(n)
+    area = []
+    for t in tri:
+        (x0, y0), (x1, y1), (x2, y2) = nodes[t[0]], nodes[t[1]], nodes[t[2]]
+        area.append(0.5 * ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)))
+    return np.array(i2e), np.array(b2e), np.array(i_n), np.array(b_n), np.array(area)
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(4, 400), seed=st.integers(0, 10_000))
+def test_against_slow_implementation(n, seed):
+    mesh = random_mesh(n, seed=seed)
+    c = connectivity(mesh)
+    i2e, b2e, i_n, b_n, area = slow_connectivity(mesh)
+    np.testing.assert_array_equal(c.I2E, i2e.reshape(-1, 4))
+    np.testing.assert_array_equal(c.B2E, b2e.reshape(-1, 3))
+    np.testing.assert_allclose(c.In, i_n.reshape(-1, 2), atol=1e-15)
+    np.testing.assert_allclose(c.Bn, b_n.reshape(-1, 2), atol=1e-15)
+    np.testing.assert_allclose(c.area, area, rtol=1e-12)
+    assert (c.I2E[:, 0] < c.I2E[:, 2]).all()
+    assert np.allclose(np.hypot(*c.In.T), 1) and np.allclose(np.hypot(*c.Bn.T), 1)
+
+
+def test_interior_normal_points_from_left_to_right(rmesh):
+    c = connectivity(rmesh)
+    cent = rmesh.nodes[rmesh.corners].mean(axis=1)
+    d = cent[c.I2E[:, 2]] - cent[c.I2E[:, 0]]
+    assert (np.einsum("ij,ij->i", d, c.In) > 0).all()
+
+
+def test_boundary_normal_points_outward(rmesh):
+    c = connectivity(rmesh)
+    cent = rmesh.nodes[rmesh.corners].mean(axis=1)
+    tri = rmesh.corners
+    e, f = c.B2E[:, 0], c.B2E[:, 1]
+    mid = 0.5 * (rmesh.nodes[tri[e, (f + 1) % 3]] + rmesh.nodes[tri[e, (f + 2) % 3]])
+    assert (np.einsum("ij,ij->i", mid - cent[e], c.Bn) > 0).all()
+
+
+def test_edges_and_lookup(rmesh):
+    topo = edge_topology(rmesh.corners, rmesh.n_nodes)
+    m = rmesh.n_elements
+    # Euler: E = (3M + boundary edges) / 2
+    n_b = int((topo.second < 0).sum())
+    assert topo.n_edges == (3 * m + n_b) // 2
+    # each element's face i is the edge of its corners i+1, i+2
+    t = rmesh.corners
+    for i in range(3):
+        pair = np.sort(t[:, [(i + 1) % 3, (i + 2) % 3]], axis=1)
+        np.testing.assert_array_equal(topo.edges[topo.elem_edges[:, i]], pair)
+    ids = match_faces(topo, topo.edges[::-1, ::-1], rmesh.n_nodes)
+    np.testing.assert_array_equal(ids, np.arange(topo.n_edges)[::-1])
+    assert match_faces(topo, [[0, 0]], rmesh.n_nodes)[0] == -1
+
+
+def test_large_node_count_uses_argsort_path():
+    # keys too wide to pack with the half-edge index: the fallback must give the same answer
+    mesh = random_mesh(50, seed=3)
+    big = 2**31
+    topo_small = edge_topology(mesh.corners, mesh.n_nodes)
+    topo_big = edge_topology(mesh.corners, big)
+    np.testing.assert_array_equal(topo_small.edges, topo_big.edges)
+    np.testing.assert_array_equal(topo_small.elem_edges, topo_big.elem_edges)
+
+
+def test_connectivity_is_cached_and_readonly(rmesh):
+    c = connectivity(rmesh)
+    assert connectivity(rmesh) is c
+    with pytest.raises(ValueError):
+        c.I2E[0, 0] = 5
+    with pytest.raises(ValueError):
+        rmesh.nodes[0, 0] = 1.0
