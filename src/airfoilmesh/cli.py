@@ -81,7 +81,41 @@ def _cmd_connectivity(args) -> int:
     return 0
 
 
+def _args_generate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", type=Path, metavar="FILE.toml", help="geometry and mesh config (default: the preset)")
+    p.add_argument("--elements", type=int, metavar="N", help="target element count (within 3 %%)")
+    p.add_argument("--farfield", type=float, metavar="HALF_WIDTH", help="far-field square half width (chords)")
+    p.add_argument("--algorithm", metavar="A", help="Gmsh 2D algorithm: number or name (default 5, Delaunay)")
+    p.add_argument("-o", "--output", type=Path, default=Path("coarse.gri"), metavar="OUT.gri",
+                   help="mesh file to write (default coarse.gri); OUT.geo and OUT.geom.json go beside it")
+    p.add_argument("--print-config", action="store_true", help="print the preset's config TOML and exit")
+
+
+def _cmd_generate(args) -> int:
+    from .config import config_toml, load_config, preset_config
+    from .generate import generate, write_generated
+
+    if args.print_config:
+        sys.stdout.write(config_toml())
+        return 0
+    cfg = load_config(args.config) if args.config else preset_config()
+    changes = {}
+    if args.elements is not None:
+        changes["elements"] = args.elements
+    if args.farfield is not None:
+        changes["farfield_half_width"] = args.farfield
+    if args.algorithm is not None:
+        changes["algorithm"] = int(args.algorithm) if args.algorithm.isdigit() else args.algorithm
+    spec = cfg.spec.replace(**changes) if changes else cfg.spec
+    result = generate(cfg.elements, spec)
+    for path in write_generated(result, args.output):
+        print(path)
+    log.info("%d nodes, %d elements", result.mesh.n_nodes, result.mesh.n_elements)
+    return 0
+
+
 COMMANDS = {
+    "generate": (_args_generate, _cmd_generate, "coarse mesh with Gmsh around the preset or a config's airfoil"),
     "info": (_args_info, _cmd_info, "nodes, elements per group and order, boundary groups, bounding box"),
     "verify": (_args_verify, _cmd_verify, "closure, conformity and orientation; exit 1 if any check fails"),
     "connectivity": (_args_connectivity, _cmd_connectivity, "write the seed's I2E, B2E, In, Bn, Area tables"),
@@ -134,11 +168,21 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="airfoilmesh: %(message)s", stream=sys.stderr, force=True)
     if args.command is None:
         parser.print_help()
         return 0
+    # Log to stderr for this call only, so that main() can run in-process (tests, notebooks) and leave
+    # logging as it found it.
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("airfoilmesh: %(message)s"))
+    package_log = logging.getLogger("airfoilmesh")
+    gmsh_log = logging.getLogger("airfoilmesh.generate")
+    saved = (package_log.level, package_log.propagate, gmsh_log.level)
+    package_log.addHandler(handler)
+    package_log.propagate = False
+    package_log.setLevel(logging.INFO if args.verbose else logging.WARNING)
+    if args.verbose:
+        gmsh_log.setLevel(logging.DEBUG)  # Gmsh's own log
     previous = warnings.showwarning
     warnings.showwarning = _show_warning
     try:
@@ -159,6 +203,10 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     finally:
         warnings.showwarning = previous
+        package_log.removeHandler(handler)
+        package_log.setLevel(saved[0])
+        package_log.propagate = saved[1]
+        gmsh_log.setLevel(saved[2])
 
 
 def entry() -> None:

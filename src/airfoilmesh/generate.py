@@ -1,24 +1,29 @@
 """Unstructured triangular meshes around airfoil elements, made with Gmsh.
 
 The domain is a square far field (``±farfield_half_width``) with one hole per airfoil element. Each airfoil
-boundary is its :class:`~airfoilmesh.geometry.BoundaryCurve` (or circle) sampled at the size the mesh wants
-at the wall; every sampled span becomes its own Gmsh line with a transfinite count of 2 nodes, so Gmsh adds no
-node on an airfoil and every airfoil boundary node lies exactly on its curve. The cell size inside the domain
-comes from one background field, the minimum of:
+boundary is its curve (:class:`~airfoilmesh.geometry.BoundaryCurve` or ``CircleCurve``) sampled at the
+spacing the mesh wants at the wall: ``wall_size``, finer in the gaps between elements (``gap_size``) and
+where the wall turns (at most ``wall_angle`` per span), changing smoothly along the wall. Every sampled span
+is its own Gmsh line with a transfinite count of 2 nodes, so Gmsh adds no node on an airfoil and every
+airfoil boundary node is a point of its curve. The cell size in the domain is one background field, the
+minimum of:
 
-* ``Threshold`` on a ``Distance`` from the airfoil points: ``wall_size`` at the wall, growing by ``growth``
-  per unit distance up to ``farfield_size``;
-* ``Box`` around the airfoil: ``box_size`` inside, growing at the same rate outside (its ``Thickness``);
-* one ``Ball`` per gap between elements (slat and flap gaps of the preset): ``gap_size`` inside ``Radius``,
-  growing at the same rate outside.
+* per class of similar wall spacing s, a ``Threshold`` on a ``Distance`` from those wall points: s at the
+  wall, growing by ``growth`` per unit distance up to ``farfield_size``;
+* a ``Box`` around the airfoil: ``box_size`` inside, growing at the same rate outside (its ``Thickness``);
+* one ``Ball`` per gap between elements (the slat and flap gaps of the preset): ``gap_size`` inside its
+  ``Radius``, growing at the same rate outside.
 
-All three grow at the same rate, so their minimum is continuous and the cells grade smoothly from the wall to
-the far field. A target element count is met by scaling every size with one factor (Gmsh's
-``Mesh.MeshSizeFactor`` for the field, the same factor for the wall sampling): the count goes as
+All grow at the same rate, so their minimum is continuous and the cells grade smoothly from the wall to the
+far field. A target element count is met by scaling every size with one factor (Gmsh's
+``Mesh.MeshSizeFactor`` for the field, the same factor for the wall sampling): the count goes as about
 ``factor**-2``, so a coarse mesh predicts the factor and one or two corrections land within the tolerance.
+Very large targets (``split_above``) are meshed at a quarter (or sixteenth ...) of the count and split
+uniformly, the new airfoil nodes moved onto their curves.
 
 The whole Gmsh session lives in :func:`_gmsh_session`; Gmsh's 1-based tags become 0-based indices only in
-:func:`_zero_based`. :func:`geo_script` writes the same model as a Gmsh ``.geo`` script for the Gmsh GUI.
+:func:`_zero_based`. :attr:`GenerateResult.geo` is the same model as a Gmsh ``.geo`` script, to open in the
+Gmsh GUI (:func:`_geo_script`).
 """
 
 from __future__ import annotations
@@ -28,8 +33,10 @@ import dataclasses
 import logging
 import math
 import numbers
-from collections.abc import Callable, Iterator, Mapping, Sequence
+import os
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
@@ -43,7 +50,7 @@ __all__ = [
     "GenerateResult",
     "generate",
     "generate_preset",
-    "geo_script",
+    "write_generated",
     "minimum_elements",
     "FARFIELD_GROUPS",
     "ALGORITHMS",
@@ -71,7 +78,7 @@ PRESET_ELEMENTS = 1554
 #: Fewest points any airfoil element is sampled with, however coarse the mesh (keeps the shape recognisable).
 MIN_WALL_POINTS = 12
 
-#: Largest target accepted (about 1.5 GB of Gmsh memory at 2 kB per triangle).
+#: Largest target accepted (some 8 GB of memory: about 400 bytes per triangle).
 MAX_ELEMENTS = 20_000_000
 
 _MAX_STEPS = 14  # meshes tried by the element-count search before giving up
@@ -158,7 +165,7 @@ class MeshSpec:
     wall_angle: float = 20.0
     farfield_size: float = 50.0
     growth: float = 0.5
-    algorithm: int = 5
+    algorithm: int | str = 5
     smoothing: int = 1
     split_above: int | None = 300_000
     seed: int = 1
@@ -173,14 +180,15 @@ class MeshSpec:
         put("box_margin", _number("box_margin", self.box_margin, allow_zero=True))
         put("wall_angle", _number("wall_angle", self.wall_angle, allow_zero=True))
         if self.wall_angle > 90:
-            raise ConfigError(f"wall_angle is the largest turn per wall span in degrees (<= 90), got {self.wall_angle}")
+            raise ConfigError(f"wall_angle is the largest turn per wall span in degrees, <= 90; got "
+                              f"{self.wall_angle}")
 
         n = self.elements
         if n is not None:
             if isinstance(n, bool) or not isinstance(n, numbers.Integral):
                 raise ConfigError(f"elements must be a whole number of triangles or None, got {n!r}")
             if not 1 <= n <= MAX_ELEMENTS:
-                raise InputError(f"elements must be between 1 and {MAX_ELEMENTS:,}, got {n}")
+                raise ConfigError(f"elements must be between 1 and {MAX_ELEMENTS:,}, got {n}")
             put("elements", int(n))
 
         tol = _number("tolerance", self.tolerance)
@@ -219,9 +227,10 @@ class MeshSpec:
             raise ConfigError(f"algorithm must be one of {choices}, got {self.algorithm!r}")
         put("algorithm", int(alg))
 
-        if isinstance(self.smoothing, bool) or not isinstance(self.smoothing, numbers.Integral) or not 0 <= self.smoothing <= 100:
-            raise ConfigError(f"smoothing must be a whole number of Gmsh smoothing steps in 0..100, got {self.smoothing!r}")
-        put("smoothing", int(self.smoothing))
+        sm = self.smoothing
+        if isinstance(sm, bool) or not isinstance(sm, numbers.Integral) or not 0 <= sm <= 100:
+            raise ConfigError(f"smoothing must be a whole number of Gmsh smoothing steps, 0..100; got {sm!r}")
+        put("smoothing", int(sm))
 
         if self.split_above is not None:
             sa = self.split_above
@@ -258,7 +267,9 @@ class GenerateResult:
     curves : mapping of str to curve
         Airfoil group name -> the element's curve (``BoundaryCurve``/``CircleCurve``), for snapping later.
     geo : str
-        The Gmsh ``.geo`` script of the final model (see :func:`geo_script`).
+        The Gmsh ``.geo`` script of the final model (built-in kernel: points, lines, curve loops, the plane
+        surface, physical curves named as the groups, the size fields, the meshing options): open it in
+        Gmsh and mesh 2D to get the same mesh (before any split).
     log : tuple of str
         Gmsh's log messages of the whole session (also sent to the ``airfoilmesh.generate`` logger at DEBUG).
     size_factor : float
@@ -346,23 +357,20 @@ def _lipschitz_along(s: np.ndarray, arc: np.ndarray, length: float, rate: float)
     return np.minimum(fwd, bwd)[len(s):2 * len(s)]
 
 
-@dataclass(frozen=True)
 class _WallTable:
     """The wanted wall spacing (before the size factor) at dense points of one curve."""
 
-    xy: np.ndarray      # (k, 2) dense points on the curve
-    size: np.ndarray    # (k,) wanted spacing there
-    cap: float          # largest spacing, whatever the factor: perimeter / MIN_WALL_POINTS
+    def __init__(self, xy: np.ndarray, size: np.ndarray, cap: float):
+        from scipy.spatial import cKDTree
+
+        self.xy = xy          # (k, 2) dense points on the curve
+        self.size = size      # (k,) wanted spacing there
+        self.cap = cap        # largest spacing, whatever the factor: perimeter / MIN_WALL_POINTS
+        self._tree = cKDTree(xy)
 
     def at(self, xy: np.ndarray) -> np.ndarray:
         """Spacing at points on (or next to) the curve: that of the nearest dense point."""
-        from scipy.spatial import cKDTree
-
-        tree = self.__dict__.get("_tree")
-        if tree is None:
-            tree = cKDTree(self.xy)
-            object.__setattr__(self, "_tree", tree)
-        return self.size[tree.query(np.asarray(xy, dtype=float).reshape(-1, 2))[1]]
+        return self.size[self._tree.query(np.asarray(xy, dtype=float).reshape(-1, 2))[1]]
 
 
 def _wall_table(element, spec: MeshSpec, box, gaps) -> _WallTable:
@@ -506,7 +514,7 @@ def _ranges(tags: Sequence[int]) -> str:
     return "{" + ", ".join(out) + "}"
 
 
-def geo_script(model: _Model, splits: int = 0) -> str:
+def _geo_script(model: _Model, splits: int = 0) -> str:
     """The Gmsh ``.geo`` script of a model (built-in kernel): open it in Gmsh and mesh 2D.
 
     Deterministic: equal models give equal text. Coordinates are written with ``repr`` so the points read
@@ -550,20 +558,38 @@ def geo_script(model: _Model, splits: int = 0) -> str:
     lines.append(f"Background Field = {len(model.fields)};")
     lines.append("")
     for key, val in model.options:
-        lines.append(f"{key} = {int(val) if float(val).is_integer() and key != 'Mesh.MeshSizeFactor' else _fmt(val)};")
+        whole = float(val).is_integer() and key != "Mesh.MeshSizeFactor"
+        lines.append(f"{key} = {int(val) if whole else _fmt(val)};")
     if splits:
-        lines.append(f"// airfoilmesh then split this mesh uniformly {splits} time(s) (Mesh > Refine by splitting)")
-        lines.append("// and moved the new airfoil nodes onto the curves.")
+        lines.append(f"// airfoilmesh then split this mesh uniformly {splits} time(s) (Mesh > Refine by")
+        lines.append("// splitting) and moved the new airfoil nodes onto the curves.")
     return "\n".join(lines) + "\n"
 
 
 # ------------------------------------------------------------------------------------ Gmsh session
-@contextlib.contextmanager
-def _gmsh_session(log: list[str]) -> Iterator[Any]:
-    """Open a Gmsh session, quiet, with its log captured into ``log``; always finalized on exit.
+class _Log:
+    """Gmsh's log messages, in order, with airfoilmesh's own notes between them."""
 
-    Yields the ``gmsh`` module. Gmsh errors (Python ``Exception`` from its API) are re-raised as
-    :class:`GeometryError` with the last log lines.
+    def __init__(self, gmsh, lines: list[str]):
+        self._gmsh, self._seen, self.lines = gmsh, 0, lines
+
+    def drain(self) -> None:
+        """Move the messages Gmsh logged since the last call into ``lines``."""
+        messages = self._gmsh.logger.get()
+        self.lines.extend(messages[self._seen:])
+        self._seen = len(messages)
+
+    def note(self, text: str) -> None:
+        self.drain()
+        self.lines.append(f"airfoilmesh: {text}")
+
+
+@contextlib.contextmanager
+def _gmsh_session(lines: list[str]) -> Iterator[tuple[Any, _Log]]:
+    """Open a Gmsh session, quiet, with its log captured into ``lines``; always finalized on exit.
+
+    Yields the ``gmsh`` module and the :class:`_Log`. A Gmsh error (the API raises a bare ``Exception``)
+    is re-raised as :class:`GeometryError` with the last log lines.
     """
     import gmsh  # imported here: the rest of the package does not need it
 
@@ -572,17 +598,20 @@ def _gmsh_session(log: list[str]) -> Iterator[Any]:
     # No config files (the same inputs mesh the same everywhere), no SIGINT handler change.
     gmsh.initialize(readConfigFiles=False, interruptible=False)
     try:
-        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.option.setNumber("General.Terminal", 0)  # quiet: the log goes to `lines` instead
         gmsh.logger.start()
+        log = _Log(gmsh, lines)
         try:
-            yield gmsh
+            yield gmsh, log
         except Exception as exc:
             if type(exc) is Exception:  # what the Gmsh API raises
-                tail = "; ".join(gmsh.logger.get()[-3:])
-                raise GeometryError(f"Gmsh could not mesh the domain: {exc}" + (f" ({tail})" if tail else "")) from exc
+                log.drain()
+                tail = "; ".join(lines[-3:])
+                more = f" ({tail})" if tail else ""
+                raise GeometryError(f"Gmsh could not mesh the domain: {exc}{more}") from exc
             raise
         finally:
-            log.extend(gmsh.logger.get())
+            log.drain()
             gmsh.logger.stop()
     finally:
         gmsh.finalize()
@@ -674,7 +703,7 @@ def _mesh_arrays(gmsh, model: _Model) -> tuple[np.ndarray, np.ndarray, dict[str,
 
 
 def _oriented(nodes: np.ndarray, tri: np.ndarray, faces: dict[str, np.ndarray], h: float):
-    """Counter-clockwise triangles, faces with the domain on their left, far-field nodes exactly on the square."""
+    """Counter-clockwise triangles, faces with the domain on their left, far-field nodes on the square."""
     p = nodes
     a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
     area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
@@ -723,8 +752,8 @@ def _validate(elements: Sequence[Any], spec: MeshSpec) -> None:
     """Every check that can be made before Gmsh runs."""
     from .geometry import check_elements
 
-    if not isinstance(elements, Sequence) or isinstance(elements, (str, bytes)) or not elements:
-        raise InputError("generate() needs a non-empty list of airfoil elements")
+    if not elements:
+        raise InputError("generate() needs at least one airfoil element")
     seen = set()
     for e in elements:
         for attr in ("name", "points", "curve"):
@@ -735,7 +764,8 @@ def _validate(elements: Sequence[Any], spec: MeshSpec) -> None:
             raise InputError(f"element name {name!r} must be one token (no spaces or quotes): it names a "
                              "boundary group in .gri and .geo files")
         if name in FARFIELD_GROUPS:
-            raise InputError(f"element name {name!r} is taken by a far-field group ({', '.join(FARFIELD_GROUPS)})")
+            raise InputError(f"element name {name!r} is taken by a far-field group "
+                             f"({', '.join(FARFIELD_GROUPS)})")
         if name in seen:
             raise InputError(f"two elements are named {name!r}; boundary group names must be unique")
         seen.add(name)
@@ -832,7 +862,9 @@ def generate(elements: Sequence[Any], spec: MeshSpec = MeshSpec()) -> GenerateRe
     """
     if not isinstance(spec, MeshSpec):
         raise InputError(f"spec must be a MeshSpec, got {type(spec).__name__}")
-    elements = list(elements) if isinstance(elements, (list, tuple)) else elements
+    if isinstance(elements, (str, bytes, Mapping)) or not isinstance(elements, Iterable):
+        raise InputError(f"elements must be a list of AirfoilElement, got {type(elements).__name__}")
+    elements = list(elements)
     _validate(elements, spec)
     box = _auto_box(elements, spec)
     gaps = _auto_gaps(elements, spec)
@@ -841,7 +873,7 @@ def generate(elements: Sequence[Any], spec: MeshSpec = MeshSpec()) -> GenerateRe
     splits = _splits(spec)
     log: list[str] = []
     state: dict[str, Any] = {}
-    with _gmsh_session(log) as gmsh:
+    with _gmsh_session(log) as (gmsh, session_log):
 
         def count_at(factor: float) -> int:
             model = _model(elements, tables, spec, box, gaps, factor)
@@ -850,7 +882,7 @@ def generate(elements: Sequence[Any], spec: MeshSpec = MeshSpec()) -> GenerateRe
             gmsh.model.mesh.generate(2)
             state["model"], state["factor"] = model, factor
             n = len(gmsh.model.mesh.getElementsByType(2)[0])
-            log.append(f"airfoilmesh: size factor {factor:.6g}: {n} triangles")
+            session_log.note(f"size factor {factor:.6g}: {n} triangles")
             return n
 
         if spec.elements is None:
@@ -862,13 +894,13 @@ def generate(elements: Sequence[Any], spec: MeshSpec = MeshSpec()) -> GenerateRe
             if abs(n - goal) > spec.tolerance * goal:
                 best = min(history, key=lambda fn: abs(fn[1] - goal))
                 raise InputError(
-                    f"could not make {spec.elements} elements to within {spec.tolerance:.0%}: the closest was "
-                    f"{best[1] * 4**splits} (size factor {best[0]:.4g}) after {len(history)} meshes; ask for a "
-                    "different count, change the sizes, or use elements=None"
+                    f"could not make {spec.elements} elements to within {spec.tolerance:.0%}: the closest "
+                    f"was {best[1] * 4**splits} (size factor {best[0]:.4g}) after {len(history)} meshes; "
+                    "ask for a different count, change the sizes, or use elements=None"
                 )
         for _ in range(splits):
             gmsh.model.mesh.refine()  # each triangle into 4, each boundary span into 2
-            log.append("airfoilmesh: split every triangle into 4")
+            session_log.note("split every triangle into 4")
         model = state["model"]
         nodes, tri, faces = _mesh_arrays(gmsh, model)
 
@@ -882,7 +914,7 @@ def generate(elements: Sequence[Any], spec: MeshSpec = MeshSpec()) -> GenerateRe
     return GenerateResult(
         mesh=mesh,
         curves=MappingProxyType({e.name: e.curve for e in elements}),
-        geo=geo_script(model, splits),
+        geo=_geo_script(model, splits),
         log=tuple(log),
         size_factor=float(state["factor"]),
         history=tuple((float(f), int(n)) for f, n in history),
@@ -903,9 +935,11 @@ def _splits(spec: MeshSpec) -> int:
 
 def _quiet(log: list[str]) -> list[str]:
     """Gmsh's log without its one-line-per-curve and progress messages (thousands for a fine mesh)."""
-    keep = [line for line in log if not (line.startswith("Progress:") or line.startswith("Info: Meshing curve"))]
+    keep = [line for line in log if not line.startswith(("Progress:", "Info: Meshing curve"))]
     dropped = len(log) - len(keep)
-    return keep + ([f"airfoilmesh: {dropped} per-curve and progress lines of the Gmsh log left out"] if dropped else [])
+    if dropped:
+        keep.append(f"airfoilmesh: {dropped} per-curve and progress lines of the Gmsh log left out")
+    return keep
 
 
 def _snapped(nodes: np.ndarray, tri: np.ndarray, faces: Mapping[str, np.ndarray], elements) -> np.ndarray:
@@ -923,8 +957,9 @@ def _snapped(nodes: np.ndarray, tri: np.ndarray, faces: Mapping[str, np.ndarray]
     area2 = ((p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
              - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0]))
     if not (area2 > 0).all():
-        raise GeometryError(f"moving the split boundary nodes onto the curves turned {int((area2 <= 0).sum())} "
-                            "triangles over; use a finer wall_size or split_above=None")
+        bad = int((area2 <= 0).sum())
+        raise GeometryError(f"moving the split boundary nodes onto the curves turned {bad} triangles over; "
+                            "use a finer wall_size or split_above=None")
     return nodes
 
 
@@ -940,3 +975,26 @@ def generate_preset(**overrides: Any) -> GenerateResult:
 
     _check_fields(overrides)
     return generate(three_element(), MeshSpec(**overrides))
+
+
+def write_generated(result: GenerateResult, gri_path: str | os.PathLike) -> list[Path]:
+    """Write a generated mesh: ``OUT.gri``, the Gmsh script ``OUT.geo`` and the sidecar ``OUT.geom.json``.
+
+    Each file is written atomically. The sidecar records which boundary group lies on which curve, so that
+    refinement can snap new boundary nodes without the geometry being given again.
+
+    Returns
+    -------
+    list of Path
+        The files written: .gri, .geo, .geom.json.
+    """
+    from .gri import write_gri
+    from .sidecar import write_sidecar
+    from .textio import atomic_write
+
+    gri = Path(gri_path)
+    return [
+        write_gri(result.mesh, gri),
+        atomic_write(gri.with_suffix(".geo"), result.geo),
+        write_sidecar(gri, result.curves),
+    ]

@@ -7,7 +7,14 @@ from collections.abc import Callable
 from ..errors import GeometryError
 from .placement import AirfoilElement
 
-__all__ = ["three_element", "PRESETS", "preset"]
+__all__ = ["three_element", "PRESETS", "preset", "THREE_ELEMENT"]
+
+#: The seed's three-element airfoil: (name, NACA code, chord, leading edge, angle in degrees, + = TE down).
+THREE_ELEMENT = (
+    ("Slat", "8420", 0.20, (-0.19, -0.10), -35.0),
+    ("Main", "2412", 1.00, (0.0, 0.0), 0.0),
+    ("Flap", "4415", 0.25, (1.04, -0.02), 25.0),
+)
 
 
 def three_element(n: int = 201) -> list[AirfoilElement]:
@@ -34,14 +41,9 @@ def three_element(n: int = 201) -> list[AirfoilElement]:
     list of AirfoilElement
         ``[Slat, Main, Flap]``.
     """
-    table = [
-        ("Slat", "8420", 0.20, (-0.19, -0.10), -35.0),
-        ("Main", "2412", 1.00, (0.0, 0.0), 0.0),
-        ("Flap", "4415", 0.25, (1.04, -0.02), 25.0),
-    ]
     return [
         AirfoilElement.from_naca(name, code, chord, le, angle, n=n, closed_te=True, thickness="vertical")
-        for name, code, chord, le, angle in table
+        for name, code, chord, le, angle in THREE_ELEMENT
     ]
 
 

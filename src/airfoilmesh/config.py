@@ -1,0 +1,352 @@
+"""The TOML configuration of ``generate`` and ``run``: geometry, mesh sizes and the study.
+
+Every key is checked: an unknown key or a value of the wrong type is a :class:`ConfigError` naming the key
+(``element[2].chord``) and what was expected. Relative file paths are relative to the config file.
+
+```toml
+[farfield]
+half_width = 100.0
+[mesh]
+elements = 1554            # and any other MeshSpec field: wall_size, box, box_size, gap_size, algorithm, ...
+[[element]]
+name = "Main"
+naca = "2412"              # or: file = "main.txt"  or: circle = { center = [0, 0], radius = 0.5 }
+chord = 1.0
+leading_edge = [0.0, 0.0]
+angle = 0.0                # degrees, positive = trailing edge down
+[study]
+omega = 0.1
+omega_compare = 0.25
+uniform_levels = 3
+spots = [{ name = "slat LE", x = -0.19, y = -0.10, r = 0.04 }]   # default: LE, gaps, TE
+windows = { airfoil = [-0.4, 1.5, -0.5, 0.4] }
+```
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError, InputError
+from .generate import MeshSpec
+from .geometry import AirfoilElement, three_element
+from .geometry.presets import THREE_ELEMENT
+
+__all__ = ["Config", "Spot", "StudySpec", "load_config", "preset_config", "config_toml", "default_spots"]
+
+_NUMBER = (int, float)
+
+
+@dataclass(frozen=True)
+class Spot:
+    """A local-refinement spot: elements whose centroid lies within ``r`` of (x, y) are refined."""
+
+    name: str
+    x: float
+    y: float
+    r: float
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """The ``[study]`` table of ``airfoilmesh run``.
+
+    Attributes
+    ----------
+    spots : tuple of Spot or None
+        Local-refinement spots; None = the seed's choice for any geometry: the leading edge of the first
+        element, the gap between each pair of consecutive elements, the trailing edge of the last.
+    omega : float
+        Smoothing relaxation factor ω after local refinement (the seed's 0.1).
+    omega_compare : float or None
+        A second ω shown against ``omega`` at the first spot (the seed's Fig. 4 used 0.25); None skips it.
+    uniform_levels : int
+        Uniform refinements after the local one (the seed's 3).
+    windows : mapping of str to (x0, x1, y0, y1)
+        Extra figure windows; the airfoil close-up window is computed when not given as ``airfoil``.
+    """
+
+    spots: tuple[Spot, ...] | None = None
+    omega: float = 0.1
+    omega_compare: float | None = 0.25
+    uniform_levels: int = 3
+    windows: Mapping[str, tuple[float, float, float, float]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Config:
+    """A loaded configuration: the placed elements, the mesh spec, the study, and the TOML text used."""
+
+    elements: tuple[AirfoilElement, ...]
+    spec: MeshSpec
+    study: StudySpec
+    source: str
+    path: Path | None = None
+
+
+# --------------------------------------------------------------------------------------------- checks
+def _type_name(t) -> str:
+    names = {int: "an integer", float: "a number", str: "a string", bool: "true/false", list: "a list",
+             dict: "a table"}
+    if isinstance(t, tuple):
+        return " or ".join(names.get(x, x.__name__) for x in t)
+    return names.get(t, t.__name__)
+
+
+def _get(table: Mapping, key: str, where: str, types, default=None, required=False):
+    if key not in table:
+        if required:
+            raise ConfigError(f"{where}{key} is missing; expected {_type_name(types)}")
+        return default
+    value = table[key]
+    ok = isinstance(value, types) and not (isinstance(value, bool) and bool not in _as_tuple(types))
+    if not ok:
+        raise ConfigError(f"{where}{key} = {value!r}; expected {_type_name(types)}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{where}{key} = {value!r}; expected a finite number")
+    return value
+
+
+def _as_tuple(t):
+    return t if isinstance(t, tuple) else (t,)
+
+
+def _pair(table: Mapping, key: str, where: str, default=None, n: int = 2):
+    value = _get(table, key, where, list, default)
+    if value is default:
+        return default
+    if len(value) != n or not all(isinstance(v, _NUMBER) and not isinstance(v, bool) for v in value):
+        raise ConfigError(f"{where}{key} = {value!r}; expected a list of {n} numbers")
+    return tuple(float(v) for v in value)
+
+
+def _unknown(table: Mapping, known: Sequence[str], where: str) -> None:
+    extra = [k for k in table if k not in known]
+    if extra:
+        raise ConfigError(f"unknown key {where}{extra[0]}; expected one of: {', '.join(known)}")
+
+
+# -------------------------------------------------------------------------------------------- loading
+_ELEMENT_KEYS = ("name", "naca", "file", "circle", "chord", "leading_edge", "angle", "points", "closed_te",
+                 "thickness")
+
+
+def _element(t: Mapping, i: int, base: Path) -> AirfoilElement:
+    where = f"element[{i + 1}]."
+    if not isinstance(t, Mapping):
+        raise ConfigError(f"element[{i + 1}] = {t!r}; expected a table")
+    _unknown(t, _ELEMENT_KEYS, where)
+    name = _get(t, "name", where, str, required=True)
+    if not name or any(c.isspace() for c in name):
+        raise ConfigError(f"{where}name = {name!r}; expected one word (it becomes a boundary group name)")
+    kinds = [k for k in ("naca", "file", "circle") if k in t]
+    if len(kinds) != 1:
+        raise ConfigError(f"element[{i + 1}] ({name}) needs exactly one of naca, file, circle; got "
+                          f"{', '.join(kinds) or 'none'}")
+    chord = _get(t, "chord", where, _NUMBER)
+    le = _pair(t, "leading_edge", where)
+    angle = _get(t, "angle", where, _NUMBER)
+    if kinds[0] == "circle":
+        c = _get(t, "circle", where, dict)
+        _unknown(c, ("center", "radius"), f"{where}circle.")
+        center = _pair(c, "center", f"{where}circle.", (0.0, 0.0))
+        radius = _get(c, "radius", f"{where}circle.", _NUMBER, required=True)
+        return AirfoilElement.circle(name, center, float(radius))
+    if kinds[0] == "naca":
+        code = _get(t, "naca", where, str)
+        n = _get(t, "points", where, int, 201)
+        closed = _get(t, "closed_te", where, bool, True)
+        thickness = _get(t, "thickness", where, str, "vertical")
+        return AirfoilElement.from_naca(name, code, chord=float(chord if chord is not None else 1.0),
+                                        leading_edge=le or (0.0, 0.0), angle=float(angle or 0.0), n=n,
+                                        closed_te=closed, thickness=thickness)
+    for key in ("points", "closed_te", "thickness"):
+        if key in t:
+            raise ConfigError(f"{where}{key} applies to naca elements only")
+    path = Path(_get(t, "file", where, str))
+    if not path.is_absolute():
+        path = base / path
+    return AirfoilElement.from_file(name, path, chord=None if chord is None else float(chord),
+                                    leading_edge=le, angle=None if angle is None else float(angle))
+
+
+def _mesh_spec(doc: Mapping) -> MeshSpec:
+    fields = {f.name: f for f in dataclasses.fields(MeshSpec)}
+    kwargs: dict[str, Any] = {}
+    far = doc.get("farfield", {})
+    if not isinstance(far, Mapping):
+        raise ConfigError(f"farfield = {far!r}; expected a table")
+    _unknown(far, ("half_width",), "farfield.")
+    if "half_width" in far:
+        kwargs["farfield_half_width"] = float(_get(far, "half_width", "farfield.", _NUMBER))
+    mesh = doc.get("mesh", {})
+    if not isinstance(mesh, Mapping):
+        raise ConfigError(f"mesh = {mesh!r}; expected a table")
+    known = [k for k in fields if k != "farfield_half_width"]
+    _unknown(mesh, known, "mesh.")
+    for key, value in mesh.items():
+        kwargs[key] = value
+    try:
+        return MeshSpec(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"mesh.{exc}") from None
+    except TypeError as exc:
+        raise ConfigError(f"mesh: {exc}") from None
+
+
+def _study(doc: Mapping) -> StudySpec:
+    s = doc.get("study", {})
+    if not isinstance(s, Mapping):
+        raise ConfigError(f"study = {s!r}; expected a table")
+    where = "study."
+    _unknown(s, ("spots", "omega", "omega_compare", "uniform_levels", "windows"), where)
+    spots = None
+    if "spots" in s:
+        raw = _get(s, "spots", where, list)
+        spots = []
+        for i, sp in enumerate(raw):
+            w = f"study.spots[{i + 1}]."
+            if isinstance(sp, list):  # [x, y, r]
+                if len(sp) != 3 or not all(isinstance(v, _NUMBER) and not isinstance(v, bool) for v in sp):
+                    raise ConfigError(f"study.spots[{i + 1}] = {sp!r}; expected [x, y, r] or a table")
+                sp = {"x": sp[0], "y": sp[1], "r": sp[2]}
+            if not isinstance(sp, Mapping):
+                raise ConfigError(f"study.spots[{i + 1}] = {sp!r}; expected [x, y, r] or a table")
+            _unknown(sp, ("name", "x", "y", "r"), w)
+            r = float(_get(sp, "r", w, _NUMBER, required=True))
+            if r <= 0:
+                raise ConfigError(f"{w}r = {r}; expected a radius > 0")
+            spots.append(Spot(_get(sp, "name", w, str, f"spot {i + 1}"), float(_get(sp, "x", w, _NUMBER, required=True)),
+                              float(_get(sp, "y", w, _NUMBER, required=True)), r))
+        spots = tuple(spots)
+    omega = float(_get(s, "omega", where, _NUMBER, 0.1))
+    if not 0 <= omega <= 1:
+        raise ConfigError(f"study.omega = {omega}; expected a relaxation factor in [0, 1]")
+    omega_compare = _get(s, "omega_compare", where, (*_NUMBER, bool), 0.25)
+    if omega_compare is False:
+        omega_compare = None
+    elif omega_compare is True:
+        raise ConfigError("study.omega_compare = true; expected a number in [0, 1] or false")
+    elif not 0 <= omega_compare <= 1:
+        raise ConfigError(f"study.omega_compare = {omega_compare}; expected a relaxation factor in [0, 1]")
+    levels = _get(s, "uniform_levels", where, int, 3)
+    if not 0 <= levels <= 6:
+        raise ConfigError(f"study.uniform_levels = {levels}; expected 0..6 (each level multiplies the count by 4)")
+    windows = {}
+    raw_windows = _get(s, "windows", where, dict, {})
+    for name, win in raw_windows.items():
+        box = _pair(raw_windows, name, "study.windows.", n=4)
+        if not (box[0] < box[1] and box[2] < box[3]):
+            raise ConfigError(f"study.windows.{name} = {win!r}; expected [x0, x1, y0, y1] with x0 < x1, y0 < y1")
+        windows[name] = box
+    return StudySpec(spots, omega, None if omega_compare is None else float(omega_compare), levels, windows)
+
+
+def parse_config(text: str, path: Path | None = None) -> Config:
+    """Parse config TOML text; ``path`` names the file in errors and is the base of relative paths."""
+    where = f"{path}: " if path else ""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{where}not valid TOML: {exc}") from None
+    try:
+        _unknown(doc, ("farfield", "mesh", "element", "study"), "")
+        raw = doc.get("element")
+        if raw is None:
+            elements = tuple(three_element())
+        else:
+            if not isinstance(raw, list) or not raw:
+                raise ConfigError("element must be one or more [[element]] tables")
+            base = path.parent if path else Path.cwd()
+            elements = tuple(_element(t, i, base) for i, t in enumerate(raw))
+            names = [e.name for e in elements]
+            dup = {n for n in names if names.count(n) > 1}
+            if dup:
+                raise ConfigError(f"element name {sorted(dup)[0]!r} is used twice; names must be unique")
+        spec = _mesh_spec(doc)
+        study = _study(doc)
+    except InputError as exc:
+        if path is None or str(path) in str(exc):
+            raise
+        raise type(exc)(f"{where}{exc}") from None
+    return Config(elements, spec, study, text, path)
+
+
+def load_config(path: str | os.PathLike) -> Config:
+    """Load a config file (see the module docstring for the keys)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the config: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a text file; expected TOML") from None
+    return parse_config(text, path)
+
+
+# ------------------------------------------------------------------------------------------- preset
+def config_toml(spec: MeshSpec | None = None) -> str:
+    """The preset's config as TOML: a starting point for a user's own (``generate --print-config``)."""
+    spec = spec or MeshSpec()
+    lines = ["# airfoilmesh config: the seed's three-element airfoil (slat, main, flap).",
+             "# Lengths are in chords of the main element.", "",
+             "[farfield]", f"half_width = {spec.farfield_half_width!r}", "", "[mesh]"]
+    for f in dataclasses.fields(MeshSpec):
+        if f.name == "farfield_half_width":
+            continue
+        value = getattr(spec, f.name)
+        if value is None:
+            lines.append(f"# {f.name} = (automatic)")
+        else:
+            lines.append(f"{f.name} = {_toml_value(value)}")
+    for name, code, chord, le, angle in THREE_ELEMENT:
+        lines += ["", "[[element]]", f'name = "{name}"', f'naca = "{code}"', f"chord = {chord!r}",
+                  f"leading_edge = [{le[0]!r}, {le[1]!r}]",
+                  f"angle = {angle!r}              # degrees, positive = trailing edge down"]
+    s = StudySpec()
+    lines += ["", "[study]", f"omega = {s.omega!r}", f"omega_compare = {s.omega_compare!r}",
+              f"uniform_levels = {s.uniform_levels}",
+              "# spots = [[x, y, r], ...]     (default: leading edge, gaps between elements, trailing edge)"]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, (tuple, list)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def preset_config() -> Config:
+    """The built-in default: the seed's three-element airfoil with the default mesh and study."""
+    text = config_toml()
+    return parse_config(text)
+
+
+def default_spots(elements: Sequence[AirfoilElement]) -> tuple[Spot, ...]:
+    """The seed's spots for any geometry: the first element's leading edge (r = 0.04 c), the gap between each
+    pair of consecutive elements (r = 0.06 c, centred midway between one trailing edge and the next
+    leading edge) and the last element's trailing edge (r = 0.04 c); c is the largest element's extent."""
+    airfoils = [e for e in elements if e.curve.__class__.__name__ != "CircleCurve"]
+    if not airfoils:
+        return ()
+    c = max(float(np.ptp(e.points[:, 0])) for e in airfoils)
+    first, last = airfoils[0], airfoils[-1]
+    spots = [Spot(f"{first.name} leading edge", *map(float, first.leading_edge), 0.04 * c)]
+    for a, b in zip(airfoils, airfoils[1:]):
+        mid = 0.5 * (a.trailing_edge + b.leading_edge)
+        spots.append(Spot(f"{a.name}-{b.name} gap", float(mid[0]), float(mid[1]), 0.06 * c))
+    spots.append(Spot(f"{last.name} trailing edge", *map(float, last.trailing_edge), 0.04 * c))
+    return tuple(spots)

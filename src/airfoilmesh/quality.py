@@ -1,0 +1,250 @@
+"""Element quality: angles, aspect ratio, area ratio between neighbours, and their histograms."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .mesh import Mesh
+from .topology import element_areas, mesh_edges
+
+__all__ = ["quality", "QualityReport", "triangle_angles", "aspect_ratios", "neighbour_area_ratios",
+           "text_histogram", "plot_quality", "ANGLE_BINS", "ASPECT_BINS", "AREA_RATIO_BINS"]
+
+ANGLE_BINS = np.arange(0.0, 181.0, 10.0)
+"""Histogram bins of the angles, degrees."""
+ASPECT_BINS = np.array([1.0, 1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0, 100.0, np.inf])
+"""Histogram bins of the aspect ratio (1 = equilateral)."""
+AREA_RATIO_BINS = np.array([1.0, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0, 100.0, np.inf])
+"""Histogram bins of the largest area ratio to a neighbour."""
+
+
+def _edge_lengths(nodes: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """(M, 3) length of local face i (opposite corner i)."""
+    p = nodes[corners]  # (M, 3, 2)
+    d = p[:, [2, 0, 1]] - p[:, [1, 2, 0]]
+    return np.hypot(d[..., 0], d[..., 1])
+
+
+def triangle_angles(nodes: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Interior angle at each corner of each triangle, in degrees.
+
+    Parameters
+    ----------
+    nodes : (N, 2) float64
+    corners : (M, 3) int64, 0-based
+
+    Returns
+    -------
+    (M, 3) float64: the angle at corner i (0-based); the three add up to 180 for a valid triangle.
+    """
+    p = nodes[corners]
+    a = p[:, [1, 2, 0]] - p  # corner i -> corner i+1
+    b = p[:, [2, 0, 1]] - p  # corner i -> corner i+2
+    cross = np.abs(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
+    dot = a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+    return np.degrees(np.arctan2(cross, dot))
+
+
+def aspect_ratios(nodes: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Aspect ratio R / (2 r) of each triangle: circumradius over twice the inradius.
+
+    1 for an equilateral triangle, growing without bound as a triangle degenerates (inf at zero area).
+
+    Parameters
+    ----------
+    nodes : (N, 2) float64
+    corners : (M, 3) int64, 0-based
+
+    Returns
+    -------
+    (M,) float64
+    """
+    length = _edge_lengths(nodes, corners)
+    area = np.abs(element_areas(nodes, corners))
+    s = 0.5 * length.sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # R = abc / (4A), r = A / s  =>  R / (2r) = abc s / (8 A^2)
+        ratio = length.prod(axis=1) * s / (8.0 * area * area)
+    return np.where(area > 0, ratio, np.inf)
+
+
+def neighbour_area_ratios(mesh: Mesh) -> np.ndarray:
+    """Largest ratio (>= 1) between an element's area and the area of any element sharing an edge with it.
+
+    Returns
+    -------
+    (M,) float64; 1 for an element without neighbours.
+    """
+    topo = mesh_edges(mesh)
+    area = np.abs(element_areas(mesh.nodes, mesh.corners))
+    ee = topo.elem_edges  # (M, 3)
+    nb = topo.edge_elems[ee]  # (M, 3, 2)
+    me = np.arange(mesh.n_elements)[:, None]
+    other = np.where(nb[..., 0] == me, nb[..., 1], nb[..., 0])
+    has = other >= 0
+    a_other = area[np.maximum(other, 0)]
+    a_me = area[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.maximum(a_other / a_me, a_me / a_other)
+    r = np.where(has, r, 1.0)
+    return r.max(axis=1) if r.size else np.ones(0)
+
+
+@dataclass(frozen=True, eq=False)
+class QualityReport:
+    """Quality of a mesh's corner triangles.
+
+    Attributes
+    ----------
+    min_angle, median_angle, max_angle : float
+        Over all corners of all elements, degrees.
+    max_aspect_ratio : float
+        Largest R / (2 r) (1 = equilateral).
+    max_area_ratio : float
+        Largest area ratio between two elements sharing an edge (>= 1).
+    angles : (M, 3) float64
+        Angle at each corner, degrees.
+    aspect : (M,) float64
+        Aspect ratio of each element.
+    area_ratio : (M,) float64
+        Largest area ratio of each element to a neighbour.
+    """
+
+    min_angle: float
+    median_angle: float
+    max_angle: float
+    max_aspect_ratio: float
+    max_area_ratio: float
+    angles: np.ndarray
+    aspect: np.ndarray
+    area_ratio: np.ndarray
+
+    @property
+    def n_elements(self) -> int:
+        return int(self.aspect.shape[0])
+
+    def summary(self) -> dict:
+        """The scalar numbers, as a dict (JSON-friendly)."""
+        return {"elements": self.n_elements, "min_angle": self.min_angle, "median_angle": self.median_angle,
+                "max_angle": self.max_angle, "max_aspect_ratio": self.max_aspect_ratio,
+                "max_area_ratio": self.max_area_ratio}
+
+    def format(self, width: int = 40) -> str:
+        """The numbers and a text histogram of each measure, for a terminal."""
+        lines = [
+            f"elements          {self.n_elements}",
+            f"angle (degrees)   min {self.min_angle:.3f}  median {self.median_angle:.3f}  max {self.max_angle:.3f}",
+            f"aspect ratio      max {self.max_aspect_ratio:.4g}   (R / 2r, 1 = equilateral)",
+            f"area ratio        max {self.max_area_ratio:.4g}   (largest between neighbours)",
+            "",
+            "angles (all corners)",
+            text_histogram(self.angles.ravel(), ANGLE_BINS, width=width, fmt="{:.0f}"),
+            "",
+            "aspect ratio",
+            text_histogram(self.aspect, ASPECT_BINS, width=width, fmt="{:g}"),
+            "",
+            "area ratio to the largest-differing neighbour",
+            text_histogram(self.area_ratio, AREA_RATIO_BINS, width=width, fmt="{:g}"),
+        ]
+        return "\n".join(lines)
+
+
+def quality(mesh: Mesh) -> QualityReport:
+    """Angles, aspect ratios and neighbour area ratios of a mesh (its corner triangles).
+
+    Parameters
+    ----------
+    mesh : Mesh
+
+    Returns
+    -------
+    QualityReport
+    """
+    nodes, corners = mesh.nodes, mesh.corners
+    angles = triangle_angles(nodes, corners)
+    aspect = aspect_ratios(nodes, corners)
+    ratio = neighbour_area_ratios(mesh)
+    empty = corners.shape[0] == 0
+    return QualityReport(
+        min_angle=float(angles.min()) if not empty else float("nan"),
+        median_angle=float(np.median(angles)) if not empty else float("nan"),
+        max_angle=float(angles.max()) if not empty else float("nan"),
+        max_aspect_ratio=float(aspect.max()) if not empty else float("nan"),
+        max_area_ratio=float(ratio.max()) if not empty else float("nan"),
+        angles=angles,
+        aspect=aspect,
+        area_ratio=ratio,
+    )
+
+
+def text_histogram(values: np.ndarray, bins: np.ndarray, width: int = 40, fmt: str = "{:g}") -> str:
+    """A histogram as text lines ``[lo, hi)  count  ####``; the last bin includes its upper edge.
+
+    Parameters
+    ----------
+    values : (K,) float
+    bins : (B + 1,) increasing bin edges (the last may be inf)
+    width : int
+        Characters of the longest bar.
+    """
+    values = np.asarray(values, dtype=np.float64).ravel()
+    bins = np.asarray(bins, dtype=np.float64)
+    finite_top = bins[-1] if np.isfinite(bins[-1]) else np.inf
+    clipped = np.minimum(values, finite_top)
+    idx = np.searchsorted(bins, clipped, side="right") - 1
+    idx = np.clip(idx, 0, len(bins) - 2)
+    counts = np.bincount(idx, minlength=len(bins) - 1)
+    top = max(int(counts.max()) if counts.size else 0, 1)
+    labels = [f"[{fmt.format(lo)}, {fmt.format(hi) if np.isfinite(hi) else 'inf'})"
+              for lo, hi in zip(bins[:-1], bins[1:])]
+    lw = max(len(s) for s in labels)
+    cw = max(len(str(int(c))) for c in counts)
+    rows = []
+    for label, c in zip(labels, counts):
+        bar = "#" * int(round(width * c / top))
+        if c and not bar:
+            bar = "."
+        rows.append(f"  {label:<{lw}}  {int(c):>{cw}}  {bar}")
+    return "\n".join(rows)
+
+
+def plot_quality(report: QualityReport, axes=None):
+    """Histograms of the angles, aspect ratios and area ratios on three matplotlib axes.
+
+    Parameters
+    ----------
+    report : QualityReport
+    axes : sequence of 3 matplotlib Axes, optional
+        Where to draw; a new Agg figure with three axes is made when omitted.
+
+    Returns
+    -------
+    The three axes (their ``.figure`` can be saved).
+    """
+    if axes is None:
+        from matplotlib.figure import Figure  # no pyplot: no GUI backend, nothing global
+
+        fig = Figure(figsize=(12, 3.6), layout="constrained")
+        axes = fig.subplots(1, 3)
+    ax_a, ax_r, ax_q = axes
+    ax_a.hist(report.angles.ravel(), bins=ANGLE_BINS, color="tab:blue", edgecolor="white")
+    ax_a.set_xlabel("angle (degrees)")
+    ax_a.set_ylabel("corners")
+    ax_a.set_title(f"angles: min {report.min_angle:.1f}, max {report.max_angle:.1f}")
+    finite = report.aspect[np.isfinite(report.aspect)]
+    top = max(float(finite.max()) if finite.size else 2.0, 1.0 + 1e-9)
+    ax_r.hist(finite, bins=np.geomspace(1.0, top * 1.0001, 30), color="tab:orange", edgecolor="white")
+    ax_r.set_xscale("log")
+    ax_r.set_xlabel("aspect ratio R / 2r")
+    ax_r.set_ylabel("elements")
+    ax_r.set_title(f"aspect ratio: max {report.max_aspect_ratio:.3g}")
+    ratio = report.area_ratio[np.isfinite(report.area_ratio)]
+    top = max(float(ratio.max()) if ratio.size else 2.0, 1.0 + 1e-9)
+    ax_q.hist(ratio, bins=np.geomspace(1.0, top * 1.0001, 30), color="tab:green", edgecolor="white")
+    ax_q.set_xscale("log")
+    ax_q.set_xlabel("largest area ratio to a neighbour")
+    ax_q.set_ylabel("elements")
+    ax_q.set_title(f"area ratio: max {report.max_area_ratio:.3g}")
+    return axes

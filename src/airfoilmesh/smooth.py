@@ -1,0 +1,333 @@
+"""Relaxation smoothing (the seed's eq. 4) with a guard against inverted elements.
+
+A smoothed node moves to ``(1 - omega) x_i + omega * mean(x_j)``, the mean over the nodes ``j`` that share an
+edge with ``i``; all nodes move at once from the old positions (Jacobi). Boundary nodes never leave their
+curve: they stay fixed, or, when their group's curve is known, slide along it (their new position is
+projected back onto the curve) and corners stay put.
+
+Every move of a node in this package (snapping a new boundary node onto its curve, smoothing) goes through
+:func:`guarded_move`: where a move would leave an element of its node inverted or of (near) zero area, that
+node's move is halved, repeatedly and for all offending nodes at once, until all its elements are valid
+again; the number of such nodes is reported.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError, MeshError
+from .mesh import Mesh
+from .topology import element_areas, mesh_edges
+
+__all__ = ["smooth", "SmoothResult", "guarded_move", "GuardedMove", "neighbour_mean", "check_omega",
+           "MIN_AREA_FRACTION"]
+
+log = logging.getLogger(__name__)
+
+MIN_AREA_FRACTION = 1e-6
+"""A moved element is valid when its area stays above this fraction of its area before the move."""
+
+_MAX_HALVINGS = 12  # after this many halvings an offending node's move is given up entirely
+
+
+def check_omega(omega: Any) -> float:
+    """The relaxation factor as a float in [0, 1], or an :class:`InputError` naming the bad value."""
+    try:
+        w = float(omega)
+    except (TypeError, ValueError):
+        raise InputError(f"omega = {omega!r}; expected a number in [0, 1]") from None
+    if not 0.0 <= w <= 1.0:
+        raise InputError(f"omega = {omega!r}; expected a relaxation factor in [0, 1] (the seed uses 0.1)")
+    return w
+
+
+@dataclass(frozen=True)
+class GuardedMove:
+    """What :func:`guarded_move` did.
+
+    Attributes
+    ----------
+    nodes : (N, 2) float64
+        All node coordinates after the move (a new array).
+    fraction : (K,) float64
+        Fraction of the wanted move each moving node made: 1 where the move was taken whole, less where it
+        was reduced (0: given up).
+    """
+
+    nodes: np.ndarray
+    fraction: np.ndarray
+
+    @property
+    def reduced(self) -> np.ndarray:
+        """(K,) bool: moving nodes whose move was reduced."""
+        return self.fraction < 1.0
+
+    @property
+    def n_reduced(self) -> int:
+        """Number of nodes whose move was reduced."""
+        return int(np.count_nonzero(self.fraction < 1.0))
+
+
+def guarded_move(nodes: np.ndarray, corners: np.ndarray, moving: np.ndarray, target: np.ndarray,
+                 elements: np.ndarray | None = None, *,
+                 min_area_fraction: float = MIN_AREA_FRACTION) -> GuardedMove:
+    """Move some nodes towards targets without inverting or collapsing any element.
+
+    Parameters
+    ----------
+    nodes : (N, 2) float64
+        Coordinates before the move; every element must be valid (counter-clockwise, area > 0) here.
+    corners : (M, 3) int64
+        0-based corner nodes of the elements, counter-clockwise.
+    moving : (K,) int64
+        0-based indices of the nodes to move, without repeats.
+    target : (K, 2) float64
+        Wanted positions of the moving nodes.
+    elements : (L,) int64, optional
+        0-based indices of elements that include every element with a moving corner (a superset is fine);
+        found from ``corners`` when omitted.
+    min_area_fraction : float
+        An element is valid after the move when its area is above this fraction of its area before.
+
+    Returns
+    -------
+    GuardedMove
+        The new coordinates and the fraction of its move each node made. A node of an element that would
+        be invalid has its move halved, all such nodes at once, until every element is valid; after
+        ``12`` halvings its move is given up (fraction 0), which restores the valid starting state.
+    """
+    moving = np.asarray(moving, dtype=np.int64)
+    target = np.asarray(target, dtype=np.float64).reshape(-1, 2)
+    out = np.array(nodes, dtype=np.float64, copy=True)
+    fraction = np.ones(moving.size)
+    if moving.size == 0:
+        return GuardedMove(out, fraction)
+    slot = np.full(out.shape[0], -1, dtype=np.int64)
+    slot[moving] = np.arange(moving.size)
+    if elements is None:
+        tri = corners[(slot[corners] >= 0).any(axis=1)]
+    else:
+        tri = corners[np.asarray(elements, dtype=np.int64)]
+        tri = tri[(slot[tri] >= 0).any(axis=1)]
+    start = out[moving].copy()
+    step = target - start
+    threshold = min_area_fraction * element_areas(out, tri)
+    out[moving] = target
+    halvings = np.zeros(moving.size, dtype=np.int64)
+    check = tri
+    check_threshold = threshold
+    # Terminates: a bad element always has a moving corner with fraction > 0 (all at 0 is the valid start),
+    # and every round halves or zeroes the fraction of each such corner.
+    while True:
+        bad = element_areas(out, check) <= check_threshold
+        if not bad.any():
+            break
+        s = slot[check[bad]].ravel()
+        s = np.unique(s[s >= 0])
+        s = s[fraction[s] > 0]
+        halvings[s] += 1
+        fraction[s] = np.where(halvings[s] > _MAX_HALVINGS, 0.0, 0.5 * fraction[s])
+        out[moving[s]] = start[s] + fraction[s, None] * step[s]
+        # Only elements around the nodes just changed can have changed.
+        changed = np.zeros(moving.size, dtype=bool)
+        changed[s] = True
+        keep = (slot[tri] >= 0) & changed[np.maximum(slot[tri], 0)]
+        near = keep.any(axis=1)
+        check = tri[near]
+        check_threshold = threshold[near]
+    return GuardedMove(out, fraction)
+
+
+def neighbour_mean(nodes: np.ndarray, corners: np.ndarray, which: np.ndarray) -> np.ndarray:
+    """Mean position of the edge neighbours of interior nodes.
+
+    Parameters
+    ----------
+    nodes : (N, 2) float64
+    corners : (L, 3) int64
+        0-based corners of (at least) every element that has one of ``which`` as a corner.
+    which : (K,) int64
+        0-based interior nodes (their elements form a closed fan, so each neighbour is in exactly two of
+        them); for such a node the sum over its elements of the two other corners counts every neighbour
+        exactly twice, so no edge list is needed.
+
+    Returns
+    -------
+    (K, 2) float64
+    """
+    which = np.asarray(which, dtype=np.int64)
+    slot = np.full(nodes.shape[0], -1, dtype=np.int64)
+    slot[which] = np.arange(which.size)
+    k = which.size
+    acc = np.zeros((k, 2))
+    count = np.zeros(k)
+    for j in range(3):
+        s = slot[corners[:, j]]
+        hit = s >= 0
+        s = s[hit]
+        others = nodes[corners[hit, (j + 1) % 3]] + nodes[corners[hit, (j + 2) % 3]]
+        acc[:, 0] += np.bincount(s, others[:, 0], minlength=k)
+        acc[:, 1] += np.bincount(s, others[:, 1], minlength=k)
+        count += 2 * np.bincount(s, minlength=k)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = acc / (count[:, None])
+    lonely = count == 0
+    mean[lonely] = nodes[which[lonely]]
+    return mean
+
+
+@dataclass(frozen=True)
+class SmoothResult:
+    """What :func:`smooth` returns.
+
+    Attributes
+    ----------
+    mesh : Mesh
+        The smoothed mesh (same topology, new coordinates).
+    moved : (K,) int64
+        0-based nodes that were smoothed.
+    guarded_nodes : int
+        Nodes whose move was reduced (over all iterations) to keep every element valid.
+    """
+
+    mesh: Mesh
+    moved: np.ndarray
+    guarded_nodes: int
+
+
+def _boundary_nodes(mesh: Mesh) -> np.ndarray:
+    """(N,) bool: nodes on a one-sided edge, on a boundary face or in a periodic pair."""
+    topo = mesh_edges(mesh)
+    on = np.zeros(mesh.n_nodes, dtype=bool)
+    on[topo.edges[topo.second < 0].ravel()] = True
+    for faces in mesh.boundaries.values():
+        on[faces.ravel()] = True
+    for _, pairs in mesh.periodic:
+        on[pairs.ravel()] = True
+    return on
+
+
+def _sliding(mesh: Mesh, curves: Mapping[str, Any], allowed: np.ndarray):
+    """Boundary nodes that may slide along their curve: (nodes (S,), group neighbour sums (S, 2),
+    neighbour counts (S,), curve of each (list per group))."""
+    n = mesh.n_nodes
+    groups_of = np.zeros(n, dtype=np.int64)
+    for faces in mesh.boundaries.values():
+        g = np.zeros(n, dtype=bool)
+        g[faces.ravel()] = True
+        groups_of += g
+    fixed = groups_of != 1
+    for _, pairs in mesh.periodic:
+        fixed[pairs.ravel()] = True
+    plan = []
+    for name, faces in mesh.boundaries.items():
+        curve = curves.get(name)
+        if curve is None or faces.size == 0:
+            continue
+        deg = np.bincount(faces.ravel(), minlength=n)
+        cand = np.unique(faces.ravel())
+        cand = cand[(deg[cand] == 2) & ~fixed[cand] & allowed[cand]]
+        if cand.size == 0:
+            continue
+        _, t, _ = curve.project(mesh.nodes[cand])
+        corner_t = np.concatenate([np.asarray(curve.corners, dtype=np.float64), [curve.length]])
+        near_corner = (np.abs(t[:, None] - corner_t[None, :]) <= 1e-9 * curve.length).any(axis=1)
+        cand = cand[~near_corner]
+        if cand.size:
+            plan.append((name, cand, faces, curve))
+    return plan
+
+
+def smooth(mesh: Mesh, omega: float, iterations: int = 1, curves: Mapping[str, Any] | None = None,
+           nodes: Any = None) -> SmoothResult:
+    """Relaxation smoothing of a whole mesh (the seed's eq. 4), guarded against inverted elements.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        An order-1 mesh.
+    omega : float
+        Relaxation factor in [0, 1]: each node moves to ``(1 - omega) x_i + omega * mean(x_j)`` over its edge
+        neighbours ``j``. 0 moves nothing.
+    iterations : int
+        Number of sweeps (each from the positions of the previous one).
+    curves : mapping of str to curve, optional
+        Boundary group name -> curve. Nodes of such a group (except corners: nodes in several groups or
+        periodic pairs, and curve corners such as a trailing edge) slide along it: they relax towards the
+        mean of their two neighbours along the group and are projected back onto the curve. Without a
+        curve, boundary nodes stay fixed.
+    nodes : array_like of int, optional
+        0-based nodes to smooth (default: all interior nodes, plus the sliding boundary nodes). Boundary
+        nodes in this list that cannot slide are left where they are.
+
+    Returns
+    -------
+    SmoothResult
+        The smoothed mesh, the nodes smoothed and the number of nodes whose move was reduced by the guard.
+    """
+    w = check_omega(omega)
+    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 0:
+        raise InputError(f"iterations = {iterations!r}; expected a whole number >= 0")
+    if mesh.order != 1:
+        raise MeshError(f"smooth() works on order-1 meshes; this one has order {mesh.orders}")
+    n = mesh.n_nodes
+    allowed = np.ones(n, dtype=bool)
+    if nodes is not None:
+        idx = np.asarray(nodes)
+        if idx.size and not np.issubdtype(idx.dtype, np.integer):
+            raise InputError(f"nodes must be 0-based node indices (integers), got dtype {idx.dtype}")
+        idx = idx.astype(np.int64).ravel()
+        if idx.size and (idx.min() < 0 or idx.max() >= n):
+            bad = int(idx[(idx < 0) | (idx >= n)][0])
+            raise InputError(f"node {bad} is outside 0..{n - 1} (0-based)")
+        allowed = np.zeros(n, dtype=bool)
+        allowed[idx] = True
+    if curves:
+        unknown = sorted(set(curves) - set(mesh.boundaries))
+        if unknown:
+            raise InputError(f"curves given for {', '.join(unknown)}, which are not boundary groups of the mesh "
+                             f"({', '.join(mesh.boundaries)})")
+    corners = mesh.corners
+    interior = np.flatnonzero(~_boundary_nodes(mesh) & allowed)
+    plan = _sliding(mesh, curves, allowed) if curves else []
+    sliding = np.concatenate([c for _, c, _, _ in plan]) if plan else np.zeros(0, dtype=np.int64)
+    x = np.array(mesh.nodes, copy=True)
+    if w == 0 or iterations == 0 or (interior.size == 0 and sliding.size == 0):
+        return SmoothResult(mesh, np.concatenate([interior, sliding]), 0)
+
+    touch = np.zeros(n, dtype=bool)
+    touch[interior] = True
+    touch[sliding] = True
+    local = np.flatnonzero(touch[corners].any(axis=1))
+    sub = corners[local]
+    reduced = np.zeros(n, dtype=bool)
+    for _ in range(int(iterations)):
+        target_i = (1 - w) * x[interior] + w * neighbour_mean(x, sub, interior)
+        targets = [target_i]
+        for _, cand, faces, curve in plan:
+            nb = np.zeros((n, 2))
+            nb[:, 0] = np.bincount(faces[:, 0], x[faces[:, 1], 0], minlength=n)
+            nb[:, 0] += np.bincount(faces[:, 1], x[faces[:, 0], 0], minlength=n)
+            nb[:, 1] = np.bincount(faces[:, 0], x[faces[:, 1], 1], minlength=n)
+            nb[:, 1] += np.bincount(faces[:, 1], x[faces[:, 0], 1], minlength=n)
+            relaxed = (1 - w) * x[cand] + w * 0.5 * nb[cand]
+            targets.append(curve.project(relaxed)[0])
+        move = np.concatenate([interior, sliding])
+        g = guarded_move(x, corners, move, np.concatenate(targets), elements=local)
+        # A sliding node whose move was cut would leave its curve: put it back where it was instead.
+        cut = g.reduced[interior.size:]
+        if cut.any():
+            g = guarded_move(x, corners, move, np.concatenate(
+                [g.nodes[interior], np.where(cut[:, None], x[sliding], g.nodes[sliding])]), elements=local)
+        reduced[move[g.reduced]] = True
+        reduced[sliding[cut]] = True
+        x = g.nodes
+    n_guard = int(reduced.sum())
+    if n_guard:
+        log.warning("smoothing: the move of %d node(s) was reduced to keep every element valid", n_guard)
+    return SmoothResult(mesh.replace(nodes=x), np.concatenate([interior, sliding]), n_guard)

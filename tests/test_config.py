@@ -1,0 +1,103 @@
+"""The TOML config: the preset, user geometry, and a clear error naming every bad key."""
+
+import os
+
+import numpy as np
+import pytest
+
+from airfoilmesh.cli import main
+from airfoilmesh.config import config_toml, default_spots, load_config, parse_config, preset_config
+from airfoilmesh.errors import ConfigError, InputError
+from airfoilmesh.geometry import naca4, three_element
+
+
+def test_preset_config_is_the_three_element_airfoil():
+    cfg = preset_config()
+    assert [e.name for e in cfg.elements] == ["Slat", "Main", "Flap"]
+    for a, b in zip(cfg.elements, three_element()):
+        np.testing.assert_array_equal(a.points, b.points)
+    assert cfg.spec.elements == 1554 and cfg.spec.farfield_half_width == 100.0 and cfg.spec.algorithm == 5
+    assert cfg.study.omega == 0.1 and cfg.study.uniform_levels == 3
+    # printing and re-reading the preset gives the same config
+    again = parse_config(config_toml())
+    assert again.spec == cfg.spec
+
+
+def test_default_spots_are_the_seeds_four():
+    spots = default_spots(three_element())
+    assert [s.r for s in spots] == [0.04, 0.06, 0.06, 0.04]
+    np.testing.assert_allclose([spots[0].x, spots[0].y], [-0.19, -0.10], atol=1e-12)
+    np.testing.assert_allclose([spots[2].x, spots[2].y], [1.02, -0.01], atol=1e-12)
+    np.testing.assert_allclose([spots[3].x, spots[3].y], [1.26658, -0.12565], atol=1e-4)
+
+
+def test_file_elements_relative_to_config_and_circle(tmp_path):
+    (tmp_path / "geo").mkdir()
+    np.savetxt(tmp_path / "geo" / "main.txt", naca4("0012"))
+    cfg_path = tmp_path / "geo" / "case.toml"
+    cfg_path.write_text("""
+[farfield]
+half_width = 50.0
+[mesh]
+elements = 3000
+[[element]]
+name = "Wing"
+file = "main.txt"
+[[element]]
+name = "Rod"
+circle = { center = [1.6, 0.0], radius = 0.1 }
+[study]
+spots = [[0.0, 0.0, 0.05], { name = "rod", x = 1.6, y = 0.0, r = 0.2 }]
+uniform_levels = 1
+""")
+    cfg = load_config(cfg_path)
+    assert [e.name for e in cfg.elements] == ["Wing", "Rod"]
+    assert cfg.spec.farfield_half_width == 50.0 and cfg.spec.elements == 3000
+    assert [s.name for s in cfg.study.spots] == ["spot 1", "rod"]
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("[mesh]\nelemnts = 5\n", "unknown key mesh.elemnts"),
+    ("[farfield]\nhalf_width = 'big'\n", "farfield.half_width = 'big'; expected an integer or a number"),
+    ("[mesh]\nelements = 1.5\n", "elements must be a whole number"),
+    ("[[element]]\nname = \"A\"\nnaca = \"2412\"\nchord = \"one\"\n", "element[1].chord = 'one'; expected"),
+    ("[[element]]\nname = \"A\"\nnaca = \"2412\"\ncolour = 1\n", "unknown key element[1].colour"),
+    ("[[element]]\nname = \"A\"\n", "needs exactly one of naca, file, circle"),
+    ("[[element]]\nnaca = \"2412\"\n", "element[1].name is missing"),
+    ("[[element]]\nname = \"A\"\nnaca = \"2412\"\nleading_edge = [0]\n", "expected a list of 2 numbers"),
+    ("[study]\nomega = 2.0\n", "study.omega = 2.0"),
+    ("[study]\nspots = [[0, 0]]\n", "study.spots[1]"),
+    ("[study]\nwindows = { a = [1, 0, 0, 1] }\n", "study.windows.a"),
+    ("[stuff]\n", "unknown key stuff"),
+    ("[mesh\n", "not valid TOML"),
+    ("[[element]]\nname = \"A\"\nnaca = \"2412\"\n[[element]]\nname = \"A\"\nnaca = \"0012\"\nleading_edge = [3, 0]\n",
+     "used twice"),
+])
+def test_bad_config_names_the_key(tmp_path, text, fragment):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises(InputError) as info:
+        load_config(p)
+    assert fragment in str(info.value)
+    assert str(p) in str(info.value)
+
+
+def test_generate_cli_bad_config_exit_2_nothing_written(tmp_path, capsys):
+    p = tmp_path / "bad.toml"
+    p.write_text("[mesh]\nelemnts = 5\n")
+    out = tmp_path / "out.gri"
+    assert main(["generate", "--config", str(p), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown key mesh.elemnts" in err[0]
+    assert sorted(os.listdir(tmp_path)) == ["bad.toml"]
+
+
+def test_print_config(capsys):
+    assert main(["generate", "--print-config"]) == 0
+    text = capsys.readouterr().out
+    assert parse_config(text).spec == preset_config().spec
+
+
+def test_missing_config_file(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_config(tmp_path / "nope.toml")
