@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -120,6 +121,7 @@ COMMANDS = {
     "verify": (_args_verify, _cmd_verify, "closure, conformity and orientation; exit 1 if any check fails"),
     "connectivity": (_args_connectivity, _cmd_connectivity, "write the seed's I2E, B2E, In, Bn, Area tables"),
 }
+from .cli_plot import COMMANDS as _PLOT_COMMANDS; COMMANDS.update(_PLOT_COMMANDS)  # noqa: E402, E702
 
 
 # ---------------------------------------------------------------------------------------------- main
@@ -192,6 +194,9 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"airfoilmesh: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. piped into head: not an error of ours
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - keeps the interpreter's final flush quiet
+        return 0
     except OSError as exc:
         if args.debug:
             raise

@@ -622,7 +622,7 @@ def sampling_figure(
     handles, labels = ax.get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=2, fontsize="small")
     legend_height = 0.25 * math.ceil(len(labels) / 2) + 0.3
-    fig.set_figheight(_height(7.0, (y1 - y0) / (x1 - x0), 1.6, 5.0) + 1.1 + legend_height)
+    fig.set_figheight(_height(7.0, (y1 - y0) / (x1 - x0), 1.0, 5.0) + 0.9 + legend_height)
     ax.set_title(title if title is not None else "Full-resolution airfoil points vs sampled boundary")
     return _save(fig, path, dpi)
 

@@ -1,0 +1,61 @@
+"""The ``airfoilmesh plot`` subcommand: a figure of a mesh, or of two side by side.
+
+Matplotlib is imported only when the command runs (through :mod:`airfoilmesh.plot`), so the rest of the
+command line starts without it.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .errors import InputError
+
+__all__ = ["COMMANDS", "add_args", "handler"]
+
+
+def add_args(p: argparse.ArgumentParser) -> None:
+    """Declare the options of ``airfoilmesh plot``."""
+    p.add_argument("mesh", type=Path, help="a .gri file")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="FIG",
+                   help="the image to write: .png, .pdf or .svg (written atomically)")
+    p.add_argument("--window", type=float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"),
+                   help="show only this window (default: the whole mesh); x0 < x1, y0 < y1")
+    p.add_argument("--groups", action=argparse.BooleanOptionalAction, default=False,
+                   help="overlay the boundary groups in colour, with a legend")
+    p.add_argument("--compare", type=Path, metavar="OTHER.gri",
+                   help="draw this second mesh beside the first, in the same window")
+    p.add_argument("--title", help="the figure title (default: describes what is shown)")
+    p.add_argument("--dpi", type=int, default=150, help="resolution (default 150)")
+
+
+def handler(args) -> int:
+    """Run ``airfoilmesh plot``; return 0. Bad input raises :class:`~airfoilmesh.errors.InputError`."""
+    from .gri import read_gri
+    from .plot import check_window, compare_figure, mesh_figure
+
+    window = None if args.window is None else check_window(args.window)
+    suffix = args.output.suffix.lower()
+    if suffix not in (".png", ".pdf", ".svg"):
+        raise InputError(f"output {str(args.output)!r}: unknown suffix {args.output.suffix!r}; "
+                         "expected .png, .pdf or .svg")
+    if not args.output.parent.is_dir():
+        raise InputError(f"output {str(args.output)!r}: the folder {str(args.output.parent)!r} does not exist")
+    mesh = read_gri(args.mesh)
+    if args.compare is None:
+        written = mesh_figure(mesh, args.output, window=window, title=args.title, groups=args.groups,
+                              dpi=args.dpi)
+    else:
+        other = read_gri(args.compare)
+        a, b = args.mesh.name, args.compare.name
+        if a == b:
+            a, b = str(args.mesh), str(args.compare)
+        written = compare_figure([mesh, other], [a, b], args.output, window=window, title=args.title,
+                                 groups=args.groups, dpi=args.dpi)
+    print(written)
+    return 0
+
+
+COMMANDS = {
+    "plot": (add_args, handler, "draw a mesh (or two side by side with --compare) to a PNG, PDF or SVG"),
+}

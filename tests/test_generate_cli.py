@@ -1,0 +1,114 @@
+"""`airfoilmesh generate` end to end: the preset, user geometry from .dat files, a circle, and bad input."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from airfoilmesh import read_gri, verify
+from airfoilmesh.cli import main
+from airfoilmesh.geometry import naca4, place
+from airfoilmesh.sidecar import read_sidecar
+
+
+def test_preset_subprocess(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "airfoilmesh", "generate", "-o", str(tmp_path / "coarse.gri")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert sorted(os.listdir(tmp_path)) == ["coarse.geo", "coarse.geom.json", "coarse.gri"]
+    mesh = read_gri(tmp_path / "coarse.gri")
+    assert abs(mesh.n_elements - 1554) <= 0.03 * 1554
+    assert list(mesh.boundaries) == ["Bottom", "Right", "Left", "Top", "Slat", "Main", "Flap"]
+    assert verify(mesh).ok
+    curves = read_sidecar(tmp_path / "coarse.geom.json")
+    for name, curve in curves.items():
+        idx = np.unique(mesh.boundaries[name])
+        assert curve.project(mesh.nodes[idx])[2].max() <= 1e-12
+    assert "Mesh.Algorithm = 5" in (tmp_path / "coarse.geo").read_text()
+
+
+def _selig(path, points, name):
+    path.write_text(name + "\n" + "\n".join(f"{x:.10f} {y:.10f}" for x, y in points) + "\n")
+
+
+def test_airfoil_and_flap_from_dat_files(tmp_path):
+    _selig(tmp_path / "wing.dat", naca4("2412", n=161), "NACA 2412")
+    _selig(tmp_path / "flap.dat", naca4("4415", n=121), "NACA 4415")
+    (tmp_path / "case.toml").write_text("""
+[farfield]
+half_width = 60.0
+[mesh]
+elements = 4000
+[[element]]
+name = "Wing"
+file = "wing.dat"
+[[element]]
+name = "Flap"
+file = "flap.dat"
+chord = 0.3
+leading_edge = [1.03, -0.03]
+angle = 20.0
+""")
+    out = tmp_path / "out" / "two.gri"
+    out.parent.mkdir()
+    assert main(["generate", "--config", str(tmp_path / "case.toml"), "-o", str(out)]) == 0
+    mesh = read_gri(out)
+    assert list(mesh.boundaries)[-2:] == ["Wing", "Flap"]
+    assert abs(mesh.n_elements - 4000) <= 0.03 * 4000
+    assert np.abs(mesh.nodes).max() == 60.0
+    assert verify(mesh).ok
+    curves = read_sidecar(out.with_name("two.geom.json"))
+    flap = np.unique(mesh.boundaries["Flap"])
+    assert curves["Flap"].project(mesh.nodes[flap])[2].max() <= 1e-12
+    # the flap's file was placed: its trailing edge is where place() puts it
+    te = place(np.array([[1.0, 0.0]]), 0.3, (1.03, -0.03), 20.0)[0]
+    assert np.min(np.hypot(*(mesh.nodes[flap] - te).T)) < 1e-9
+
+
+def test_circle(tmp_path):
+    (tmp_path / "cyl.toml").write_text("""
+[mesh]
+elements = 2000
+[[element]]
+name = "Cylinder"
+circle = { center = [0.0, 0.0], radius = 0.5 }
+""")
+    out = tmp_path / "cyl.gri"
+    assert main(["generate", "--config", str(tmp_path / "cyl.toml"), "-o", str(out), "--farfield", "20"]) == 0
+    mesh = read_gri(out)
+    wall = np.unique(mesh.boundaries["Cylinder"])
+    np.testing.assert_allclose(np.hypot(*mesh.nodes[wall].T), 0.5, atol=1e-14)
+    assert verify(mesh).ok
+
+
+BAD = {
+    "overlap": ('[[element]]\nname = "A"\nnaca = "0012"\n[[element]]\nname = "B"\nnaca = "0012"\n'
+                'leading_edge = [0.5, 0.0]\n', "intersect"),
+    "outside far field": ('[farfield]\nhalf_width = 10.0\n[[element]]\nname = "A"\nnaca = "0012"\n'
+                          'leading_edge = [50.0, 0.0]\n', "far field"),
+    "crossing far field": ('[farfield]\nhalf_width = 10.0\n[[element]]\nname = "A"\nnaca = "0012"\n'
+                           'leading_edge = [9.5, 0.0]\n', "far field"),
+    "far field too small": ('[farfield]\nhalf_width = 0.6\n[[element]]\nname = "A"\nnaca = "0012"\n'
+                            'leading_edge = [-0.5, 0.0]\n', "too small"),
+    "unreadable file": ('[[element]]\nname = "A"\nfile = "missing.dat"\n', "missing.dat"),
+    "impossible target": ('[mesh]\nelements = 10\n', "impossible"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_input_exit_2_before_gmsh_nothing_written(tmp_path, case, capsys):
+    text, fragment = BAD[case]
+    (tmp_path / "bad.toml").write_text(text)
+    out = tmp_path / "out.gri"
+    assert main(["generate", "--config", str(tmp_path / "bad.toml"), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("airfoilmesh: error: ") and fragment in err[0], err
+    assert sorted(os.listdir(tmp_path)) == ["bad.toml"]
+
+
+def test_impossible_target_option(tmp_path, capsys):
+    assert main(["generate", "--elements", "10", "-o", str(tmp_path / "x.gri")]) == 2
+    assert "impossible" in capsys.readouterr().err
+    assert os.listdir(tmp_path) == []
