@@ -115,7 +115,59 @@ def _cmd_generate(args) -> int:
     return 0
 
 
+def _args_run(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", nargs="?", type=Path, metavar="CONFIG.toml",
+                   help="generate config plus a [study] table (default: the built-in three-element airfoil)")
+    p.add_argument("-o", "--output", type=Path, default=Path("airfoilmesh-study"), metavar="DIR",
+                   help="output folder (default ./airfoilmesh-study)")
+    p.add_argument("--quiet", action="store_true", help="print only errors")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures (meshes, tables, report only)")
+
+
+def _cmd_run(args) -> int:
+    from .config import load_config, preset_config
+    from .study import run_study
+
+    cfg = load_config(args.config) if args.config else preset_config()
+    result = run_study(cfg, args.output, quiet=args.quiet, figures=not args.no_figures)
+    if not args.quiet:
+        print(result.report)
+    failed = [name for name, check in result.checks.items() if not check.ok]
+    if failed:
+        print(f"airfoilmesh: error: verification failed for {', '.join(failed)} (see the report)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _args_bench(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--sizes", type=int, nargs="+", metavar="N", help="element counts (default 16k .. 4M)")
+    p.add_argument("--quick", action="store_true", help="small sizes only (16k, 64k), one run each")
+    p.add_argument("--repeat", type=int, default=3, metavar="R", help="runs per measurement, best kept (3)")
+    p.add_argument("--cap", type=float, default=60.0, metavar="S",
+                   help="skip a peer at larger sizes once it takes longer than S seconds (60)")
+    p.add_argument("--no-peers", action="store_true", help="time airfoilmesh only")
+    p.add_argument("--no-memory", action="store_true", help="skip the peak-memory runs")
+    p.add_argument("--json", type=Path, metavar="FILE", help="also write the results as JSON")
+
+
+def _cmd_bench(args) -> int:
+    from .bench import DEFAULT_SIZES, QUICK_SIZES, format_table, run_bench, to_json
+    from .textio import atomic_write
+
+    sizes = args.sizes or (QUICK_SIZES if args.quick else DEFAULT_SIZES)
+    if any(n < 100 for n in sizes) or args.repeat < 1:
+        raise InputError("bench sizes must be >= 100 elements and --repeat >= 1")
+    result = run_bench(sizes, repeat=1 if args.quick else args.repeat, cap=args.cap,
+                       memory=not args.no_memory, peers=not args.no_peers, log=log.info)
+    print(format_table(result))
+    if args.json:
+        atomic_write(args.json, to_json(result))
+    return 0
+
+
 COMMANDS = {
+    "bench": (_args_bench, _cmd_bench, "time airfoilmesh against scikit-fem, Gmsh and meshio on the same meshes"),
+    "run": (_args_run, _cmd_run, "the seed's whole study: coarse mesh, local and uniform refinement, figures, report"),
     "generate": (_args_generate, _cmd_generate, "coarse mesh with Gmsh around the preset or a config's airfoil"),
     "info": (_args_info, _cmd_info, "nodes, elements per group and order, boundary groups, bounding box"),
     "verify": (_args_verify, _cmd_verify, "closure, conformity and orientation; exit 1 if any check fails"),

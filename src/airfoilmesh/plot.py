@@ -230,6 +230,8 @@ def _windows(window: Any, n: int) -> list[Window | None]:
     """One window per panel: None, one shared window, or a sequence of n windows (None entries allowed)."""
     if window is None:
         return [None] * n
+    if not isinstance(window, (Sequence, np.ndarray)):
+        raise InputError(f"window {window!r}: expected (x0, x1, y0, y1) or one such window per panel")
     if len(window) == 4 and all(np.isscalar(v) for v in window):
         w = check_window(window)
         return [w] * n
@@ -426,7 +428,8 @@ def mesh_figure(
     groups : bool or sequence of str
         Overlay the boundary groups (see :func:`draw_mesh`).
     dpi : int
-        Resolution; the figure is 8 x 6 in (1200 x 900 pixels at the default 150 dpi).
+        Resolution. The figure is 8 in wide and up to 6 in tall, shorter for a wide window (1200 x 900
+        pixels for a square window at the default 150 dpi).
     linewidth : float or None
         Edge width in points (None: chosen from the number of edges shown).
 
@@ -496,7 +499,8 @@ def compare_figure(
     _check_output(path)
     n = len(meshes)
     width = min(6.0 * n, 18.0)
-    fig = _new_figure(width, _height(width / n - 0.9, _aspect([w]), 1.5, 6.0) + 2.6, dpi)
+    extra = 2.0 + (0.6 if groups and _group_names(meshes) else 0.0)  # titles, x label, legend
+    fig = _new_figure(width, _height(width / n - 0.9, _aspect([w]), 1.5, 6.0) + extra, dpi)
     axes = fig.subplots(1, n, sharex=True, sharey=True, squeeze=False)[0]
     colors = _group_colors(_group_names(meshes))
     for ax, mesh, label in zip(axes, meshes, labels):
@@ -569,7 +573,8 @@ def grid_figure(
     width = min(4.8 * ncols, 18.0)
     aspect = _aspect([w if w is not None else _bounds([m]) for m, w in zip(meshes, windows)])
     row = _height(width / ncols - 0.9, aspect, 1.2, 6.0) + 1.3  # panel, its 3-line title and x label
-    fig = _new_figure(width, min(nrows * row + 1.3, 24.0), dpi)
+    extra = 0.7 + (0.6 if groups and _group_names(meshes) else 0.0)  # title, legend
+    fig = _new_figure(width, min(nrows * row + extra, 24.0), dpi)
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     colors = _group_colors(_group_names(meshes))
     for ax, mesh, label, w in zip(axes, meshes, labels, windows):
@@ -694,4 +699,28 @@ def histogram_figure(
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
     ax.set_title(title)
+    return _save(fig, path, dpi)
+
+
+def quality_figure(report: Any, path: str | os.PathLike, title: str | None = None, dpi: int = _DPI) -> Path:
+    """Write the quality histograms of one mesh (angles, aspect ratios, neighbour area ratios).
+
+    Parameters
+    ----------
+    report : airfoilmesh.quality.QualityReport
+    path : str or os.PathLike
+        The image file, written atomically.
+    title : str, optional
+        Defaults to "Mesh quality (M elements)".
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from .quality import plot_quality
+
+    _check_output(path)
+    fig = _new_figure(12.0, 4.0, dpi)
+    plot_quality(report, fig.subplots(1, 3))
+    fig.suptitle(title or f"Mesh quality ({report.n_elements:,} elements)")
     return _save(fig, path, dpi)

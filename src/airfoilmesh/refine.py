@@ -220,7 +220,7 @@ def _split_rows(corners: np.ndarray, mids: np.ndarray, x: np.ndarray):
     green : (K,) bool, rows closed green (1 or 2 split faces)
     """
     split = mids >= 0
-    k = split.sum(axis=1)
+    k = split[:, 0].astype(np.int8) + split[:, 1] + split[:, 2]  # (not .sum(axis=1): slow on a short axis)
     counts = np.array([1, 2, 3, 4], dtype=np.int64)[k]
     off = np.cumsum(counts) - counts
     out = np.empty((int(counts.sum()), 3), dtype=np.int64)
@@ -298,6 +298,7 @@ def _closure(topo: EdgeTopology, marked: np.ndarray, green: np.ndarray, parents:
     new_dis = np.unique(green[marked & member])
     dissolved[new_dis] = True
     new_red = np.flatnonzero(red)
+    seen = np.zeros(ee.shape[0], dtype=bool)
     while new_dis.size or new_red.size:
         pe = parent_edges[new_dis].ravel()
         e = np.concatenate([ee[new_red].ravel(), pe[pe >= 0]])
@@ -305,9 +306,13 @@ def _closure(topo: EdgeTopology, marked: np.ndarray, green: np.ndarray, parents:
         if e.size == 0:
             break
         split[e] = True
-        cand = topo.edge_elems[e].ravel()
-        cand = np.unique(cand[cand >= 0])
-        n_split = split[ee[cand]].sum(axis=1)
+        # The elements on the newly split edges (a mask, not np.unique: cheaper for large fronts).
+        around = topo.edge_elems[e].ravel()
+        seen[around[around >= 0]] = True
+        cand = np.flatnonzero(seen)
+        seen[cand] = False
+        ec = ee[cand]
+        n_split = split[ec[:, 0]].astype(np.int8) + split[ec[:, 1]] + split[ec[:, 2]]
         mem = member[cand]
         new_dis = np.unique(green[cand[mem & (n_split > 0)]])
         new_dis = new_dis[~dissolved[new_dis]]
@@ -411,7 +416,7 @@ def refine_uniform_result(mesh: Mesh | RefineResult, curves: Mapping[str, Any] |
     six = np.empty((m, 6), dtype=np.int64)
     six[:, :3] = corners
     np.add(ee, n, out=six[:, 3:])
-    elements = six[:, _RED].reshape(-1, 3)
+    elements = np.take(six, _RED, axis=1).reshape(-1, 3)
 
     boundaries, face_mid = {}, {}
     for name, faces in mesh.boundaries.items():
@@ -532,9 +537,13 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
     member = green >= 0
     gone = member.copy()
     gone[member] = dissolved[green[member]]
-    rows = np.flatnonzero(~gone)
-    row_mids = mid_of_edge[ee[rows]]
-    counts_w, kids_w, green_w = _split_rows(corners[rows], row_mids, new_x)
+    if gone.any():
+        rows = np.flatnonzero(~gone)
+        row_corners, row_mids = corners[rows], mid_of_edge[ee[rows]]
+    else:
+        rows = np.arange(m, dtype=np.int64)
+        row_corners, row_mids = corners, mid_of_edge[ee]
+    counts_w, kids_w, green_w = _split_rows(row_corners, row_mids, new_x)
 
     # Removed green families: their parents refined red, then closed where a half of a face is split.
     fam = np.flatnonzero(dissolved)
@@ -582,7 +591,7 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
     out_green = np.empty(total, dtype=np.int64)
     out_green[dest_w] = np.repeat(fam_w, counts_w)
     out_green[dest_r] = np.repeat(fam_r, counts_r)
-    out_parents = np.concatenate([parents[kept], corners[rows[gw]], red_rows[gr]])
+    out_parents = np.concatenate([parents[kept], row_corners[gw], red_rows[gr]])
     out_pmids = np.concatenate([pmids[kept], row_mids[gw], rmid[gr]])
 
     boundaries, face_mid = {}, {}
@@ -593,7 +602,7 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
         face_mid[name] = mid
     periodic = _periodic(mesh, topo, mid_of_edge) if mesh.periodic else []
 
-    touched = np.flatnonzero((elements >= n).any(axis=1))
+    touched = np.flatnonzero((elements[:, 0] >= n) | (elements[:, 1] >= n) | (elements[:, 2] >= n))
     off_curve = 0
     if curves:
         new_x, _, off_curve = _snap(new_x, elements, mesh.boundaries, face_mid, curves, touched)

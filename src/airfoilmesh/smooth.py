@@ -73,6 +73,16 @@ class GuardedMove:
         return int(np.count_nonzero(self.fraction < 1.0))
 
 
+def _areas(xs: np.ndarray, ys: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Signed areas (L,) of triangles ``tri`` (L, 3) with node coordinates in separate arrays."""
+    i0, i1, i2 = tri[:, 0], tri[:, 1], tri[:, 2]
+    x0 = xs[i0]
+    y0 = ys[i0]
+    a = (xs[i1] - x0) * (ys[i2] - y0)
+    a -= (ys[i1] - y0) * (xs[i2] - x0)
+    return 0.5 * a
+
+
 def guarded_move(nodes: np.ndarray, corners: np.ndarray, moving: np.ndarray, target: np.ndarray,
                  elements: np.ndarray | None = None, *,
                  min_area_fraction: float = MIN_AREA_FRACTION) -> GuardedMove:
@@ -103,43 +113,50 @@ def guarded_move(nodes: np.ndarray, corners: np.ndarray, moving: np.ndarray, tar
     """
     moving = np.asarray(moving, dtype=np.int64)
     target = np.asarray(target, dtype=np.float64).reshape(-1, 2)
-    out = np.array(nodes, dtype=np.float64, copy=True)
+    nodes = np.asarray(nodes, dtype=np.float64)
     fraction = np.ones(moving.size)
     if moving.size == 0:
-        return GuardedMove(out, fraction)
-    slot = np.full(out.shape[0], -1, dtype=np.int64)
-    slot[moving] = np.arange(moving.size)
-    if elements is None:
-        tri = corners[(slot[corners] >= 0).any(axis=1)]
-    else:
-        tri = corners[np.asarray(elements, dtype=np.int64)]
-        tri = tri[(slot[tri] >= 0).any(axis=1)]
-    start = out[moving].copy()
+        return GuardedMove(nodes.copy(), fraction)
+    tri = corners if elements is None else corners[np.asarray(elements, dtype=np.int64)]
+    xs = nodes[:, 0].copy()
+    ys = nodes[:, 1].copy()
+    start = nodes[moving]
     step = target - start
-    threshold = min_area_fraction * element_areas(out, tri)
-    out[moving] = target
-    halvings = np.zeros(moving.size, dtype=np.int64)
-    check = tri
-    check_threshold = threshold
+    threshold = min_area_fraction * _areas(xs, ys, tri)
+    # Elements invalid before the move (none in a valid mesh) are not held against it.
+    threshold[threshold <= 0] = -np.inf
+    xs[moving] = target[:, 0]
+    ys[moving] = target[:, 1]
+    bad = np.flatnonzero(_areas(xs, ys, tri) <= threshold)
+    rounds = 0
+    if bad.size:
+        slot = np.full(nodes.shape[0], -1, dtype=np.int64)
+        slot[moving] = np.arange(moving.size)
+        st = slot[tri]
+        halvings = np.zeros(moving.size, dtype=np.int64)
+        changed = np.zeros(moving.size + 1, dtype=bool)  # the last entry stands for "not a moving node"
     # Terminates: a bad element always has a moving corner with fraction > 0 (all at 0 is the valid start),
     # and every round halves or zeroes the fraction of each such corner.
-    while True:
-        bad = element_areas(out, check) <= check_threshold
-        if not bad.any():
-            break
-        s = slot[check[bad]].ravel()
+    while bad.size:
+        rounds += 1
+        s = st[bad].ravel()
         s = np.unique(s[s >= 0])
         s = s[fraction[s] > 0]
+        if s.size == 0:  # only possible when ``elements`` missed an element of a moving node
+            break
         halvings[s] += 1
         fraction[s] = np.where(halvings[s] > _MAX_HALVINGS, 0.0, 0.5 * fraction[s])
-        out[moving[s]] = start[s] + fraction[s, None] * step[s]
-        # Only elements around the nodes just changed can have changed.
-        changed = np.zeros(moving.size, dtype=bool)
+        xs[moving[s]] = start[s, 0] + fraction[s] * step[s, 0]
+        ys[moving[s]] = start[s, 1] + fraction[s] * step[s, 1]
+        # Only the elements around the nodes just moved back can have changed.
+        changed[:] = False
         changed[s] = True
-        keep = (slot[tri] >= 0) & changed[np.maximum(slot[tri], 0)]
-        near = keep.any(axis=1)
-        check = tri[near]
-        check_threshold = threshold[near]
+        check = np.flatnonzero(changed[st[:, 0]] | changed[st[:, 1]] | changed[st[:, 2]])
+        bad = check[_areas(xs, ys, tri[check]) <= threshold[check]]
+    out = np.empty(nodes.shape)
+    out[:, 0] = xs
+    out[:, 1] = ys
+    log.debug("guarded_move: %d round(s)", rounds)
     return GuardedMove(out, fraction)
 
 
@@ -161,22 +178,20 @@ def neighbour_mean(nodes: np.ndarray, corners: np.ndarray, which: np.ndarray) ->
     (K, 2) float64
     """
     which = np.asarray(which, dtype=np.int64)
-    slot = np.full(nodes.shape[0], -1, dtype=np.int64)
-    slot[which] = np.arange(which.size)
     k = which.size
-    acc = np.zeros((k, 2))
-    count = np.zeros(k)
-    for j in range(3):
-        s = slot[corners[:, j]]
-        hit = s >= 0
-        s = s[hit]
-        others = nodes[corners[hit, (j + 1) % 3]] + nodes[corners[hit, (j + 2) % 3]]
-        acc[:, 0] += np.bincount(s, others[:, 0], minlength=k)
-        acc[:, 1] += np.bincount(s, others[:, 1], minlength=k)
-        count += 2 * np.bincount(s, minlength=k)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = acc / (count[:, None])
-    lonely = count == 0
+    slot = np.zeros(nodes.shape[0], dtype=np.int64)  # 0: not wanted, i + 1: which[i]
+    slot[which] = np.arange(1, k + 1)
+    s = slot[corners].ravel()
+    # Sum over a node's elements of their other two corners = sum of (corner sums) - (its count) x_node.
+    count = np.bincount(s, minlength=k + 1)[1:].astype(np.float64)
+    mean = np.empty((k, 2))
+    for d in range(2):
+        c = np.ascontiguousarray(nodes[:, d])
+        total = c[corners].sum(axis=1)
+        acc = np.bincount(s, np.repeat(total, 3), minlength=k + 1)[1:] - count * c[which]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean[:, d] = acc / (2.0 * count)
+    lonely = count == 0  # a node in no element of ``corners`` stays put
     mean[lonely] = nodes[which[lonely]]
     return mean
 

@@ -1,0 +1,324 @@
+"""``airfoilmesh bench``: our operations against the libraries a user would pick instead, on the same meshes.
+
+The meshes are annuli around a unit-diameter circle (the wall, an exact :class:`CircleCurve`, so snapping is
+real work), nearly isotropic cells, with node and element numbering shuffled as in real meshes. Every
+repetition starts from freshly built mesh objects (ours and the peers'), so no cached topology is reused; the
+best of several runs is reported. Peak memory is the tracemalloc peak of one more run (numpy's allocations;
+Gmsh's C++ memory is not seen and is reported as n/a).
+
+Peers (an optional extra, ``pip install '.[bench]'``): scikit-fem (connectivity, ``refined()``,
+``refined(marked)``), Gmsh (``gmsh.model.mesh.refine()``, always installed), meshio (Gmsh 2.2 ASCII ``.msh``
+and ``.vtu`` write + read). A peer that is missing is reported as such; one that passes the time cap at a
+size is skipped at larger sizes and marked so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import gc
+import json
+import math
+import platform
+import tempfile
+import time
+import tracemalloc
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .geometry import CircleCurve
+from .mesh import Mesh
+
+__all__ = ["bench_mesh", "run_bench", "format_table", "DEFAULT_SIZES", "QUICK_SIZES"]
+
+DEFAULT_SIZES = (16_000, 64_000, 250_000, 1_000_000, 4_000_000)
+QUICK_SIZES = (16_000, 64_000)
+WALL_RADIUS = 0.5
+
+
+def bench_mesh(n_elements: int, seed: int = 0) -> tuple[Mesh, dict]:
+    """An annulus mesh of about ``n_elements`` triangles with shuffled numbering.
+
+    Rings of ``ns`` nodes at radii growing geometrically from 0.5 (the ``Wall`` group, on a circle) so the
+    cells are nearly equilateral; quads split on a random diagonal; interior nodes jittered a little.
+
+    Returns
+    -------
+    mesh : Mesh
+        Groups ``Wall`` (inner circle) and ``Farfield`` (outer polygon).
+    curves : dict
+        ``{"Wall": CircleCurve((0, 0), 0.5)}``.
+    """
+    rng = np.random.default_rng(seed)
+    ns = max(16, int(round(math.sqrt(n_elements * math.pi))))
+    nr = max(2, int(round(n_elements / (2 * ns))))
+    q = 1 + 2 * math.pi / ns
+    radii = WALL_RADIUS * q ** np.arange(nr + 1)
+    theta = 2 * math.pi * np.arange(ns) / ns
+    r, th = np.meshgrid(radii, theta, indexing="ij")
+    th = th + (np.arange(nr + 1)[:, None] % 2) * (math.pi / ns)  # stagger the rings: near-equilateral cells
+    jitter = np.zeros_like(r)
+    jitter[1:-1] = rng.uniform(-0.1, 0.1, (nr - 1, ns)) * (radii[1:-1, None] * (q - 1))
+    nodes = np.stack([(r + jitter) * np.cos(th), (r + jitter) * np.sin(th)], axis=-1).reshape(-1, 2)
+    i = np.arange(nr)[:, None]
+    j = np.arange(ns)[None, :]
+    a = i * ns + j
+    b = i * ns + (j + 1) % ns
+    c = (i + 1) * ns + j
+    d = (i + 1) * ns + (j + 1) % ns
+    even = (i % 2 == 0) & np.ones_like(j, dtype=bool)
+    # staggered rings: the diagonal that makes two near-equilateral triangles alternates ring by ring
+    t1 = np.where(even[..., None], np.stack([a, b, c], -1), np.stack([a, b, d], -1))
+    t2 = np.where(even[..., None], np.stack([b, d, c], -1), np.stack([a, d, c], -1))
+    tri = np.concatenate([t1.reshape(-1, 3), t2.reshape(-1, 3)])[:, [0, 2, 1]]  # counter-clockwise
+    wall = np.stack([np.arange(ns), (np.arange(ns) + 1) % ns], 1)[:, ::-1]      # domain on the left
+    outer = nr * ns + np.stack([np.arange(ns), (np.arange(ns) + 1) % ns], 1)
+    # shuffle node and element numbering
+    perm = rng.permutation(nodes.shape[0])
+    inv = np.empty_like(perm)
+    inv[perm] = np.arange(perm.size)
+    nodes = nodes[perm]
+    tri = inv[tri][rng.permutation(tri.shape[0])]
+    tri = np.roll(tri, 1, axis=1)
+    return Mesh(nodes, tri, {"Wall": inv[wall], "Farfield": inv[outer]}), {"Wall": CircleCurve((0, 0), WALL_RADIUS)}
+
+
+# ----------------------------------------------------------------------------------------- operations
+@dataclass
+class Op:
+    """One timed operation: ``setup()`` makes fresh inputs (not timed), ``run(inputs)`` is timed."""
+
+    name: str
+    library: str
+    setup: Callable[[], object]
+    run: Callable[[object], object]
+    teardown: Callable[[object], None] | None = None
+    memory: bool = True
+
+
+def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
+    from .gri import read_gri, write_gri
+    from .refine import refine_marked, refine_uniform
+    from .topology import connectivity
+
+    nodes, tri, groups = mesh.nodes.copy(), mesh.elements.copy(), {k: v.copy() for k, v in mesh.boundaries.items()}
+
+    def fresh():
+        return Mesh(nodes, tri, groups)
+
+    gri = tmp / "bench.gri"
+
+    def io(m):
+        write_gri(m, gri)
+        return read_gri(gri)
+
+    return [
+        Op("uniform refinement", "airfoilmesh (snapped)", fresh, lambda m: refine_uniform(m, curves)),
+        Op("uniform refinement", "airfoilmesh (straight)", fresh, lambda m: refine_uniform(m, None)),
+        Op("local refinement 10%", "airfoilmesh", fresh, lambda m: refine_marked(m, marked, omega=0.0)),
+        Op("connectivity", "airfoilmesh", fresh, connectivity),
+        Op("file write + read", "airfoilmesh .gri", fresh, io),
+    ]
+
+
+def _peers(mesh: Mesh, marked: np.ndarray, tmp: Path) -> list[Op]:
+    ops: list[Op] = []
+    p, t = mesh.nodes, mesh.elements
+    try:
+        from skfem import MeshTri
+    except ImportError:
+        MeshTri = None
+    if MeshTri is not None:
+        def sk():
+            return MeshTri(np.ascontiguousarray(p.T), np.ascontiguousarray(t.T))
+
+        def sk_conn(m):
+            return m.facets, m.t2f, m.f2t, m.boundary_facets()
+
+        ops += [Op("uniform refinement", "scikit-fem", sk, lambda m: m.refined()),
+                Op("local refinement 10%", "scikit-fem", sk, lambda m: m.refined(marked)),
+                Op("connectivity", "scikit-fem", sk, sk_conn)]
+
+    ops.append(Op("uniform refinement", "gmsh", lambda: _gmsh_load(p, t), lambda g: g.model.mesh.refine(),
+                  teardown=lambda g: g.finalize(), memory=False))
+    try:
+        import meshio
+    except ImportError:
+        meshio = None
+    if meshio is not None:
+        pts3 = np.column_stack([p, np.zeros(len(p))])
+
+        def mio():
+            return meshio.Mesh(pts3, [("triangle", t.copy())])
+
+        def rw(suffix, **kw):
+            path = tmp / f"bench{suffix}"
+
+            def run(m):
+                meshio.write(path, m, **kw)
+                return meshio.read(path)
+
+            return run
+
+        ops += [Op("file write + read", "meshio .msh (ASCII 2.2)", mio, rw(".msh", file_format="gmsh22", binary=False)),
+                Op("file write + read", "meshio .vtu", mio, rw(".vtu"))]
+    return ops
+
+
+def _gmsh_load(p: np.ndarray, t: np.ndarray):
+    import gmsh
+
+    if gmsh.isInitialized():
+        gmsh.finalize()
+    gmsh.initialize(readConfigFiles=False, interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("bench")
+    tag = gmsh.model.addDiscreteEntity(2)
+    gmsh.model.mesh.addNodes(2, tag, np.arange(1, len(p) + 1), np.column_stack([p, np.zeros(len(p))]).ravel())
+    gmsh.model.mesh.addElementsByType(tag, 2, [], (t + 1).ravel())
+    return gmsh
+
+
+# -------------------------------------------------------------------------------------------- timing
+@dataclass
+class Row:
+    operation: str
+    library: str
+    elements: int
+    seconds: float | None
+    peak_bytes: int | None = None
+    note: str = ""
+
+    @property
+    def ours(self) -> bool:
+        return self.library.startswith("airfoilmesh")
+
+
+def _time(op: Op, repeat: int) -> float:
+    best = math.inf
+    for _ in range(repeat):
+        inputs = op.setup()
+        gc.collect()
+        t0 = time.perf_counter()
+        op.run(inputs)
+        best = min(best, time.perf_counter() - t0)
+        if op.teardown:
+            op.teardown(inputs)
+        del inputs
+    return best
+
+
+def _peak(op: Op) -> int | None:
+    if not op.memory:
+        return None
+    inputs = op.setup()
+    gc.collect()
+    tracemalloc.start()
+    try:
+        op.run(inputs)
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+        if op.teardown:
+            op.teardown(inputs)
+
+
+@dataclass
+class BenchResult:
+    rows: list[Row] = field(default_factory=list)
+    slopes: dict[str, float] = field(default_factory=dict)
+    machine: str = ""
+    date: str = ""
+
+
+def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: bool = True,
+              peers: bool = True, log: Callable[[str], None] = lambda s: None) -> BenchResult:
+    """Time every operation at every size; see the module docstring.
+
+    Parameters
+    ----------
+    sizes : sequence of int
+        Target element counts.
+    repeat : int
+        Runs per measurement (the best is kept); sizes of 1M and more use at most 2.
+    cap : float
+        A peer whose run takes longer than this (seconds) is skipped at the larger sizes.
+    memory : bool
+        Also measure the tracemalloc peak of each operation (one extra run).
+    peers : bool
+        Include the peer libraries.
+    """
+    result = BenchResult(machine=f"{platform.machine()}, {platform.python_implementation()} "
+                                 f"{platform.python_version()}, numpy {np.__version__}",
+                         date=time.strftime("%Y-%m-%d"))
+    skipped: dict[tuple[str, str], int] = {}
+    with tempfile.TemporaryDirectory(prefix="airfoilmesh-bench-") as tmpdir:
+        tmp = Path(tmpdir)
+        for n in sizes:
+            mesh, curves = bench_mesh(n)
+            m = mesh.n_elements
+            centroid_r = np.hypot(*mesh.nodes[mesh.elements].mean(axis=1).T)
+            marked = np.argsort(centroid_r, kind="stable")[: m // 10]  # the 10 % nearest the wall
+            ops = _ours(mesh, curves, marked, tmp) + (_peers(mesh, marked, tmp) if peers else [])
+            reps = repeat if m < 1_000_000 else min(repeat, 2)
+            for op in ops:
+                key = (op.name, op.library)
+                if key in skipped:
+                    result.rows.append(Row(op.name, op.library, m, None, None,
+                                           f"skipped: over {cap:g} s at {skipped[key]}"))
+                    continue
+                seconds = _time(op, reps)
+                peak = _peak(op) if memory else None
+                result.rows.append(Row(op.name, op.library, m, seconds, peak))
+                log(f"{m:>9} {op.name:<22} {op.library:<26} {seconds:8.3f} s")
+                if not op.library.startswith("airfoilmesh") and seconds > cap:
+                    skipped[key] = m
+            del mesh, ops
+    result.slopes = _slopes(result.rows)
+    return result
+
+
+def _slopes(rows: list[Row], lo: int = 50_000) -> dict[str, float]:
+    """Log-log slope of our time against N for each operation, over the sizes >= ``lo``."""
+    out = {}
+    for name, lib in sorted({(r.operation, r.library) for r in rows if r.ours}):
+        pts = [(r.elements, r.seconds) for r in rows
+               if (r.operation, r.library) == (name, lib) and r.seconds and r.elements >= lo]
+        if len(pts) >= 2:
+            x, y = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
+            out[f"{name} / {lib}"] = float(np.polyfit(x, y, 1)[0])
+    return out
+
+
+def format_table(result: BenchResult) -> str:
+    """The result as a Markdown table: time, peak memory, and the peer/ours ratio per operation and size."""
+    ours = {(r.operation, r.elements): r for r in result.rows if r.library in (
+        "airfoilmesh (snapped)", "airfoilmesh", "airfoilmesh .gri")}
+    lines = [f"Machine: {result.machine}; {result.date}.", "",
+             "| operation | elements | library | time (s) | peak memory | peer / ours |",
+             "|---|---:|---|---:|---:|---:|"]
+    for r in result.rows:
+        t = "—" if r.seconds is None else f"{r.seconds:.3f}"
+        mem = "n/a" if r.peak_bytes is None else f"{r.peak_bytes / 2**20:.0f} MiB"
+        ratio = ""
+        base = ours.get((r.operation, r.elements))
+        if not r.ours and base and base.seconds and r.seconds:
+            ratio = f"{r.seconds / base.seconds:.1f}x"
+        note = f" ({r.note})" if r.note else ""
+        lines.append(f"| {r.operation} | {r.elements:,} | {r.library}{note} | {t} | {mem} | {ratio} |")
+    lines += ["", "Log-log slope of our time against N (sizes >= 50k):", ""]
+    lines += [f"- {k}: {v:.2f}" for k, v in result.slopes.items()]
+    per_elem = [r for r in result.rows if r.operation == "uniform refinement" and r.library == "airfoilmesh (snapped)"
+                and r.peak_bytes]
+    if per_elem:
+        biggest = max(per_elem, key=lambda r: r.elements)
+        lines += ["", f"Peak memory of uniform refinement at {biggest.elements:,} elements: "
+                      f"{biggest.peak_bytes / (4 * biggest.elements):.0f} bytes per output element."]
+    return "\n".join(lines)
+
+
+def to_json(result: BenchResult) -> str:
+    return json.dumps({"machine": result.machine, "date": result.date, "slopes": result.slopes,
+                       "rows": [dataclasses.asdict(r) for r in result.rows]}, indent=1)

@@ -1,0 +1,314 @@
+"""The seed's whole study in one call: coarse mesh, local refinement, uniform refinements, figures, report.
+
+:func:`run_study` is a script of the same public calls a user could write (generate, refine_local,
+refine_uniform, verify, quality, the plot functions). Every mesh is made and checked in memory before any
+file is written, so a bad spot or a failed step leaves the output folder as it was.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .config import Config, Spot, default_spots, preset_config
+from .errors import InputError
+from .generate import generate, write_generated
+from .gri import read_gri, write_gri
+from .mesh import Mesh
+from .quality import QualityReport, quality
+from .refine import elements_in_circles, refine_local, refine_uniform
+from .sidecar import write_sidecar
+from .textio import atomic_write
+from .topology import connectivity, write_connectivity_tables
+from .verify import VerifyReport, verify
+
+__all__ = ["run_study", "StudyResult", "MESH_FILES"]
+
+log = logging.getLogger(__name__)
+
+#: The meshes the study writes, in order (uniform levels beyond 3 follow the same pattern).
+MESH_FILES = ("coarse.gri", "local.gri", "uniform1.gri", "uniform2.gri", "uniform3.gri")
+
+
+@dataclass
+class StudyResult:
+    """What :func:`run_study` made: file paths, counts, checks and the time of each step."""
+
+    folder: Path
+    meshes: dict[str, Path] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+    checks: dict[str, VerifyReport] = field(default_factory=dict)
+    qualities: dict[str, QualityReport] = field(default_factory=dict)
+    figures: list[tuple[Path, str]] = field(default_factory=list)
+    timings: list[tuple[str, float]] = field(default_factory=list)
+    report: Path | None = None
+
+
+# ------------------------------------------------------------------------------------------ progress
+class _Progress:
+    """One line per step: a rich spinner on a terminal, plain lines otherwise, nothing when quiet."""
+
+    def __init__(self, total: int, quiet: bool):
+        self.total, self.quiet, self.done = total, quiet, 0
+        self.timings: list[tuple[str, float]] = []
+        self._rich = None
+        if not quiet and sys.stderr.isatty():
+            with contextlib.suppress(ImportError):
+                from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+                self._rich = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                                      TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                                      transient=False)
+                self._task = self._rich.add_task("study", total=total)
+
+    def __enter__(self):
+        if self._rich:
+            self._rich.start()
+        return self
+
+    def __exit__(self, *exc):
+        if self._rich:
+            self._rich.stop()
+
+    @contextlib.contextmanager
+    def step(self, name: str) -> Iterator[None]:
+        if self._rich:
+            self._rich.update(self._task, description=name)
+        t0 = time.perf_counter()
+        yield
+        dt = time.perf_counter() - t0
+        self.timings.append((name, dt))
+        self.done += 1
+        if self._rich:
+            self._rich.update(self._task, advance=1)
+            self._rich.console.print(f"  {name:<44} {dt:7.2f} s")
+        elif not self.quiet:
+            print(f"airfoilmesh: [{self.done}/{self.total}] {name:<44} {dt:7.2f} s", file=sys.stderr)
+
+
+# -------------------------------------------------------------------------------------------- windows
+Window = tuple[float, float, float, float]
+
+
+def _airfoil_window(mesh: Mesh, curves) -> Window:
+    """The slat-main-flap close-up: the airfoil groups' bounding box with a margin, 4:3-ish."""
+    idx = np.unique(np.concatenate([mesh.boundaries[n].ravel() for n in curves]))
+    p = mesh.nodes[idx]
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    size = hi - lo
+    margin = 0.12 * size.max()
+    cx, cy = (lo + hi) / 2
+    half_w = size[0] / 2 + margin
+    half_h = max(size[1] / 2 + margin, 0.6 * half_w)
+    return (cx - half_w, cx + half_w, cy - half_h, cy + half_h)
+
+
+def _spot_window(spot: Spot, scale: float = 2.5) -> Window:
+    h = scale * spot.r
+    return (spot.x - h, spot.x + h, spot.y - 0.75 * h, spot.y + 0.75 * h)
+
+
+# ---------------------------------------------------------------------------------------------- study
+def _check_spots(mesh: Mesh, spots: tuple[Spot, ...]) -> None:
+    _, counts = elements_in_circles(mesh, [(s.x, s.y, s.r) for s in spots])
+    for spot, n in zip(spots, counts):
+        if n == 0:
+            raise InputError(f"refinement spot {spot.name!r} at ({spot.x:g}, {spot.y:g}) with r = {spot.r:g} "
+                             "contains no element centroid of the coarse mesh; move it or make it larger")
+
+
+def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-study", quiet: bool = False,
+              figures: bool = True) -> StudyResult:
+    """Run the seed's study and write meshes, tables, figures and ``report.md`` into ``folder``.
+
+    Parameters
+    ----------
+    config : Config, optional
+        Geometry, mesh and ``[study]`` settings; the built-in three-element airfoil when None.
+    folder : path
+        Output folder (created if needed). Only the files the study writes are replaced.
+    quiet : bool
+        Print nothing but errors.
+    figures : bool
+        Draw the figures (the meshes, tables and report are always written).
+
+    Returns
+    -------
+    StudyResult
+    """
+    from . import plot
+
+    cfg = config or preset_config()
+    folder = Path(folder)
+    study = cfg.study
+    spots = study.spots if study.spots is not None else default_spots(cfg.elements)
+    if not spots:
+        raise InputError("the study needs at least one refinement spot ([study] spots)")
+    levels = study.uniform_levels
+    names = ["coarse", "local"] + [f"uniform{k}" for k in range(1, levels + 1)]
+    n_steps = 5 + levels + (1 if figures else 0)
+    result = StudyResult(folder)
+
+    with _Progress(n_steps, quiet) as progress:
+        with progress.step(f"coarse mesh with Gmsh ({cfg.spec.elements or 'sizes as given'} elements)"):
+            gen = generate(cfg.elements, cfg.spec)
+            coarse = gen.mesh
+            curves = dict(gen.curves)
+            _check_spots(coarse, spots)
+        circles = [(s.x, s.y, s.r) for s in spots]
+        with progress.step(f"local refinement at {len(spots)} spots, omega = {study.omega:g}"):
+            local = refine_local(coarse, circles, omega=study.omega, curves=curves).mesh
+            compare = None
+            if study.omega_compare is not None:
+                compare = refine_local(coarse, circles, omega=study.omega_compare, curves=curves).mesh
+        meshes = {"coarse": coarse, "local": local}
+        current = local
+        for k in range(1, levels + 1):
+            with progress.step(f"uniform refinement {k} ({4 * current.n_elements} elements)"):
+                current = refine_uniform(current, curves)
+                meshes[f"uniform{k}"] = current
+        with progress.step("verification and quality of every mesh"):
+            for name, mesh in meshes.items():
+                result.checks[name] = verify(mesh)
+                result.qualities[name] = quality(mesh)
+                if not result.checks[name].ok:
+                    log.warning("%s fails verification:\n%s", name, result.checks[name].format())
+
+        with progress.step("write meshes, sidecars, .geo and coarse tables"):
+            folder.mkdir(parents=True, exist_ok=True)
+            write_generated(gen, folder / "coarse.gri")
+            for name in names[1:]:
+                write_gri(meshes[name], folder / f"{name}.gri")
+                write_sidecar(folder / f"{name}.gri", curves)
+            write_connectivity_tables(connectivity(coarse), folder / "coarse")
+            for name in names:
+                path = folder / f"{name}.gri"
+                result.meshes[name] = path
+                result.counts[name] = read_gri(path).n_elements  # Table 1 from the files as written
+
+        if figures:
+            with progress.step("figures"):
+                result.figures = _figures(plot, cfg, gen, meshes, compare, spots, study, folder, levels)
+
+        with progress.step("report"):
+            result.timings = list(progress.timings)
+            result.report = atomic_write(folder / "report.md", _report(cfg, result, spots, names, levels))
+    result.timings = list(progress.timings)
+    return result
+
+
+def _figures(plot, cfg, gen, meshes, compare, spots, study, folder: Path, levels: int) -> list[tuple[Path, str]]:
+    curves = gen.curves
+    coarse, local = meshes["coarse"], meshes["local"]
+    airfoil = study.windows.get("airfoil") or _airfoil_window(coarse, curves)
+    figs: list[tuple[Path, str]] = []
+
+    def add(name: str, caption: str, draw: Callable[[Path], object]) -> None:
+        path = folder / name
+        draw(path)
+        figs.append((path, caption))
+
+    sampled = {name: coarse.nodes[_ordered_loop(coarse.boundaries[name])] for name in curves}
+    add("fig01_sampling.png", "Full-resolution airfoil points against the boundary sampled for the mesh "
+        "(every sampled node lies on the element's spline).",
+        lambda p: plot.sampling_figure(list(cfg.elements), sampled, p, window=airfoil,
+                                       title="Airfoil points (full resolution) and sampled boundary"))
+    add("fig02_coarse.png", f"The whole coarse mesh ({coarse.n_elements} elements), far field at "
+        f"±{cfg.spec.farfield_half_width:g} chords.",
+        lambda p: plot.mesh_figure(coarse, p, title=f"Coarse mesh, {coarse.n_elements} elements"))
+    add("fig03_coarse_airfoil.png", "The coarse mesh near the airfoil: the box size field and the finer gaps.",
+        lambda p: plot.mesh_figure(coarse, p, window=airfoil, title="Coarse mesh near the airfoil"))
+    first = spots[0]
+    if compare is not None:
+        add("fig04_omega.png", f"Local refinement smoothed with ω = {study.omega_compare:g} against "
+            f"ω = {study.omega:g} at {first.name}.",
+            lambda p: plot.compare_figure([compare, local], [f"ω = {study.omega_compare:g}", f"ω = {study.omega:g}"],
+                                          p, window=_spot_window(first),
+                                          title=f"Smoothing after local refinement at {first.name}"))
+    for i, spot in enumerate(spots):
+        add(f"fig{5 + i:02d}_local_{i + 1}.png", f"Before and after local refinement (ω = {study.omega:g}) "
+            f"at {spot.name} (r = {spot.r:g}).",
+            lambda p, s=spot: plot.compare_figure([coarse, local], ["coarse", "locally refined"], p,
+                                                  window=_spot_window(s), title=f"Local refinement at {s.name}"))
+    uniform = [meshes[f"uniform{k}"] for k in range(1, levels + 1)]
+    labels = [f"level {k}: {m.n_elements} elements" for k, m in enumerate(uniform, 1)]
+    if uniform:
+        add("fig09_uniform_whole.png", "The whole mesh after each uniform refinement.",
+            lambda p: plot.grid_figure(uniform, labels, p, title="Uniform refinement: whole mesh"))
+        add("fig10_uniform_airfoil.png", "The slat-main-flap close-up after each uniform refinement.",
+            lambda p: plot.grid_figure(uniform, labels, p, window=airfoil,
+                                       title="Uniform refinement: slat, main and flap"))
+        two = uniform[:2]
+        for i, spot in enumerate(spots):
+            add(f"fig{11 + i:02d}_uniform_spot_{i + 1}.png", f"{spot.name} after uniform levels "
+                f"{', '.join(str(k) for k in range(1, len(two) + 1))}.",
+                lambda p, s=spot: plot.grid_figure(two, labels[:2], p, window=_spot_window(s),
+                                                   title=f"Uniform refinement at {s.name}"))
+    for name, mesh in meshes.items():
+        add(f"quality_{name}.png", f"Quality of the {name} mesh: angles, aspect ratios, neighbour area ratios.",
+            lambda p, m=mesh, n=name: plot.quality_figure(quality(m), p, title=f"Quality of the {n} mesh"))
+    return figs
+
+
+def _ordered_loop(faces: np.ndarray) -> np.ndarray:
+    """Node order around a closed boundary group whose faces each start where the previous one ends."""
+    nxt = dict(zip(faces[:, 0].tolist(), faces[:, 1].tolist()))
+    start = int(faces[0, 0])
+    order = [start]
+    node = nxt[start]
+    while node != start and len(order) <= len(faces):
+        order.append(node)
+        node = nxt[node]
+    return np.array(order)
+
+
+def _report(cfg: Config, result: StudyResult, spots, names, levels) -> str:
+    folder = result.folder
+    lines = ["# airfoilmesh study", "",
+             "The seed's mesh study (AE623 Project 1, \"Mesh Generation\") made in one command: a coarse Delaunay "
+             "mesh from Gmsh around the airfoil elements, local refinement at the spots below with smoothing, "
+             f"then {levels} uniform refinement(s) (each triangle into four). New boundary nodes are projected "
+             "onto the spline of each element's full-resolution outline. Every mesh is verified: the closure "
+             "error |Σ n l| of each element, conformity and orientation.", "",
+             "Elements: " + ", ".join(e.name for e in cfg.elements) +
+             f"; far field ±{cfg.spec.farfield_half_width:g}; Gmsh algorithm {cfg.spec.algorithm}.", "",
+             "Refinement spots (elements whose centroid lies within r of the centre):", "",
+             "| spot | x | y | r |", "|---|---|---|---|"]
+    lines += [f"| {s.name} | {s.x:.5g} | {s.y:.5g} | {s.r:g} |" for s in spots]
+    lines += ["", "## Table 1: element counts", "", "| mesh | file | elements | ratio to previous |",
+              "|---|---|---|---|"]
+    prev = None
+    for name in names:
+        n = result.counts[name]
+        ratio = f"{n / prev:.4f}" if prev else ""
+        lines.append(f"| {name} | [{name}.gri]({name}.gri) | {n} | {ratio} |")
+        prev = n
+    lines += ["", "## Verification", "",
+              "| mesh | max closure | max closure / perimeter | conforming | oriented | min angle | max angle |",
+              "|---|---|---|---|---|---|---|"]
+    for name in names:
+        c, q = result.checks[name], result.qualities[name]
+        lines.append(f"| {name} | {c.closure_max:.2e} | {c.closure_max_relative:.2e} | "
+                     f"{'yes' if c.conforming else 'NO'} | {'yes' if c.oriented else 'NO'} | "
+                     f"{q.min_angle:.2f}° | {q.max_angle:.2f}° |")
+    lines += ["", "Connectivity tables of the coarse mesh (the seed's I2E, B2E, In, Bn, Area): "
+              + ", ".join(f"[{t}](coarse/{t})" for t in ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt"))
+              + ". The Gmsh model: [coarse.geo](coarse.geo).", ""]
+    if result.figures:
+        lines += ["## Figures", ""]
+        for path, caption in result.figures:
+            rel = path.relative_to(folder).as_posix()
+            lines += [f"![{caption}]({rel})", "", f"*{caption}*", ""]
+    lines += ["## Time of each step", "", "| step | seconds |", "|---|---|"]
+    lines += [f"| {name} | {dt:.2f} |" for name, dt in result.timings]
+    total = sum(dt for _, dt in result.timings)
+    lines += [f"| total (before this report) | {total:.2f} |", "", "## Config used", "", "```toml",
+              cfg.source.rstrip(), "```", ""]
+    return "\n".join(lines)
