@@ -223,10 +223,7 @@ def _split_rows(corners: np.ndarray, mids: np.ndarray, x: np.ndarray):
     k = split[:, 0].astype(np.int8) + split[:, 1] + split[:, 2]  # (not .sum(axis=1): slow on a short axis)
     counts = np.array([1, 2, 3, 4], dtype=np.int64)[k]
     off = np.cumsum(counts) - counts
-    out = np.empty((int(counts.sum()), 3), dtype=np.int64)
-
-    i = np.flatnonzero(k == 0)
-    out[off[i]] = corners[i]
+    out = np.repeat(corners, counts, axis=0)  # right for the rows kept whole; the others are overwritten
 
     i = np.flatnonzero(k == 3)
     if i.size:
