@@ -123,8 +123,8 @@ def test_edges_and_lookup(rmesh):
     assert match_faces(topo, [[0, 0]], rmesh.n_nodes)[0] == -1
 
 
-def test_large_node_count_uses_argsort_path():
-    # keys too wide to pack with the half-edge index: the fallback must give the same answer
+def test_large_node_count_uses_two_pass_sort():
+    # keys too wide to pack with the half-edge index: the two-pass sort must give the same answer
     mesh = random_mesh(50, seed=3)
     big = 2**31
     topo_small = edge_topology(mesh.corners, mesh.n_nodes)

@@ -5,6 +5,10 @@ __version__ = "0.1.0"
 from .errors import ConfigError, GeometryError, GriError, InputError, MeshError
 from .gri import read_gri, write_gri
 from .mesh import Mesh
+from .geometry import AirfoilElement, BoundaryCurve, CircleCurve, naca4, read_coordinates, three_element
+from .quality import QualityReport, quality
+from .refine import RefineResult, refine_local, refine_marked, refine_uniform
+from .smooth import smooth
 from .topology import Connectivity, connectivity
 from .verify import VerifyReport, closure_error, verify
 
@@ -18,6 +22,19 @@ __all__ = [
     "closure_error",
     "verify",
     "VerifyReport",
+    "refine_uniform",
+    "refine_local",
+    "refine_marked",
+    "RefineResult",
+    "smooth",
+    "quality",
+    "QualityReport",
+    "AirfoilElement",
+    "BoundaryCurve",
+    "CircleCurve",
+    "naca4",
+    "read_coordinates",
+    "three_element",
     "InputError",
     "MeshError",
     "GriError",

@@ -174,6 +174,7 @@ COMMANDS = {
     "connectivity": (_args_connectivity, _cmd_connectivity, "write the seed's I2E, B2E, In, Bn, Area tables"),
 }
 from .cli_plot import COMMANDS as _PLOT_COMMANDS; COMMANDS.update(_PLOT_COMMANDS)  # noqa: E402, E702
+from .cli_refine import COMMANDS as _REFINE_COMMANDS; COMMANDS.update(_REFINE_COMMANDS)  # noqa: E402, E702
 
 
 # ---------------------------------------------------------------------------------------------- main

@@ -228,6 +228,14 @@ def plot_quality(report: QualityReport, axes=None):
 
         fig = Figure(figsize=(12, 3.6), layout="constrained")
         axes = fig.subplots(1, 3)
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
+
+    def log_ticks(ax, top):
+        ticks = [v for v in (1, 1.25, 1.5, 2, 3, 5, 10, 20, 50, 100, 1e3, 1e4, 1e5, 1e6) if v <= top * 1.0001]
+        ax.xaxis.set_major_locator(FixedLocator(ticks))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+
     ax_a, ax_r, ax_q = axes
     ax_a.hist(report.angles.ravel(), bins=ANGLE_BINS, color="tab:blue", edgecolor="white")
     ax_a.set_xlabel("angle (degrees)")
@@ -237,6 +245,7 @@ def plot_quality(report: QualityReport, axes=None):
     top = max(float(finite.max()) if finite.size else 2.0, 1.0 + 1e-9)
     ax_r.hist(finite, bins=np.geomspace(1.0, top * 1.0001, 30), color="tab:orange", edgecolor="white")
     ax_r.set_xscale("log")
+    log_ticks(ax_r, top)
     ax_r.set_xlabel("aspect ratio R / 2r")
     ax_r.set_ylabel("elements")
     ax_r.set_title(f"aspect ratio: max {report.max_aspect_ratio:.3g}")
@@ -244,6 +253,7 @@ def plot_quality(report: QualityReport, axes=None):
     top = max(float(ratio.max()) if ratio.size else 2.0, 1.0 + 1e-9)
     ax_q.hist(ratio, bins=np.geomspace(1.0, top * 1.0001, 30), color="tab:green", edgecolor="white")
     ax_q.set_xscale("log")
+    log_ticks(ax_q, top)
     ax_q.set_xlabel("largest area ratio to a neighbour")
     ax_q.set_ylabel("elements")
     ax_q.set_title(f"area ratio: max {report.max_area_ratio:.3g}")

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError, MeshError
+from .geometry.curve import BoundaryCurve
 from .mesh import Mesh
 from .quality import triangle_angles
 from .smooth import check_omega, guarded_move, neighbour_mean
@@ -40,7 +41,7 @@ __all__ = ["refine_uniform", "refine_uniform_result", "refine_local", "refine_ma
 log = logging.getLogger(__name__)
 
 # Children of a red triangle, as columns of [c0, c1, c2, m0, m1, m2] (m_i: midpoint of face i, opposite c_i).
-_RED = np.array([0, 5, 4, 1, 3, 5, 2, 4, 3, 3, 4, 5])
+_RED = np.array([0, 5, 4, 1, 3, 5, 2, 4, 3, 5, 3, 4])
 _NO_RECORD = (np.zeros(0, dtype=np.int64), np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3), dtype=np.int64))
 
 
@@ -319,6 +320,20 @@ def _closure(topo: EdgeTopology, marked: np.ndarray, green: np.ndarray, parents:
     return split, red, dissolved, parent_edges
 
 
+def _virtual_red_children(x: np.ndarray, parents: np.ndarray, pmids: np.ndarray):
+    """The red children of green parents, with the straight midpoints of their unsplit faces appended as
+    extra nodes.
+
+    Returns the coordinates (N + V, 2) and the children (4 F, 3), counter-clockwise.
+    """
+    missing = pmids < 0
+    faces = np.stack([parents[:, [1, 2]], parents[:, [2, 0]], parents[:, [0, 1]]], axis=1)[missing]
+    mids = np.array(pmids, copy=True)
+    mids[missing] = x.shape[0] + np.arange(faces.shape[0])
+    xv = np.concatenate([x, 0.5 * (x[faces[:, 0]] + x[faces[:, 1]])])
+    return xv, np.concatenate([parents, mids], axis=1)[:, _RED].reshape(-1, 3)
+
+
 def _split_faces(faces: np.ndarray, mid: np.ndarray) -> np.ndarray:
     """Boundary faces (K, 2), each with a midpoint node (or -1), as the faces after splitting, in order."""
     s = mid >= 0
@@ -363,6 +378,37 @@ def _periodic(mesh: Mesh, topo: EdgeTopology, mid_of_edge: np.ndarray) -> list[t
     return out
 
 
+def _rough_parameters(curve: Any, xy: np.ndarray) -> np.ndarray:
+    """Parameter of the nearest of 4096 samples of the curve, for each point: a warm start."""
+    from scipy.spatial import cKDTree
+
+    t = np.linspace(0.0, curve.length, 4096, endpoint=False)
+    _, i = cKDTree(curve.evaluate(t)).query(xy)
+    return t[i]
+
+
+def _snap_targets(curve: Any, x: np.ndarray, a: np.ndarray, b: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Points on ``curve`` for the midpoints ``m`` of the boundary faces (a, b) (all (K,) node indices).
+
+    For a spline the closest point is looked for next to the middle of the parameters of a and b (a warm
+    start that is both faster and right where the curve comes back close, as at a thin trailing edge);
+    nodes a, b that are not on the curve get the full search.
+    """
+    if not isinstance(curve, BoundaryCurve):
+        return curve.project(x[m])[0]
+    ends, inv = np.unique(np.concatenate([a, b]), return_inverse=True)
+    length = curve.length
+    _, t_end, dist = curve.project(x[ends], t_guess=_rough_parameters(curve, x[ends]))
+    off = np.flatnonzero(dist > 1e-9 * length)  # not on the curve (a foreign mesh): the global answer
+    if off.size:
+        t_end[off] = curve.project(x[ends[off]])[1]
+    ta, tb = t_end[inv[: a.size]], t_end[inv[a.size:]]
+    d = tb - ta
+    d = np.where(d > 0.5 * length, d - length, np.where(d < -0.5 * length, d + length, d))
+    guess = np.mod(ta + 0.5 * d, length)
+    return curve.project(x[m], t_guess=guess)[0]
+
+
 def _snap(x: np.ndarray, corners: np.ndarray, boundaries: Mapping[str, np.ndarray], face_mid: dict,
           curves: Mapping[str, Any], elements: np.ndarray | None):
     """Project the new boundary nodes of curved groups onto their curves (guarded).
@@ -371,19 +417,21 @@ def _snap(x: np.ndarray, corners: np.ndarray, boundaries: Mapping[str, np.ndarra
     """
     moving, targets = [], []
     for name, curve in curves.items():
-        m = face_mid.get(name)
-        if m is None:
+        mid = face_mid.get(name)
+        if mid is None:
             continue
-        m = np.unique(m[m >= 0])
-        if m.size == 0:
+        s = mid >= 0
+        if not s.any():
             continue
-        closest, _, _ = curve.project(x[m])
-        moving.append(m)
-        targets.append(closest)
+        faces = boundaries[name][s]
+        targets.append(_snap_targets(curve, x, faces[:, 0], faces[:, 1], mid[s]))
+        moving.append(mid[s])
     if not moving:
         return x, np.zeros(0, dtype=np.int64), 0
     moving = np.concatenate(moving)
-    g = guarded_move(x, corners, moving, np.concatenate(targets), elements=elements)
+    targets = np.concatenate(targets)
+    moving, first = np.unique(moving, return_index=True)  # a face listed twice has one midpoint
+    g = guarded_move(x, corners, moving, targets[first], elements=elements)
     return g.nodes, moving, g.n_reduced
 
 
@@ -429,7 +477,8 @@ def refine_uniform_result(mesh: Mesh | RefineResult, curves: Mapping[str, Any] |
         snap_elems = []
         for name in curves:
             ids = match_faces(topo, mesh.boundaries[name], n)
-            owner = topo.edge_elems[ids[ids >= 0], 0]
+            owner = topo.edge_elems[ids[ids >= 0]].ravel()  # one element on a true boundary face
+            owner = owner[owner >= 0]
             snap_elems.append((4 * owner[:, None] + np.arange(4)).ravel())
         new_x, _, off_curve = _snap(new_x, elements, mesh.boundaries, face_mid, curves,
                                     np.concatenate(snap_elems))
@@ -509,8 +558,12 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
       mesh, and repeated refinement at one spot keeps the minimum angle bounded.
     * The new nodes on edges inside the domain are smoothed once: ``(1 - omega) x + omega mean(neighbours)``
       after the boundary nodes are snapped; both moves are guarded (:func:`~airfoilmesh.smooth.guarded_move`).
-    * Element order: the children of an element take its place, in order; a removed green family's
-      children take the place of its first member.
+      The smoothing guard also checks the red refinement of every new green parent (with the straight
+      midpoints of its other faces), so that removing the family later can never make an inverted element
+      from a smoothed midpoint.
+    * Element order: an element that is not split keeps its index; the first child of a split element
+      takes its index and its other children are appended after the M old elements (in the order of
+      their parents); the children of a removed green family take its members' indices first.
     """
     w = check_omega(omega)
     mesh, record = _unpack(mesh)
@@ -532,14 +585,11 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
     new_x = np.concatenate([x, 0.5 * (x[ends[:, 0]] + x[ends[:, 1]])])
 
     member = green >= 0
-    gone = member.copy()
+    gone = np.zeros(m, dtype=bool)
     gone[member] = dissolved[green[member]]
-    if gone.any():
-        rows = np.flatnonzero(~gone)
-        row_corners, row_mids = corners[rows], mid_of_edge[ee[rows]]
-    else:
-        rows = np.arange(m, dtype=np.int64)
-        row_corners, row_mids = corners, mid_of_edge[ee]
+    sp = split[ee]
+    rows = np.flatnonzero((sp[:, 0] | sp[:, 1] | sp[:, 2]) & ~gone)
+    row_corners, row_mids = corners[rows], mid_of_edge[ee[rows]]
     counts_w, kids_w, green_w = _split_rows(row_corners, row_mids, new_x)
 
     # Removed green families: their parents refined red, then closed where a half of a face is split.
@@ -554,38 +604,44 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
     rmid[np.flatnonzero(old)[eid >= 0]] = mid_of_edge[eid[eid >= 0]]
     rmid = rmid.reshape(-1, 3)
     counts_r, kids_r, green_r = _split_rows(red_rows, rmid, new_x)
-
-    # Place the children: an element's children where it was, a family's where its first member was.
-    per_pos = np.zeros(m, dtype=np.int64)
-    per_pos[rows] = counts_w
-    first = np.full(parents.shape[0], m, dtype=np.int64)
-    gone_idx = np.flatnonzero(gone)
-    np.minimum.at(first, green[gone_idx], gone_idx)
     fam_counts = counts_r.reshape(-1, 4).sum(axis=1)
-    per_pos[first[fam]] = fam_counts
-    offset = np.cumsum(per_pos) - per_pos
-    total = int(per_pos.sum())
+
+    # Placement: an element that is not split keeps its index. The first child of a split element takes
+    # its index, the others are appended; a removed family's children fill its members' indices first.
+    j = np.arange(kids_w.shape[0]) - np.repeat(np.cumsum(counts_w) - counts_w, counts_w)
+    first_w = j == 0
+    dest_w = np.empty(kids_w.shape[0], dtype=np.int64)
+    dest_w[first_w] = rows
+    extra_w = np.count_nonzero(~first_w)
+    dest_w[~first_w] = m + np.arange(extra_w)
+    gone_idx = np.flatnonzero(gone)
+    slots = gone_idx[np.argsort(green[gone_idx], kind="stable")]  # members grouped by family, in `fam` order
+    n_slots = np.bincount(green[gone_idx], minlength=parents.shape[0])[fam]
+    j = np.arange(kids_r.shape[0]) - np.repeat(np.cumsum(fam_counts) - fam_counts, fam_counts)
+    in_slot = j < np.repeat(n_slots, fam_counts)
+    dest_r = np.empty(kids_r.shape[0], dtype=np.int64)
+    dest_r[in_slot] = slots[(np.repeat(np.cumsum(n_slots) - n_slots, fam_counts) + j)[in_slot]]
+    extra_r = np.count_nonzero(~in_slot)
+    dest_r[~in_slot] = m + extra_w + np.arange(extra_r)
+    total = m + extra_w + extra_r
     elements = np.empty((total, 3), dtype=np.int64)
-    dest_w = _dest(offset[rows], counts_w)
+    elements[:m] = corners
     elements[dest_w] = kids_w
-    dest_r = _dest(np.repeat(offset[first[fam]], 4) + np.concatenate(
-        [np.zeros((fam.size, 1), dtype=np.int64), np.cumsum(counts_r.reshape(-1, 4), axis=1)[:, :3]],
-        axis=1).ravel(), counts_r)
     elements[dest_r] = kids_r
+    touched = np.concatenate([dest_w, dest_r])  # every element with a new node is one of these
 
     # The green record of the output: kept families, then the new ones.
     kept = np.flatnonzero(~dissolved)
-    renum = np.full(parents.shape[0], -1, dtype=np.int64)
+    renum = np.full(parents.shape[0] + 1, -1, dtype=np.int64)  # the last entry maps "no family" to -1
     renum[kept] = np.arange(kept.size)
-    fam_w = np.full(rows.size, -1, dtype=np.int64)
-    kept_member = green[rows] >= 0
-    fam_w[kept_member] = renum[green[rows][kept_member]]
+    out_green = np.empty(total, dtype=np.int64)
+    out_green[:m] = renum[green]
     gw = np.flatnonzero(green_w)
+    fam_w = np.full(rows.size, -1, dtype=np.int64)
     fam_w[gw] = kept.size + np.arange(gw.size)
     gr = np.flatnonzero(green_r)
     fam_r = np.full(red_rows.shape[0], -1, dtype=np.int64)
     fam_r[gr] = kept.size + gw.size + np.arange(gr.size)
-    out_green = np.empty(total, dtype=np.int64)
     out_green[dest_w] = np.repeat(fam_w, counts_w)
     out_green[dest_r] = np.repeat(fam_r, counts_r)
     out_parents = np.concatenate([parents[kept], row_corners[gw], red_rows[gr]])
@@ -599,7 +655,6 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
         face_mid[name] = mid
     periodic = _periodic(mesh, topo, mid_of_edge) if mesh.periodic else []
 
-    touched = np.flatnonzero((elements[:, 0] >= n) | (elements[:, 1] >= n) | (elements[:, 2] >= n))
     off_curve = 0
     if curves:
         new_x, _, off_curve = _snap(new_x, elements, mesh.boundaries, face_mid, curves, touched)
@@ -608,8 +663,12 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
     if w > 0 and inner.size:
         sub = elements[touched]
         target = (1 - w) * new_x[inner] + w * neighbour_mean(new_x, sub, inner)
-        g = guarded_move(new_x, elements, inner, target, elements=touched)
-        new_x, smoothed = g.nodes, g.n_reduced
+        # The guard also keeps valid the red refinement each new green parent would get later, when its
+        # family is removed: that refinement reuses the midpoints smoothed here.
+        xv, virtual = _virtual_red_children(new_x, out_parents[kept.size:], out_pmids[kept.size:])
+        g = guarded_move(xv, np.concatenate([elements, virtual]), inner, target,
+                         elements=np.concatenate([touched, total + np.arange(len(virtual))]))
+        new_x, smoothed = g.nodes[:new_x.shape[0]], g.n_reduced
     _report("local refinement", off_curve, smoothed)
 
     out = Mesh(_frozen(new_x), _frozen(elements), boundaries, periodic)

@@ -22,7 +22,7 @@ import numpy as np
 
 from .errors import InputError, MeshError
 from .mesh import Mesh
-from .topology import element_areas, mesh_edges
+from .topology import mesh_edges
 
 __all__ = ["smooth", "SmoothResult", "guarded_move", "GuardedMove", "neighbour_mean", "check_omega",
            "MIN_AREA_FRACTION"]
@@ -228,8 +228,12 @@ def _boundary_nodes(mesh: Mesh) -> np.ndarray:
 
 
 def _sliding(mesh: Mesh, curves: Mapping[str, Any], allowed: np.ndarray):
-    """Boundary nodes that may slide along their curve: (nodes (S,), group neighbour sums (S, 2),
-    neighbour counts (S,), curve of each (list per group))."""
+    """Per curved group, the boundary nodes that may slide along its curve.
+
+    Returns a list of (name, nodes (S,) int64, faces (K, 2) of the group, curve, parameters (S,) of the nodes).
+    A node slides when it is in exactly one group and two of its faces, in no periodic pair, allowed, and
+    not at a corner of the curve.
+    """
     n = mesh.n_nodes
     groups_of = np.zeros(n, dtype=np.int64)
     for faces in mesh.boundaries.values():
@@ -252,9 +256,8 @@ def _sliding(mesh: Mesh, curves: Mapping[str, Any], allowed: np.ndarray):
         _, t, _ = curve.project(mesh.nodes[cand])
         corner_t = np.concatenate([np.asarray(curve.corners, dtype=np.float64), [curve.length]])
         near_corner = (np.abs(t[:, None] - corner_t[None, :]) <= 1e-9 * curve.length).any(axis=1)
-        cand = cand[~near_corner]
-        if cand.size:
-            plan.append((name, cand, faces, curve))
+        if (~near_corner).any():
+            plan.append((name, cand[~near_corner], faces, curve, t[~near_corner]))
     return plan
 
 
@@ -310,7 +313,7 @@ def smooth(mesh: Mesh, omega: float, iterations: int = 1, curves: Mapping[str, A
     corners = mesh.corners
     interior = np.flatnonzero(~_boundary_nodes(mesh) & allowed)
     plan = _sliding(mesh, curves, allowed) if curves else []
-    sliding = np.concatenate([c for _, c, _, _ in plan]) if plan else np.zeros(0, dtype=np.int64)
+    sliding = np.concatenate([c for _, c, _, _, _ in plan]) if plan else np.zeros(0, dtype=np.int64)
     x = np.array(mesh.nodes, copy=True)
     if w == 0 or iterations == 0 or (interior.size == 0 and sliding.size == 0):
         return SmoothResult(mesh, np.concatenate([interior, sliding]), 0)
@@ -324,24 +327,38 @@ def smooth(mesh: Mesh, omega: float, iterations: int = 1, curves: Mapping[str, A
     for _ in range(int(iterations)):
         target_i = (1 - w) * x[interior] + w * neighbour_mean(x, sub, interior)
         targets = [target_i]
-        for _, cand, faces, curve in plan:
+        params = []
+        for _, cand, faces, curve, t in plan:
             nb = np.zeros((n, 2))
             nb[:, 0] = np.bincount(faces[:, 0], x[faces[:, 1], 0], minlength=n)
             nb[:, 0] += np.bincount(faces[:, 1], x[faces[:, 0], 0], minlength=n)
             nb[:, 1] = np.bincount(faces[:, 0], x[faces[:, 1], 1], minlength=n)
             nb[:, 1] += np.bincount(faces[:, 1], x[faces[:, 0], 1], minlength=n)
             relaxed = (1 - w) * x[cand] + w * 0.5 * nb[cand]
-            targets.append(curve.project(relaxed)[0])
+            # warm start at the node's own parameter: it stays on its side of a thin trailing edge
+            on_curve, t_new, _ = curve.project(relaxed, t_guess=t)
+            targets.append(on_curve)
+            params.append(t_new)
         move = np.concatenate([interior, sliding])
-        g = guarded_move(x, corners, move, np.concatenate(targets), elements=local)
-        # A sliding node whose move was cut would leave its curve: put it back where it was instead.
-        cut = g.reduced[interior.size:]
-        if cut.any():
-            g = guarded_move(x, corners, move, np.concatenate(
-                [g.nodes[interior], np.where(cut[:, None], x[sliding], g.nodes[sliding])]), elements=local)
-        reduced[move[g.reduced]] = True
-        reduced[sliding[cut]] = True
+        target = np.concatenate(targets)
+        back = np.zeros(sliding.size, dtype=bool)
+        while True:
+            g = guarded_move(x, corners, move, target, elements=local)
+            # A sliding node whose move was cut would leave its curve: it stays where it was instead.
+            cut = g.reduced[interior.size:] & ~back
+            if not cut.any():
+                break
+            back |= cut
+            target[interior.size:][cut] = x[sliding[cut]]
+        reduced[interior[g.reduced[:interior.size]]] = True
+        reduced[sliding[back]] = True
         x = g.nodes
+        start = 0
+        for k, (name, cand, faces, curve, t) in enumerate(plan):
+            keep = ~back[start:start + cand.size]
+            t = np.where(keep, params[k], t)
+            plan[k] = (name, cand, faces, curve, t)
+            start += cand.size
     n_guard = int(reduced.sum())
     if n_guard:
         log.warning("smoothing: the move of %d node(s) was reduced to keep every element valid", n_guard)

@@ -34,20 +34,28 @@ def _freeze(*arrays):
         a.flags.writeable = False
 
 
-def _sorted_half_edges(keys: np.ndarray) -> np.ndarray:
-    """Order of the half-edges by (key, index), using a packed sort where the bits allow it."""
-    n = keys.size
+def _packed_order(keys: np.ndarray, idx_bits: int) -> np.ndarray:
+    """Stable order of ``keys`` (non-negative, < 2**(63 - idx_bits)) by one sort of (key, index) packed in
+    an int64: several times faster than an argsort, and the index tie-break makes it deterministic."""
+    packed = keys << idx_bits
+    packed |= np.arange(keys.size, dtype=np.int64)
+    packed.sort()
+    packed &= (1 << idx_bits) - 1
+    return packed
+
+
+def _sorted_half_edges(lo: np.ndarray, hi: np.ndarray, n_nodes: int) -> np.ndarray:
+    """Order of the half-edges by (lo, hi, index)."""
+    n = lo.size
     if n == 0:
         return np.zeros(0, dtype=np.int64)
     idx_bits = max(int(n - 1).bit_length(), 1)
-    key_bits = max(int(keys.max()).bit_length(), 1)
-    if key_bits + idx_bits <= 63:
-        # Sorting packed keys is several times faster than an argsort, and the index tie-break makes the
-        # order deterministic.
-        packed = (keys << idx_bits) | np.arange(n, dtype=np.int64)
-        packed.sort()
-        return packed & ((1 << idx_bits) - 1)
-    return np.argsort(keys, kind="stable")
+    node_bits = max(int(max(n_nodes, 1) - 1).bit_length(), 1)
+    if 2 * node_bits + idx_bits <= 63:
+        return _packed_order(lo * np.int64(max(n_nodes, 1)) + hi, idx_bits)
+    # Too many bits for one packed key: two stable passes, least significant digit first (by hi, then by lo).
+    by_hi = _packed_order(hi, idx_bits)
+    return by_hi[_packed_order(lo[by_hi], idx_bits)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,8 +139,12 @@ def edge_topology(corners: np.ndarray, n_nodes: int) -> EdgeTopology:
     corners = np.ascontiguousarray(corners, dtype=np.int64)
     a = corners.ravel()
     b = corners[:, _NEXT].ravel()
-    keys = np.minimum(a, b) * np.int64(max(n_nodes, 1)) + np.maximum(a, b)
-    order = _sorted_half_edges(keys)
+    lo = np.minimum(a, b)
+    hi = np.maximum(a, b)
+    order = _sorted_half_edges(lo, hi, n_nodes)
+    keys = lo
+    keys *= np.int64(max(n_nodes, 1))
+    keys += hi
     sk = keys[order]
     new = np.empty(sk.size, dtype=bool)
     if sk.size:

@@ -267,12 +267,18 @@ class BoundaryCurve(Curve):
         return cKDTree(self._pp(self._dense_params))
 
     # -- projection -----------------------------------------------------------------------------------------
-    def project(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def project(self, points, t_guess=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Closest points on the curve.
 
         Parameters
         ----------
         points : (k, 2) array_like
+        t_guess : (k,) array_like, optional
+            A warm start: a parameter near the wanted closest point of each point (e.g. the middle of the
+            parameters of a boundary face's two nodes, for its midpoint). The search then stays in the spline
+            interval of the guess and its two neighbours, and gives the closest point there (a local
+            minimum, the one next to the guess); points whose minimum is not inside that window fall back
+            to the full search. Without it, the global closest point.
 
         Returns
         -------
@@ -293,6 +299,18 @@ class BoundaryCurve(Curve):
         closest = np.empty_like(p)
         t = np.empty(len(p))
         dist = np.empty(len(p))
+        if t_guess is not None:
+            guess = self._wrap(np.asarray(t_guess, dtype=np.float64).ravel())
+            if guess.shape != (len(p),):
+                raise GeometryError(f"t_guess has {guess.size} values for {len(p)} points; expected one per point")
+            ok = np.zeros(len(p), dtype=bool)
+            for lo in range(0, len(p), _CHUNK):
+                sl = slice(lo, lo + _CHUNK)
+                closest[sl], t[sl], dist[sl], ok[sl] = self._project_near(p[sl], guess[sl])
+            miss = np.flatnonzero(~ok)
+            if miss.size:
+                closest[miss], t[miss], dist[miss] = self.project(p[miss])
+            return closest, t, dist
         for lo in range(0, len(p), _CHUNK):
             sl = slice(lo, lo + _CHUNK)
             closest[sl], t[sl], dist[sl] = self._project_chunk(p[sl])
@@ -308,7 +326,32 @@ class BoundaryCurve(Curve):
         width = np.diff(self._breaks)[segs]
         u0_own = self._dense_params[idx] - self._breaks[own]
         u = np.concatenate([width[:, :k], u0_own, np.zeros_like(u0_own)], axis=1)
-        c = np.moveaxis(self._coeffs[:, segs], 0, -2)  # (K, 3k, 4, 2)
+        closest, t, _, _ = self._newton(p, segs, u)
+        return closest, t, np.hypot(*(closest - p).T)
+
+    def _project_near(self, p: np.ndarray, guess: np.ndarray):
+        """Newton in the interval of ``guess`` and its two neighbours; ``ok`` where the minimum is inside."""
+        n_seg = len(self._breaks) - 1
+        own = np.clip(np.searchsorted(self._breaks, guess, side="right") - 1, 0, n_seg - 1)[:, None]
+        segs = np.concatenate([(own - 1) % n_seg, own, (own + 1) % n_seg], axis=1)  # (K, 3)
+        width = np.diff(self._breaks)[segs]
+        u = np.concatenate([width[:, :1], guess[:, None] - self._breaks[own], np.zeros_like(width[:, :1])],
+                           axis=1)
+        closest, t, best, u_best = self._newton(p, segs, u)
+        rows = np.arange(len(p))
+        # Clamped at the window's outer end: the minimum may lie beyond, so that point needs the full search.
+        ok = ~(((best == 0) & (u_best <= 0)) | ((best == 2) & (u_best >= width[rows, 2])))
+        if n_seg < 3:
+            ok[:] = False
+        return closest, t, np.hypot(*(closest - p).T), ok
+
+    def _newton(self, p: np.ndarray, segs: np.ndarray, u: np.ndarray):
+        """Safeguarded Newton on squared distance from each point to each of its candidate intervals.
+
+        Returns the closest point, its parameter, the best candidate's column and its local parameter.
+        """
+        width = np.diff(self._breaks)[segs]
+        c = np.moveaxis(self._coeffs[:, segs], 0, -2)  # (K, C, 4, 2)
         q = p[:, None, :]
 
         def curve(u):
@@ -355,7 +398,7 @@ class BoundaryCurve(Curve):
         at_corner = (t <= 0) | (t >= self.length)
         closest[at_corner] = self._start
         t[at_corner] = 0.0
-        return closest, t, np.hypot(*(closest - p).T)
+        return closest, t, best, u[rows, best]
 
     def orientation(self) -> int:
         """+1 if the outline runs counter-clockwise, -1 if clockwise (sign of its polygon's area)."""
@@ -431,8 +474,11 @@ class CircleCurve(Curve):
     def _pieces(self) -> list[np.ndarray]:
         return [np.linspace(0.0, self.length, 1025)]
 
-    def project(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Exact closest points; see :meth:`BoundaryCurve.project`. The center projects to angle 0."""
+    def project(self, points, t_guess=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Exact closest points; see :meth:`BoundaryCurve.project`. The center projects to angle 0.
+
+        ``t_guess`` is accepted for the common interface and not needed (the projection is exact).
+        """
         p = _as_points(points)
         v = p - self.center
         rho = np.hypot(v[:, 0], v[:, 1])

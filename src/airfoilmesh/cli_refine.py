@@ -1,0 +1,253 @@
+"""Command-line handlers of ``airfoilmesh refine uniform|local``, ``airfoilmesh smooth`` and ``airfoilmesh quality``.
+
+Same shape as :data:`airfoilmesh.cli.COMMANDS`: name -> (add_args(parser), handler(args) -> exit status, help).
+Everything is read and checked, and the new mesh made in memory, before anything is written; the ``.gri`` is
+written atomically and, when the curves of its boundary groups are known, a geometry sidecar beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import logging
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+log = logging.getLogger("airfoilmesh")
+
+
+# -------------------------------------------------------------------------------------------- helpers
+def _load_geometry(path: Path) -> dict:
+    """Curves by group name from a geometry sidecar (``.geom.json``) or a generate config (``.toml``)."""
+    if path.suffix.lower() == ".toml":
+        try:
+            from .config import load_config
+        except ImportError:
+            raise InputError(f"{path}: reading the geometry from a .toml config needs airfoilmesh.config, "
+                             "which this installation lacks; give the .geom.json sidecar instead") from None
+        config = load_config(path)
+        return {e.name: e.curve for e in config.elements}
+    from .sidecar import read_sidecar
+
+    return read_sidecar(path)
+
+
+def _curves(mesh_path: Path, geometry: Path | None, mesh) -> dict | None:
+    """The curves for ``mesh``: from ``--geometry``, else the sidecar beside the mesh, else None (warned once)."""
+    from .refine import check_curves
+    from .sidecar import find_sidecar, sidecar_path
+
+    if geometry is not None:
+        curves = _load_geometry(geometry)
+        # A config may describe elements under the names the mesh uses; anything else is an error.
+        try:
+            return check_curves(mesh, curves)
+        except InputError as exc:
+            raise InputError(f"{geometry}: {exc}") from None
+    curves = find_sidecar(mesh_path)
+    if curves is None:
+        warnings.warn(f"{mesh_path}: no geometry (no {sidecar_path(mesh_path).name} beside it, no --geometry): "
+                      "new boundary nodes stay at the straight midpoints of their faces")
+        return None
+    try:
+        return check_curves(mesh, curves)
+    except InputError as exc:
+        raise InputError(f"{sidecar_path(mesh_path)}: {exc}") from None
+
+
+def _write(mesh, out: Path, curves: dict | None) -> list[Path]:
+    from .gri import write_gri
+    from .sidecar import write_sidecar
+
+    written = [write_gri(mesh, out)]
+    if curves:
+        written.append(write_sidecar(out, curves))
+    return written
+
+
+def _read_marked(path: Path, n_elements: int) -> np.ndarray:
+    """1-based element indices, one per line (blank lines and ``#`` comments allowed) -> 0-based."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the marked elements: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file; expected 1-based element indices, one per line") from None
+    out = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        token = line.split("#", 1)[0].strip()
+        if not token:
+            continue
+        try:
+            value = int(token)
+        except ValueError:
+            raise InputError(f"{path}:{lineno}: {token!r} is not an element index; expected one whole number "
+                             "(1-based) per line") from None
+        if not 1 <= value <= n_elements:
+            raise InputError(f"{path}:{lineno}: element {value} is outside 1..{n_elements} (1-based; the mesh has "
+                             f"{n_elements} elements)")
+        out.append(value - 1)
+    if not out:
+        raise InputError(f"{path}: no element indices found; expected 1-based indices, one per line")
+    return np.array(out, dtype=np.int64)
+
+
+def _add_io(p: argparse.ArgumentParser, geometry: bool = True) -> None:
+    p.add_argument("mesh", type=Path, help="the input .gri file")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.gri", help="the output .gri file")
+    if geometry:
+        p.add_argument("--geometry", type=Path, metavar="FILE",
+                       help="curves of the boundary groups: a .geom.json sidecar or a generate .toml config "
+                            "(default: the sidecar beside the input mesh)")
+
+
+def _summary(before, after, written: list[Path]) -> None:
+    print(f"{before.n_elements} -> {after.n_elements} elements, {before.n_nodes} -> {after.n_nodes} nodes")
+    for path in written:
+        print(f"wrote {path}")
+
+
+# --------------------------------------------------------------------------------------------- refine
+def _args_refine(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="refine_mode", metavar="MODE", required=True)
+    u = sub.add_parser("uniform", help="every triangle into four, new boundary nodes onto their curves",
+                       description="Uniform refinement: every triangle into four; new boundary nodes are "
+                                   "projected onto their curves (the sidecar beside the mesh, or --geometry).")
+    _add_io(u)
+    u.add_argument("--levels", type=int, default=1, metavar="K", help="number of refinements (default 1)")
+    u.set_defaults(refine_handler=_cmd_uniform)
+
+    loc = sub.add_parser("local", help="red-green refinement inside circles or of listed elements, smoothed",
+                         description="Local refinement: the elements whose centroid lies in a circle (--at) "
+                                     "or that are listed (--marked) are split into four, the neighbours closed "
+                                     "with green triangles, the new interior nodes smoothed with omega.")
+    _add_io(loc)
+    loc.add_argument("--at", nargs=3, type=float, action="append", metavar=("X", "Y", "R"), default=[],
+                     help="refine the elements whose centroid is within R of (X, Y); repeatable")
+    loc.add_argument("--marked", type=Path, metavar="FILE",
+                     help="refine the elements listed in FILE: 1-based indices, one per line")
+    loc.add_argument("--omega", type=float, default=0.1, metavar="W",
+                     help="smoothing relaxation factor in [0, 1] (default 0.1, the seed's)")
+    loc.set_defaults(refine_handler=_cmd_local)
+
+
+def _cmd_refine(args) -> int:
+    return int(args.refine_handler(args))
+
+
+def _cmd_uniform(args) -> int:
+    from .gri import read_gri
+    from .refine import refine_uniform
+
+    if args.levels < 1:
+        raise InputError(f"--levels {args.levels}: expected a whole number >= 1")
+    mesh = read_gri(args.mesh)
+    curves = _curves(args.mesh, args.geometry, mesh)
+    out = refine_uniform(mesh, curves, levels=args.levels)
+    _summary(mesh, out, _write(out, args.output, curves))
+    return 0
+
+
+def _cmd_local(args) -> int:
+    from .gri import read_gri
+    from .refine import elements_in_circles, refine_marked
+    from .smooth import check_omega
+
+    omega = check_omega(args.omega)
+    if not args.at and args.marked is None:
+        raise InputError("refine local needs --at X Y R (repeatable) or --marked FILE")
+    mesh = read_gri(args.mesh)
+    marked, counts = elements_in_circles(mesh, args.at)
+    for (x, y, r), n in zip(args.at, counts):
+        if n == 0:
+            raise InputError(f"--at {x:g} {y:g} {r:g}: no element centroid lies within {r:g} of ({x:g}, {y:g}); "
+                             "move the spot or make it larger")
+    if args.marked is not None:
+        marked[_read_marked(args.marked, mesh.n_elements)] = True
+    curves = _curves(args.mesh, args.geometry, mesh)
+    result = refine_marked(mesh, marked, omega=omega, curves=curves)
+    log.info("%d elements marked, %d edges split, %d green elements", result.marked, result.split_edges,
+             result.n_green)
+    _summary(mesh, result.mesh, _write(result.mesh, args.output, curves))
+    return 0
+
+
+# --------------------------------------------------------------------------------------------- smooth
+def _args_smooth(p: argparse.ArgumentParser) -> None:
+    _add_io(p)
+    p.add_argument("--omega", type=float, required=True, metavar="W", help="relaxation factor in [0, 1]")
+    p.add_argument("--iterations", type=int, default=1, metavar="K", help="number of sweeps (default 1)")
+    p.add_argument("--slide", action="store_true",
+                   help="let boundary nodes of curved groups slide along their curve (needs the geometry); "
+                        "by default boundary nodes stay fixed")
+
+
+def _cmd_smooth(args) -> int:
+    from .gri import read_gri
+    from .sidecar import find_sidecar
+    from .smooth import check_omega, smooth
+
+    omega = check_omega(args.omega)
+    if args.iterations < 0:
+        raise InputError(f"--iterations {args.iterations}: expected a whole number >= 0")
+    mesh = read_gri(args.mesh)
+    if args.slide:
+        curves = _curves(args.mesh, args.geometry, mesh)
+        if not curves:
+            raise InputError("--slide needs the curves of the boundary groups: a sidecar beside the mesh or "
+                             "--geometry FILE")
+    elif args.geometry is not None:
+        curves = _curves(args.mesh, args.geometry, mesh)
+    else:
+        curves = find_sidecar(args.mesh)  # only passed on to the output: boundary nodes stay fixed
+    result = smooth(mesh, omega, iterations=args.iterations, curves=curves if args.slide else None)
+    written = _write(result.mesh, args.output, curves)
+    print(f"smoothed {result.moved.size} nodes (omega = {omega:g}, {args.iterations} iteration(s)); "
+          f"{result.guarded_nodes} move(s) reduced by the guard")
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+# -------------------------------------------------------------------------------------------- quality
+def _args_quality(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mesh", type=Path, help="a .gri file")
+    p.add_argument("--plot", type=Path, metavar="FIG.png", help="also draw the histograms into FIG.png")
+    p.add_argument("--json", action="store_true", help="print the numbers as JSON instead of the text report")
+
+
+def _cmd_quality(args) -> int:
+    from .gri import read_gri
+    from .quality import plot_quality, quality
+    from .textio import atomic_write
+
+    if args.plot is not None and args.plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise InputError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
+    report = quality(read_gri(args.mesh))
+    if args.json:
+        print(json.dumps(report.summary(), indent=2))
+    else:
+        print(f"mesh              {args.mesh}")
+        print(report.format())
+    if args.plot is not None:
+        axes = plot_quality(report)
+        fig = axes[0].figure
+        fig.suptitle(f"{args.mesh.name}: {report.n_elements:,} elements")
+        buf = io.BytesIO()
+        fig.savefig(buf, format=args.plot.suffix.lower().lstrip("."), dpi=120)
+        atomic_write(args.plot, buf.getvalue())
+        if not args.json:
+            print(f"wrote {args.plot}")
+    return 0
+
+
+COMMANDS = {
+    "refine": (_args_refine, _cmd_refine, "uniform or local (red-green) refinement, snapped to the curves"),
+    "smooth": (_args_smooth, _cmd_smooth, "relaxation smoothing of the interior nodes, guarded against inversion"),
+    "quality": (_args_quality, _cmd_quality, "angles, aspect ratios, neighbour area ratios and their histograms"),
+}

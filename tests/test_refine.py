@@ -1,0 +1,531 @@
+"""Uniform and local (red-green) refinement: counts, conformity, closure, curves, groups, guards, the seed's
+study, and the refine command line."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+from conftest import random_mesh
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from airfoilmesh import InputError, Mesh, MeshError, read_gri, verify, write_gri
+from airfoilmesh.cli import main
+from airfoilmesh.geometry import CircleCurve
+from airfoilmesh.quality import quality, triangle_angles
+from airfoilmesh.refine import (RefineResult, _split_rows, elements_in_circles, refine_local, refine_marked,
+                                refine_uniform, refine_uniform_result)
+from airfoilmesh.sidecar import read_sidecar, sidecar_path, write_sidecar
+from airfoilmesh.topology import element_areas, mesh_edges
+
+
+# ------------------------------------------------------------------------------------------ meshes
+def _ccw(p, tri):
+    tri = np.array(tri, dtype=np.int64)
+    flip = element_areas(p, tri) < 0
+    tri[flip] = tri[flip][:, [0, 2, 1]]
+    return tri
+
+
+def _hull_groups(p, tri, name="Wall"):
+    m = Mesh(p, tri)
+    t = mesh_edges(m)
+    return {name: t.edges[t.second < 0]}
+
+
+def lattice_mesh(n=10, jitter=0.15, seed=0) -> Mesh:
+    """A jittered triangular lattice (good angles), hull slivers removed; one group 'Wall'."""
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(seed)
+    h = 1.0 / n
+    j, i = np.mgrid[0:n + 1, 0:n + 1]
+    p = np.stack([i * h + 0.5 * h * (j % 2), j * h * np.sqrt(3) / 2], axis=-1).reshape(-1, 2).astype(float)
+    p += rng.uniform(-jitter * h, jitter * h, p.shape)
+    tri = _ccw(p, Delaunay(p).simplices)
+    tri = tri[triangle_angles(p, tri).min(axis=1) > 25]
+    used = np.unique(tri)
+    renum = np.full(len(p), -1)
+    renum[used] = np.arange(used.size)
+    p, tri = p[used], renum[tri]
+    return Mesh(p, tri, _hull_groups(p, tri))
+
+
+def annulus_mesh(r_in=0.5, r_out=2.0, n_in=24, rings=6) -> Mesh:
+    """Triangles between two circles, groups 'Inner' and 'Outer' (faces with the domain on the left)."""
+    from matplotlib.path import Path as MplPath
+    from scipy.spatial import Delaunay
+
+    pts = []
+    for k, r in enumerate(np.linspace(r_in, r_out, rings + 1)):
+        n = int(round(n_in * r / r_in)) if k < rings else int(round(n_in * r_out / r_in))
+        a = np.arange(n) * 2 * np.pi / n + (0.5 * np.pi / n) * (k % 2)
+        pts.append(np.stack([r * np.cos(a), r * np.sin(a)], axis=1))
+    p = np.concatenate(pts)
+    tri = _ccw(p, Delaunay(p).simplices)
+    hole = MplPath(pts[0])
+    tri = tri[~hole.contains_points(p[tri].mean(axis=1))]
+    t = mesh_edges(Mesh(p, tri))
+    b = t.edges[t.second < 0]
+    radius = np.hypot(*p[b[:, 0]].T)
+    return Mesh(p, tri, {"Outer": b[radius > 0.5 * (r_in + r_out)], "Inner": b[radius < 0.5 * (r_in + r_out)]})
+
+
+ANNULUS_CURVES = {"Inner": CircleCurve((0, 0), 0.5), "Outer": CircleCurve((0, 0), 2.0)}
+
+
+def thin_gap_mesh() -> Mesh:
+    """Four triangles above a chord (a, b) of the unit circle; node c lies between the chord and the arc,
+    so snapping the chord's midpoint onto the circle would invert an element."""
+    a = (np.cos(np.radians(78.75)), np.sin(np.radians(78.75)))
+    b = (-a[0], a[1])
+    c = (0.0, a[1] + 0.01)  # 0.01 above the chord; the arc is 0.019 above it
+    d, e = (0.5, 1.3), (-0.5, 1.3)
+    p = np.array([a, b, c, d, e])
+    tri = _ccw(p, [[0, 1, 2], [1, 4, 2], [4, 3, 2], [3, 0, 2]])
+    return Mesh(p, tri, {"Far": [[1, 4], [4, 3], [3, 0]], "Wall": [[0, 1]]})
+
+
+def periodic_strip(n=6) -> Mesh:
+    """A structured unit square, x = 0 and x = 1 periodic (each left node the image of the right one)."""
+    j, i = np.mgrid[0:n + 1, 0:n + 1]
+    p = np.stack([i / n, j / n], axis=-1).reshape(-1, 2).astype(float)
+    idx = (j * (n + 1) + i)
+    q = np.stack([idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]], axis=-1).reshape(-1, 4)
+    tri = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
+    bottom = np.stack([idx[0, :-1], idx[0, 1:]], axis=1)
+    top = np.stack([idx[-1, 1:], idx[-1, :-1]], axis=1)
+    pairs = np.stack([idx[:, 0], idx[:, -1]], axis=1)
+    return Mesh(p, tri, {"Bottom": bottom, "Top": top}, [("Translational", pairs)])
+
+
+@pytest.fixture(scope="module")
+def preset():
+    from airfoilmesh.generate import generate_preset
+
+    return generate_preset()
+
+
+def _max_distance(mesh, curves):
+    d = 0.0
+    for name, curve in curves.items():
+        nodes = np.unique(mesh.boundaries[name])
+        d = max(d, float(curve.project(mesh.nodes[nodes])[2].max()))
+    return d
+
+
+# ------------------------------------------------------------------------------------------ uniform
+def test_uniform_counts_topology_and_node_numbering():
+    m = random_mesh(120, seed=3)
+    r = refine_uniform_result(m)
+    u = r.mesh
+    topo = mesh_edges(m)
+    assert u.n_elements == 4 * m.n_elements
+    assert u.n_nodes == m.n_nodes + topo.n_edges
+    assert verify(u).ok
+    # node N + e is the midpoint of edge e (found by topology, not by coordinates)
+    e = topo.edges
+    np.testing.assert_array_equal(u.nodes[m.n_nodes:], 0.5 * (m.nodes[e[:, 0]] + m.nodes[e[:, 1]]))
+    # children 4e..4e+3 of element e, in the documented order
+    c = m.corners
+    mid = m.n_nodes + topo.elem_edges  # midpoint of face i (opposite corner i)
+    kids = u.corners.reshape(-1, 4, 3)
+    np.testing.assert_array_equal(kids[:, 0], np.stack([c[:, 0], mid[:, 2], mid[:, 1]], axis=1))
+    np.testing.assert_array_equal(kids[:, 1], np.stack([c[:, 1], mid[:, 0], mid[:, 2]], axis=1))
+    np.testing.assert_array_equal(kids[:, 2], np.stack([c[:, 2], mid[:, 1], mid[:, 0]], axis=1))
+    np.testing.assert_array_equal(kids[:, 3], np.stack([mid[:, 2], mid[:, 0], mid[:, 1]], axis=1))
+    # orientation: every child counter-clockwise, areas add up
+    area = element_areas(u.nodes, u.corners)
+    assert (area > 0).all()
+    np.testing.assert_allclose(area.reshape(-1, 4).sum(axis=1), element_areas(m.nodes, m.corners), rtol=1e-12)
+    assert refine_uniform(m, levels=2).n_elements == 16 * m.n_elements
+    assert refine_uniform(m, levels=0).n_elements == m.n_elements
+
+
+def test_uniform_keeps_groups_order_and_face_direction():
+    m = random_mesh(80, seed=5)
+    u = refine_uniform(m)
+    assert list(u.boundaries) == list(m.boundaries)
+    for name, faces in m.boundaries.items():
+        new = u.boundaries[name]
+        assert len(new) == 2 * len(faces)
+        np.testing.assert_array_equal(new[0::2, 0], faces[:, 0])  # (a, m), (m, b): same direction, in place
+        np.testing.assert_array_equal(new[1::2, 1], faces[:, 1])
+        np.testing.assert_array_equal(new[0::2, 1], new[1::2, 0])
+        assert (new[0::2, 1] >= m.n_nodes).all()
+
+
+def test_uniform_extends_periodic_pairs():
+    m = periodic_strip(5)
+    u = refine_uniform(m, levels=2)
+    assert verify(u).ok
+    kind, pairs = u.periodic[0]
+    assert kind == "Translational"
+    x = u.nodes
+    left = np.flatnonzero(np.isclose(x[:, 0], 0.0))
+    assert len(pairs) == len(left) == 21
+    np.testing.assert_allclose(x[pairs[:, 0], 0], 0.0)
+    np.testing.assert_allclose(x[pairs[:, 1], 0], 1.0)
+    np.testing.assert_allclose(x[pairs[:, 0], 1], x[pairs[:, 1], 1])  # images at the same height
+    # local refinement of the columns next to both periodic sides pairs their midpoints too
+    c = m.nodes[m.corners].mean(axis=1)
+    r = refine_marked(m, (c[:, 0] < 0.2) | (c[:, 0] > 0.8), omega=0.0)
+    pairs = r.mesh.periodic[0][1]
+    assert verify(r.mesh).ok and len(pairs) == 11
+    np.testing.assert_allclose(r.mesh.nodes[pairs[:, 0], 1], r.mesh.nodes[pairs[:, 1], 1])
+
+
+def test_new_nodes_snapped_onto_circles():
+    m = annulus_mesh()
+    assert verify(m).ok
+    straight = refine_uniform(m)
+    snapped = refine_uniform(m, ANNULUS_CURVES)
+    assert verify(snapped).ok
+    for name, curve in ANNULUS_CURVES.items():
+        new = np.unique(straight.boundaries[name])
+        new = new[new >= m.n_nodes]
+        miss = np.abs(np.hypot(*straight.nodes[new].T) - curve.radius)
+        assert miss.max() > 1e-4  # straight midpoints cut the corner
+        nodes = np.unique(snapped.boundaries[name])
+        err = np.abs(np.hypot(*snapped.nodes[nodes].T) - curve.radius)
+        assert err.max() < 1e-9
+    # interior new nodes stay at the midpoints (no smoothing in uniform refinement)
+    interior = np.setdiff1d(np.arange(m.n_nodes, snapped.n_nodes), np.unique(
+        np.concatenate(list(snapped.boundaries.values()))))
+    np.testing.assert_array_equal(snapped.nodes[interior], straight.nodes[interior])
+
+
+def test_refine_rejects_bad_input():
+    m = random_mesh(40, seed=2)
+    with pytest.raises(InputError, match="'Nope'"):
+        refine_uniform(m, {"Nope": CircleCurve((0, 0), 1)})
+    q2 = Mesh(np.random.default_rng(0).random((6, 2)), [[0, 1, 2, 3, 4, 5]])
+    with pytest.raises(MeshError, match="order"):
+        refine_uniform(q2)
+    with pytest.raises(InputError, match="outside"):
+        refine_marked(m, [m.n_elements])
+    with pytest.raises(InputError, match="one entry per element"):
+        refine_marked(m, np.ones(3, dtype=bool))
+    with pytest.raises(InputError, match="omega"):
+        refine_marked(m, [0], omega=1.5)
+    with pytest.raises(InputError, match=r"\(5, 5, r=0.1\)"):
+        refine_local(m, [(0.5, 0.5, 0.3), (5, 5, 0.1)])
+    with pytest.raises(InputError, match="levels"):
+        refine_uniform(m, levels=-1)
+
+
+# -------------------------------------------------------------------------------------------- local
+def test_closure_one_marked_element():
+    m = lattice_mesh(8)
+    topo = mesh_edges(m)
+    interior = np.flatnonzero((topo.edge_elems[topo.elem_edges] >= 0).all(axis=(1, 2)))
+    e = int(interior[len(interior) // 2])
+    r = refine_marked(m, [e], omega=0.0)
+    # the red element into 4, each of its 3 neighbours into 2 (green pairs): +3 +3
+    assert r.mesh.n_elements == m.n_elements + 6
+    assert r.split_edges == 3 and r.mesh.n_nodes == m.n_nodes + 3
+    assert r.green_parents.shape == (3, 3) and r.n_green == 6
+    assert (np.bincount(r.green[r.green >= 0]) == 2).all()
+    assert verify(r.mesh).ok
+    # unsplit elements keep their index
+    around = np.concatenate([[e], topo.edge_elems[topo.elem_edges[e]].ravel()])
+    untouched = np.setdiff1d(np.arange(m.n_elements), around)
+    np.testing.assert_array_equal(r.mesh.corners[untouched], m.corners[untouched])
+
+
+def test_closure_two_split_edges_three_triangles_with_the_better_diagonal():
+    # one triangle with faces 1 and 2 split: corner triangle at corner 0 and the trapezoid cut in two
+    x = np.array([[0.0, 0.0], [4.0, 0.0], [0.5, 1.0], [0.25, 0.5], [2.0, 0.0]])
+    corners = np.array([[0, 1, 2]])
+    mids = np.array([[-1, 3, 4]])  # m1 = node 3 on face (2, 0), m2 = node 4 on face (0, 1)
+    counts, kids, green = _split_rows(corners, mids, x)
+    assert counts.tolist() == [3] and green.tolist() == [True]
+    np.testing.assert_array_equal(kids[0], [0, 4, 3])
+    assert (element_areas(x, kids) > 0).all()
+    chosen = triangle_angles(x, kids[1:]).min()
+    a = np.array([[4, 1, 2], [4, 2, 3]])  # diagonal m2 - c2
+    b = np.array([[4, 1, 3], [1, 2, 3]])  # diagonal c1 - m1
+    best = max(triangle_angles(x, a).min(), triangle_angles(x, b).min())
+    assert chosen == pytest.approx(best)
+    # and as part of a mesh: an element with two refined neighbours becomes three triangles
+    m = lattice_mesh(8)
+    topo = mesh_edges(m)
+    nb = topo.edge_elems[topo.elem_edges]  # (M, 3, 2)
+    interior = np.flatnonzero((nb >= 0).all(axis=(1, 2)))
+    e = int(interior[len(interior) // 2])
+    others = [int(o) for pair in nb[e] for o in pair if o != e][:2]
+    r = refine_marked(m, others, omega=0.0)
+    assert verify(r.mesh).ok
+    sizes = np.bincount(r.green[r.green >= 0])
+    assert 3 in sizes  # the triple of element e
+
+
+def test_refine_local_marks_centroids_in_circles():
+    m = lattice_mesh(10)
+    marked, counts = elements_in_circles(m, [(0.5, 0.4, 0.15), (0.1, 0.1, 0.05)])
+    c = m.nodes[m.corners].mean(axis=1)
+    inside = (np.hypot(c[:, 0] - 0.5, c[:, 1] - 0.4) < 0.15) | (np.hypot(c[:, 0] - 0.1, c[:, 1] - 0.1) < 0.05)
+    np.testing.assert_array_equal(marked, inside)
+    assert counts[0] > 0
+    r = refine_local(m, [(0.5, 0.4, 0.15)])
+    same = refine_marked(m, np.flatnonzero(np.hypot(c[:, 0] - 0.5, c[:, 1] - 0.4) < 0.15))
+    np.testing.assert_array_equal(r.mesh.corners, same.mesh.corners)
+    np.testing.assert_array_equal(r.mesh.nodes, same.mesh.nodes)
+    assert r.marked == counts[0] and verify(r.mesh).ok
+
+
+def test_omega_zero_moves_nothing_and_smoothing_moves_only_new_interior_nodes():
+    m = lattice_mesh(8)
+    spot = [(0.5, 0.4, 0.2)]
+    r0 = refine_local(m, spot, omega=0.0)
+    # the split edges are the old edges that are no edges of the new mesh; node N + k is the midpoint of
+    # the k-th of them (in edge order)
+    topo = mesh_edges(m)
+    still = topo.edges[:, 0] * r0.mesh.n_nodes + topo.edges[:, 1]
+    split = np.flatnonzero(~np.isin(still, mesh_edges(r0.mesh).keys))
+    assert split.size == r0.split_edges
+    e = topo.edges[split]
+    np.testing.assert_array_equal(r0.mesh.nodes[m.n_nodes:], 0.5 * (m.nodes[e[:, 0]] + m.nodes[e[:, 1]]))
+    np.testing.assert_array_equal(r0.mesh.nodes[:m.n_nodes], m.nodes)
+
+    r1 = refine_local(m, spot, omega=0.1)
+    np.testing.assert_array_equal(r1.mesh.corners, r0.mesh.corners)
+    np.testing.assert_array_equal(r1.mesh.nodes[:m.n_nodes], m.nodes)  # old nodes never move
+    moved = np.flatnonzero((r1.mesh.nodes != r0.mesh.nodes).any(axis=1))
+    on_boundary = np.unique(np.concatenate(list(r1.mesh.boundaries.values())))
+    assert moved.size > 0 and np.isin(moved, r1.new_nodes).all()
+    assert not np.isin(moved, on_boundary).any()  # boundary nodes stay
+    assert set(moved) == set(r1.new_nodes) - set(on_boundary)
+    assert verify(r1.mesh).ok
+
+
+def test_repeated_local_refinement_keeps_the_angle_bound():
+    m = lattice_mesh(10)
+    q0 = quality(m).min_angle
+    spot = [(0.5, 0.45, 0.12)]
+    r = refine_local(m, spot)
+    bare = r.mesh
+    for _ in range(4):
+        r = refine_local(r, spot)  # the RefineResult carries the green families
+        bare = refine_local(bare, spot).mesh  # a bare Mesh: greens are refined again
+        assert verify(r.mesh).ok
+    assert isinstance(r, RefineResult) and r.n_green > 0
+    assert quality(r.mesh).min_angle >= 0.4 * q0
+    assert quality(bare).min_angle < 0.4 * q0  # what the red-green rule prevents
+
+
+def test_green_family_of_a_marked_green_element_is_replaced_by_its_red_parent():
+    m = lattice_mesh(8)
+    topo = mesh_edges(m)
+    interior = np.flatnonzero((topo.edge_elems[topo.elem_edges] >= 0).all(axis=(1, 2)))
+    r = refine_marked(m, [int(interior[len(interior) // 2])], omega=0.0)
+    fam = r.green[r.green >= 0][0]
+    members = np.flatnonzero(r.green == fam)
+    parent = r.green_parents[fam]
+    r2 = refine_marked(r, [members[0]], omega=0.0)
+    assert verify(r2.mesh).ok
+    # the family is gone: its parent is now refined red (4 children, a quarter of its area each, at most)
+    same = (np.sort(r2.green_parents, axis=1) == np.sort(parent)).all(axis=1)
+    assert not same.any()
+    area = abs(element_areas(m.nodes, parent[None])[0])
+    kids = r2.mesh.corners[members]  # the children fill the members' places first
+    assert (np.abs(element_areas(r2.mesh.nodes, kids)) <= 0.25 * area * (1 + 1e-9)).all()
+    # the old midpoint of the parent is reused, not duplicated
+    assert r2.mesh.n_nodes == r.mesh.n_nodes + r2.split_edges
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(8, 60), seed=st.integers(0, 10_000), frac=st.floats(0.0, 1.0), cycles=st.integers(1, 3))
+def test_random_marks_stay_conforming(n, seed, frac, cycles):
+    m = random_mesh(n, seed=seed)
+    rng = np.random.default_rng(seed)
+    r = m
+    elems = m.n_elements
+    for _ in range(cycles):
+        mesh = r.mesh if isinstance(r, RefineResult) else r
+        marks = rng.random(mesh.n_elements) < frac
+        r = refine_marked(r, marks, omega=0.1)
+        rep = verify(r.mesh)
+        assert rep.ok, rep.format()
+        assert r.mesh.n_elements >= elems + 3 * int(marks.sum() > 0)
+        assert len(r.green) == r.mesh.n_elements
+        elems = r.mesh.n_elements
+        for name, faces in mesh.boundaries.items():
+            assert len(r.mesh.boundaries[name]) >= len(faces)
+
+
+def test_removed_family_reusing_a_smoothed_midpoint_stays_valid():
+    # Found by hypothesis: slivers in a random Delaunay mesh; the third cycle removes green families whose
+    # midpoints were smoothed when they were made. Their parents' red children must still be valid.
+    m = random_mesh(57, seed=92)
+    rng = np.random.default_rng(92)
+    r = m
+    for _ in range(3):
+        mesh = r.mesh if isinstance(r, RefineResult) else r
+        r = refine_marked(r, rng.random(mesh.n_elements) < 0.5, omega=0.1)
+        assert verify(r.mesh).ok
+
+
+# ---------------------------------------------------------------------------------------------- guards
+def test_thin_gap_snapping_guard():
+    m = thin_gap_mesh()
+    curves = {"Wall": CircleCurve((0, 0), 1.0)}
+    assert verify(m).ok
+    # naive snapping: the midpoint of the wall face onto the circle inverts a child
+    u0 = refine_uniform(m)
+    mid = u0.boundaries["Wall"][0, 1]
+    naive = np.array(u0.nodes)
+    naive[mid] = curves["Wall"].project(naive[mid])[0][0]
+    assert element_areas(naive, u0.corners).min() < 0
+    # the guard shortens that move and reports it
+    r = refine_uniform_result(m, curves)
+    assert verify(r.mesh).ok and r.off_curve_nodes >= 1 and r.guarded_nodes >= 1
+    assert element_areas(r.mesh.nodes, r.mesh.corners).min() > 0
+    y = r.mesh.nodes[mid, 1]
+    assert u0.nodes[mid, 1] < y < 1.0  # moved towards the circle as far as it safely can
+    rl = refine_marked(m, [0], curves=curves)
+    assert verify(rl.mesh).ok and rl.off_curve_nodes >= 1
+
+
+def test_guard_is_logged(caplog):
+    with caplog.at_level("WARNING", logger="airfoilmesh"):
+        refine_uniform(thin_gap_mesh(), {"Wall": CircleCurve((0, 0), 1.0)})
+    assert "short of their curve" in caplog.text
+
+
+# ------------------------------------------------------------------------------------ the seed's study
+def test_seed_study_numbers(preset):
+    coarse, curves = preset.mesh, dict(preset.curves)
+    assert verify(coarse).ok
+    q0 = quality(coarse).min_angle
+    spots = [(-0.19, -0.10, 0.04),                                   # slat leading edge
+             (0.5 * (-0.02617 + 0.0), 0.5 * (0.01472 + 0.0), 0.06),  # slat TE - main LE gap
+             (0.5 * (1.0 + 1.04), 0.5 * (0.0 - 0.02), 0.06),         # main TE - flap LE gap
+             (1.26658, -0.12565, 0.04)]                              # flap trailing edge
+    local = refine_local(coarse, spots, omega=0.1, curves=curves)
+    meshes = [coarse, local.mesh]
+    for _ in range(3):
+        meshes.append(refine_uniform(meshes[-1], curves))
+    counts = [mm.n_elements for mm in meshes]
+    c, loc = counts[0], counts[1]
+    assert loc > c and counts[2:] == [4 * loc, 16 * loc, 64 * loc]
+    for mm in meshes:
+        assert verify(mm).ok
+        assert _max_distance(mm, curves) <= 1e-12
+        assert list(mm.boundaries) == ["Bottom", "Right", "Left", "Top", "Slat", "Main", "Flap"]
+    assert local.guarded_nodes == 0
+    assert quality(meshes[-1]).min_angle >= 0.4 * q0
+
+
+# ------------------------------------------------------------------------------------------------- CLI
+@pytest.fixture(scope="module")
+def coarse_files(preset, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("refine_cli")
+    gri = folder / "coarse.gri"
+    write_gri(preset.mesh, gri)
+    write_sidecar(gri, preset.curves)
+    foreign = folder / "foreign.gri"
+    write_gri(preset.mesh, foreign)
+    return folder, gri, foreign
+
+
+def test_cli_refine_uniform_with_sidecar(coarse_files, tmp_path, capsys):
+    _, gri, _ = coarse_files
+    out = tmp_path / "fine.gri"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the sidecar is found: no warning
+        assert main(["refine", "uniform", str(gri), "-o", str(out), "--levels", "2"]) == 0
+    mesh = read_gri(out)
+    assert mesh.n_elements == 16 * read_gri(gri).n_elements and verify(mesh).ok
+    curves = read_sidecar(sidecar_path(out))
+    assert set(curves) == {"Slat", "Main", "Flap"}
+    assert _max_distance(mesh, curves) < 1e-12
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_cli_refine_uniform_foreign_gri_warns_once_or_takes_geometry(coarse_files, tmp_path, capsys):
+    _, gri, foreign = coarse_files
+    out = tmp_path / "straight.gri"
+    assert main(["refine", "uniform", str(foreign), "-o", str(out), "--levels", "2"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("warning:") == 1 and "no geometry" in err  # one warning for all the levels
+    assert not sidecar_path(out).exists()
+    out2 = tmp_path / "snapped.gri"
+    assert main(["refine", "uniform", str(foreign), "-o", str(out2), "--geometry", str(sidecar_path(gri))]) == 0
+    assert sidecar_path(out2).exists()
+    assert _max_distance(read_gri(out2), read_sidecar(sidecar_path(out2))) < 1e-12
+
+
+def test_cli_refine_local_spots_and_marked_file(coarse_files, tmp_path, capsys):
+    _, gri, _ = coarse_files
+    out = tmp_path / "local.gri"
+    assert main(["refine", "local", str(gri), "-o", str(out), "--at", "-0.19", "-0.10", "0.04",
+                 "--at", "1.26658", "-0.12565", "0.04", "--omega", "0.1"]) == 0
+    mesh = read_gri(out)
+    assert verify(mesh).ok and mesh.n_elements > read_gri(gri).n_elements
+    assert sidecar_path(out).exists()
+    marked = tmp_path / "marked.txt"
+    marked.write_text("# elements to refine, 1-based\n1\n\n10\n")
+    out2 = tmp_path / "marked.gri"
+    assert main(["refine", "local", str(gri), "-o", str(out2), "--marked", str(marked)]) == 0
+    coarse = read_gri(gri)
+    expected = refine_marked(coarse, [0, 9], curves=read_sidecar(sidecar_path(gri))).mesh
+    np.testing.assert_array_equal(read_gri(out2).corners, expected.corners)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--at", "50", "50", "0.01"], "--at 50 50 0.01"),
+    (["--marked", "MARKED"], "MARKED:3: element 99999 is outside 1..1586"),
+    (["--marked", "BAD"], "BAD:2: 'x1' is not an element index"),
+    (["--at", "0", "0", "0.1", "--omega", "2"], "omega"),
+    ([], "--at X Y R"),
+])
+def test_cli_refine_local_bad_input_exit_2_nothing_written(coarse_files, tmp_path, capsys, args, message):
+    _, gri, _ = coarse_files
+    (tmp_path / "MARKED").write_text("1\n2\n99999\n")
+    (tmp_path / "BAD").write_text("3\nx1\n")
+    n_el = read_gri(gri).n_elements
+    message = message.replace("1586", str(n_el)).replace("MARKED", str(tmp_path / "MARKED")).replace(
+        "BAD", str(tmp_path / "BAD"))
+    args = [a.replace("MARKED", str(tmp_path / "MARKED")).replace("BAD", str(tmp_path / "BAD")) for a in args]
+    out = tmp_path / "out.gri"
+    assert main(["refine", "local", str(gri), "-o", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not out.exists() and not sidecar_path(out).exists()
+
+
+def test_cli_refine_subprocess(coarse_files, tmp_path):
+    _, gri, _ = coarse_files
+    out = tmp_path / "sub.gri"
+    r = subprocess.run([sys.executable, "-m", "airfoilmesh", "refine", "local", str(gri), "-o", str(out),
+                        "--at", "1.02", "-0.01", "0.06"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert verify(read_gri(out)).ok and sidecar_path(out).exists()
+    r = subprocess.run([sys.executable, "-m", "airfoilmesh", "refine", "uniform", str(out), "-o", str(out),
+                        "--levels", "0"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "--levels 0" in r.stderr
+
+
+def test_project_warm_start_matches_the_full_search_and_falls_back():
+    from airfoilmesh.geometry import three_element
+
+    curve = three_element()[1].curve  # main element, NACA 2412
+    rng = np.random.default_rng(0)
+    t = np.sort(rng.uniform(0, curve.length, 400))
+    on = curve.evaluate(t)
+    normal = curve.evaluate(t, 1)[:, ::-1] * [1, -1]
+    pts = on + 1e-4 * rng.standard_normal((400, 1)) * normal / np.hypot(*normal.T)[:, None]
+    full = curve.project(pts)
+    warm = curve.project(pts, t_guess=t + 1e-4)
+    np.testing.assert_allclose(warm[0], full[0], atol=1e-12)
+    np.testing.assert_allclose(warm[2], full[2], atol=1e-12)
+    # a guess a few spline intervals off: the minimum is outside its window, so the full search is used
+    off = curve.project(pts, t_guess=np.mod(t + 0.06, curve.length))
+    np.testing.assert_allclose(off[0], full[0], atol=1e-12)
+    with pytest.raises(Exception, match="t_guess"):
+        curve.project(pts, t_guess=t[:3])
