@@ -133,6 +133,21 @@ def test_large_node_count_uses_two_pass_sort():
     np.testing.assert_array_equal(topo_small.elem_edges, topo_big.elem_edges)
 
 
+@pytest.mark.parametrize("n_nodes", [1000, 2**21, 2**24, 2**31])
+def test_sorted_half_edges_match_lexsort(n_nodes):
+    from airfoilmesh.topology import _sorted_half_edges
+
+    rng = np.random.default_rng(n_nodes)
+    a = rng.integers(0, n_nodes, 20_000)
+    b = rng.integers(0, n_nodes, 20_000)
+    a[::7] = a[1::7][: a[::7].size] if a[1::7].size >= a[::7].size else a[::7]  # some repeated pairs
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    keys, order = _sorted_half_edges(lo, hi, n_nodes)
+    expect = np.lexsort((np.arange(lo.size), hi, lo))
+    np.testing.assert_array_equal(order, expect)
+    np.testing.assert_array_equal(keys, lo[expect] * n_nodes + hi[expect])
+
+
 def test_connectivity_is_cached_and_readonly(rmesh):
     c = connectivity(rmesh)
     assert connectivity(rmesh) is c

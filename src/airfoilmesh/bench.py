@@ -14,8 +14,10 @@ size is skipped at larger sizes and marked so.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import gc
+import io
 import json
 import math
 import platform
@@ -110,16 +112,18 @@ def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
 
     gri = tmp / "bench.gri"
 
-    def io(m):
+    def written():
+        m = fresh()
         write_gri(m, gri)
-        return read_gri(gri)
+        return gri
 
     return [
         Op("uniform refinement", "airfoilmesh (snapped)", fresh, lambda m: refine_uniform(m, curves)),
         Op("uniform refinement", "airfoilmesh (straight)", fresh, lambda m: refine_uniform(m, None)),
         Op("local refinement 10%", "airfoilmesh", fresh, lambda m: refine_marked(m, marked, omega=0.0)),
         Op("connectivity", "airfoilmesh", fresh, connectivity),
-        Op("file write + read", "airfoilmesh .gri", fresh, io),
+        Op("file write", "airfoilmesh .gri", fresh, lambda m: write_gri(m, gri)),
+        Op("file read", "airfoilmesh .gri", written, read_gri),
     ]
 
 
@@ -153,18 +157,23 @@ def _peers(mesh: Mesh, marked: np.ndarray, tmp: Path) -> list[Op]:
         def mio():
             return meshio.Mesh(pts3, [("triangle", t.copy())])
 
-        def rw(suffix, **kw):
+        for label, suffix, kw in (("meshio .msh (ASCII 2.2)", ".msh", {"file_format": "gmsh22", "binary": False}),
+                                  ("meshio .vtu", ".vtu", {})):
             path = tmp / f"bench{suffix}"
 
-            def run(m):
-                meshio.write(path, m, **kw)
-                return meshio.read(path)
+            def written(path=path, kw=kw):
+                _quiet(meshio.write, path, mio(), **kw)
+                return path
 
-            return run
-
-        ops += [Op("file write + read", "meshio .msh (ASCII 2.2)", mio, rw(".msh", file_format="gmsh22", binary=False)),
-                Op("file write + read", "meshio .vtu", mio, rw(".vtu"))]
+            ops += [Op("file write", label, mio, lambda m, path=path, kw=kw: _quiet(meshio.write, path, m, **kw)),
+                    Op("file read", label, written, meshio.read)]
     return ops
+
+
+def _quiet(fn, *args, **kw):
+    """Call ``fn`` with stderr captured (meshio prints a warning per .msh write: no cell tags)."""
+    with contextlib.redirect_stderr(io.StringIO()):
+        return fn(*args, **kw)
 
 
 def _gmsh_load(p: np.ndarray, t: np.ndarray):
@@ -295,7 +304,7 @@ def _slopes(rows: list[Row], lo: int = 50_000) -> dict[str, float]:
 def format_table(result: BenchResult) -> str:
     """The result as a Markdown table: time, peak memory, and the peer/ours ratio per operation and size."""
     ours = {(r.operation, r.elements): r for r in result.rows if r.library in (
-        "airfoilmesh (snapped)", "airfoilmesh", "airfoilmesh .gri")}
+        "airfoilmesh (snapped)", "airfoilmesh", "airfoilmesh .gri")}  # the row each peer is compared with
     lines = [f"Machine: {result.machine}; {result.date}.", "",
              "| operation | elements | library | time (s) | peak memory | peer / ours |",
              "|---|---:|---|---:|---:|---:|"]

@@ -34,28 +34,52 @@ def _freeze(*arrays):
         a.flags.writeable = False
 
 
-def _packed_order(keys: np.ndarray, idx_bits: int) -> np.ndarray:
-    """Stable order of ``keys`` (non-negative, < 2**(63 - idx_bits)) by one sort of (key, index) packed in
-    an int64: several times faster than an argsort, and the index tie-break makes it deterministic."""
+def _packed_sort(keys: np.ndarray, idx_bits: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted ``keys`` (non-negative, < 2**(63 - idx_bits)) and their stable order, by one sort of
+    (key, index) packed in an int64: several times faster than an argsort, deterministic, and the sorted
+    keys come out without a gather."""
     packed = keys << idx_bits
     packed |= np.arange(keys.size, dtype=np.int64)
     packed.sort()
-    packed &= (1 << idx_bits) - 1
-    return packed
+    order = packed & ((1 << idx_bits) - 1)
+    packed >>= idx_bits
+    return packed, order
 
 
-def _sorted_half_edges(lo: np.ndarray, hi: np.ndarray, n_nodes: int) -> np.ndarray:
-    """Order of the half-edges by (lo, hi, index)."""
+def _sorted_half_edges(lo: np.ndarray, hi: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """The keys ``lo * N + hi`` of the half-edges, sorted, and the order that sorts them (ties by index)."""
     n = lo.size
+    base = np.int64(max(n_nodes, 1))
     if n == 0:
-        return np.zeros(0, dtype=np.int64)
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     idx_bits = max(int(n - 1).bit_length(), 1)
-    node_bits = max(int(max(n_nodes, 1) - 1).bit_length(), 1)
-    if 2 * node_bits + idx_bits <= 63:
-        return _packed_order(lo * np.int64(max(n_nodes, 1)) + hi, idx_bits)
-    # Too many bits for one packed key: two stable passes, least significant digit first (by hi, then by lo).
-    by_hi = _packed_order(hi, idx_bits)
-    return by_hi[_packed_order(lo[by_hi], idx_bits)]
+    node_bits = max(int(base - 1).bit_length(), 1)
+    group_bits = max(2 * node_bits + idx_bits - 63, 0)
+    if group_bits == 0:
+        return _packed_sort(lo * base + hi, idx_bits)
+    # Too many bits for one packed key: split by the top bits of lo (the groups come out in order), so that
+    # within a group the rest of lo, hi and the index fit one int64.
+    low_bits = node_bits - group_bits
+    top = lo >> low_bits
+    # a stable partition by group: numpy's stable sort of <= 16-bit integers is a linear radix sort
+    by_group = np.argsort(top.astype(np.uint16 if group_bits <= 16 else np.int64), kind="stable")
+    bounds = np.concatenate([[0], np.cumsum(np.bincount(top, minlength=1 << group_bits))])
+    keys = np.empty(n, dtype=np.int64)
+    order = np.empty(n, dtype=np.int64)
+    for g in np.flatnonzero(np.diff(bounds)).tolist():
+        i, j = int(bounds[g]), int(bounds[g + 1])
+        sel = by_group[i:j]
+        packed = keys[i:j]
+        np.bitwise_and(lo[sel], (1 << low_bits) - 1, out=packed)
+        packed *= base
+        packed += hi[sel]
+        packed <<= idx_bits
+        packed |= sel
+        packed.sort()
+        np.bitwise_and(packed, (1 << idx_bits) - 1, out=order[i:j])
+        packed >>= idx_bits
+        packed += (np.int64(g) << low_bits) * base
+    return keys, order
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,14 +162,11 @@ def edge_topology(corners: np.ndarray, n_nodes: int) -> EdgeTopology:
     """
     corners = np.ascontiguousarray(corners, dtype=np.int64)
     a = corners.ravel()
-    b = corners[:, _NEXT].ravel()
-    lo = np.minimum(a, b)
-    hi = np.maximum(a, b)
-    order = _sorted_half_edges(lo, hi, n_nodes)
-    keys = lo
-    keys *= np.int64(max(n_nodes, 1))
-    keys += hi
-    sk = keys[order]
+    b = np.empty_like(corners)  # corner j+1 of each element (slices copy much faster than fancy indexing)
+    b[:, :2] = corners[:, 1:]
+    b[:, 2] = corners[:, 0]
+    b = b.ravel()
+    sk, order = _sorted_half_edges(np.minimum(a, b), np.maximum(a, b), n_nodes)
     new = np.empty(sk.size, dtype=bool)
     if sk.size:
         new[0] = True
@@ -269,11 +290,20 @@ class Connectivity:
         return FaceLengths(self.Il, self.Bl)
 
 
-def _face_geometry(x: np.ndarray, y: np.ndarray, corners_flat: np.ndarray, h: np.ndarray):
-    """Outward unit normals (K, 2) and lengths (K,) of half-edges ``h`` of counter-clockwise elements."""
-    j = h % 3
+def _split_half_edges(h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Element, position j in the element, and local face of half-edges ``h = 3 * elem + j``."""
+    elem = h // 3
+    j = h - 3 * elem
+    face = j + 2  # FACE_OF_HALF_EDGE[j] = (j + 2) % 3, without a gather
+    face -= 3 * (face >= 3)
+    return elem, j, face
+
+
+def _face_geometry(x: np.ndarray, y: np.ndarray, corners_flat: np.ndarray, h: np.ndarray, j: np.ndarray):
+    """Outward unit normals (K, 2) and lengths (K,) of half-edges ``h`` (position ``j`` in their element) of
+    counter-clockwise elements."""
     a = corners_flat[h]
-    b = corners_flat[h - j + _NEXT[j]]
+    b = corners_flat[h + 1 - 3 * (j == 2)]  # corner j + 1 of the same element
     dx = x[b] - x[a]
     dy = y[b] - y[a]
     length = np.hypot(dx, dy)
@@ -358,18 +388,14 @@ def _connectivity(mesh: Mesh) -> Connectivity:
     hb = np.sort(topo.first[one_sided & (edge_group >= 0)])
     bedge = topo.he_edge[hb]
 
-    I2E = np.empty((hL.size, 4), dtype=np.int64)
-    np.floor_divide(hL, 3, out=I2E[:, 0])
-    I2E[:, 1] = FACE_OF_HALF_EDGE[hL % 3]
-    np.floor_divide(hR, 3, out=I2E[:, 2])
-    I2E[:, 3] = FACE_OF_HALF_EDGE[hR % 3]
-    B2E = np.empty((hb.size, 3), dtype=np.int64)
-    np.floor_divide(hb, 3, out=B2E[:, 0])
-    B2E[:, 1] = FACE_OF_HALF_EDGE[hb % 3]
-    B2E[:, 2] = edge_group[bedge]
+    eL, jL, fL = _split_half_edges(hL)
+    eR, _, fR = _split_half_edges(hR)
+    I2E = np.stack([eL, fL, eR, fR], axis=1)
+    eb, jb, fb = _split_half_edges(hb)
+    B2E = np.stack([eb, fb, edge_group[bedge]], axis=1)
 
-    In, Il = _face_geometry(x, y, cflat, hL)
-    Bn, Bl = _face_geometry(x, y, cflat, hb)
+    In, Il = _face_geometry(x, y, cflat, hL, jL)
+    Bn, Bl = _face_geometry(x, y, cflat, hb, jb)
     area = element_areas(mesh.nodes, corners)
     _freeze(I2E, B2E, In, Bn, Il, Bl, area, iedge, bedge, unmatched)
     return Connectivity(I2E, B2E, In, Bn, Il, Bl, area, tuple(mesh.boundaries), iedge, bedge, unmatched, topo)
