@@ -133,7 +133,7 @@ def test_large_node_count_uses_two_pass_sort():
     np.testing.assert_array_equal(topo_small.elem_edges, topo_big.elem_edges)
 
 
-@pytest.mark.parametrize("n_nodes", [1000, 2**21, 2**24, 2**31])
+@pytest.mark.parametrize("n_nodes", [1000, 2**21, 2**24, 2**24 + 5, 2**27, 2**31])  # one key; 2, 8 and 16k groups
 def test_sorted_half_edges_match_lexsort(n_nodes):
     from airfoilmesh.topology import _sorted_half_edges
 

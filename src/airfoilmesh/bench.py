@@ -240,10 +240,12 @@ class BenchResult:
     slopes: dict[str, float] = field(default_factory=dict)
     machine: str = ""
     date: str = ""
+    slope_from: int = 50_000
 
 
 def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: bool = True,
-              peers: bool = True, log: Callable[[str], None] = lambda s: None) -> BenchResult:
+              peers: bool = True, log: Callable[[str], None] = lambda s: None,
+              slope_from: int = 50_000) -> BenchResult:
     """Time every operation at every size; see the module docstring.
 
     Parameters
@@ -258,6 +260,8 @@ def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: b
         Also measure the tracemalloc peak of each operation (one extra run).
     peers : bool
         Include the peer libraries.
+    slope_from : int
+        Smallest size that enters the log-log slopes (the issue's: from 64k up).
     """
     result = BenchResult(machine=f"{platform.machine()}, {platform.python_implementation()} "
                                  f"{platform.python_version()}, numpy {np.__version__}",
@@ -285,7 +289,8 @@ def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: b
                 if not op.library.startswith("airfoilmesh") and seconds > cap:
                     skipped[key] = m
             del mesh, ops
-    result.slopes = _slopes(result.rows)
+    result.slopes = _slopes(result.rows, slope_from)
+    result.slope_from = slope_from
     return result
 
 
@@ -317,7 +322,7 @@ def format_table(result: BenchResult) -> str:
             ratio = f"{r.seconds / base.seconds:.1f}x"
         note = f" ({r.note})" if r.note else ""
         lines.append(f"| {r.operation} | {r.elements:,} | {r.library}{note} | {t} | {mem} | {ratio} |")
-    lines += ["", "Log-log slope of our time against N (sizes >= 50k):", ""]
+    lines += ["", f"Log-log slope of our time against N (least squares over the sizes >= {result.slope_from:,}):", ""]
     lines += [f"- {k}: {v:.2f}" for k, v in result.slopes.items()]
     per_elem = [r for r in result.rows if r.operation == "uniform refinement" and r.library == "airfoilmesh (snapped)"
                 and r.peak_bytes]

@@ -1,0 +1,45 @@
+"""Smoke test of the benchmark: it runs, compares with the peers it finds, and reports slopes and memory."""
+
+import json
+
+import numpy as np
+
+from airfoilmesh import verify
+from airfoilmesh.bench import bench_mesh, format_table, run_bench
+from airfoilmesh.cli import main
+
+
+def test_bench_mesh_is_valid_and_shuffled():
+    mesh, curves = bench_mesh(3000, seed=2)
+    assert abs(mesh.n_elements - 3000) < 0.1 * 3000
+    assert verify(mesh).ok
+    wall = np.unique(mesh.boundaries["Wall"])
+    assert curves["Wall"].project(mesh.nodes[wall])[2].max() < 1e-15
+    # numbering is shuffled: neighbouring elements do not have neighbouring indices
+    assert np.abs(np.diff(mesh.elements[:, 0])).mean() > mesh.n_nodes / 10
+
+
+def test_run_bench_small():
+    result = run_bench(sizes=(2000, 8000), repeat=1, slope_from=0)
+    ops = {(r.operation, r.library) for r in result.rows}
+    for op in ("uniform refinement", "local refinement 10%", "connectivity", "file write", "file read"):
+        assert any(o == op and lib.startswith("airfoilmesh") for o, lib in ops), op
+    assert ("uniform refinement", "gmsh") in ops  # gmsh is always installed
+    assert all(r.seconds is not None and r.seconds > 0 for r in result.rows)
+    assert any(r.peak_bytes for r in result.rows if r.library.startswith("airfoilmesh"))
+    assert len(result.slopes) >= 5 and all(np.isfinite(v) for v in result.slopes.values())
+    table = format_table(result)
+    assert "| uniform refinement |" in table and "x |" in table and "bytes per output element" in table
+
+
+def test_bench_cli_json(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--sizes", "2000", "--repeat", "1", "--no-memory", "--no-peers", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert {r["library"] for r in data["rows"]} >= {"airfoilmesh (snapped)", "airfoilmesh .gri"}
+    assert "connectivity" in capsys.readouterr().out
+
+
+def test_bench_bad_sizes(capsys):
+    assert main(["bench", "--sizes", "10"]) == 2
+    assert "sizes must be >= 100" in capsys.readouterr().err
