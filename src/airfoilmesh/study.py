@@ -61,11 +61,12 @@ class _Progress:
         self._rich = None
         if not quiet and sys.stderr.isatty():
             with contextlib.suppress(ImportError):
+                from rich.console import Console
                 from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
                 self._rich = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                                       TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
-                                      transient=False)
+                                      console=Console(stderr=True), transient=False)
                 self._task = self._rich.add_task("study", total=total)
 
     def __enter__(self):
