@@ -87,7 +87,7 @@ def test_warnings_go_to_stderr_once(tmp_path, capsys):
     text = p.read_text().splitlines()
     header = text[0].split()
     # reverse every element (clockwise) to trigger the one reorientation warning
-    n_node, n_elem = int(header[0]), int(header[1])
+    n_elem = int(header[1])
     start = len(text) - n_elem
     text[start:] = [" ".join(reversed(line.split())) for line in text[start:]]
     p.write_text("\n".join(text) + "\n")

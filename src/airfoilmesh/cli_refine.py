@@ -8,7 +8,6 @@ written atomically and, when the curves of its boundary groups are known, a geom
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import logging
 import warnings
@@ -223,8 +222,7 @@ def _args_quality(p: argparse.ArgumentParser) -> None:
 
 def _cmd_quality(args) -> int:
     from .gri import read_gri
-    from .quality import plot_quality, quality
-    from .textio import atomic_write
+    from .quality import quality
 
     if args.plot is not None and args.plot.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise InputError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
@@ -235,12 +233,9 @@ def _cmd_quality(args) -> int:
         print(f"mesh              {args.mesh}")
         print(report.format())
     if args.plot is not None:
-        axes = plot_quality(report)
-        fig = axes[0].figure
-        fig.suptitle(f"{args.mesh.name}: {report.n_elements:,} elements")
-        buf = io.BytesIO()
-        fig.savefig(buf, format=args.plot.suffix.lower().lstrip("."), dpi=120)
-        atomic_write(args.plot, buf.getvalue())
+        from .plot import quality_figure
+
+        quality_figure(report, args.plot, title=f"{args.mesh.name}: {report.n_elements:,} elements")
         if not args.json:
             print(f"wrote {args.plot}")
     return 0
