@@ -20,6 +20,7 @@ import gc
 import io
 import json
 import math
+import multiprocessing
 import platform
 import tempfile
 import time
@@ -267,31 +268,43 @@ def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: b
                                  f"{platform.python_version()}, numpy {np.__version__}",
                          date=time.strftime("%Y-%m-%d"))
     skipped: dict[tuple[str, str], int] = {}
+    # Each size, and ours apart from the peers, runs in a fresh process: one library's memory churn (GBs at
+    # 4M elements) must not slow the next one down.
+    ctx = multiprocessing.get_context("spawn")
     with tempfile.TemporaryDirectory(prefix="airfoilmesh-bench-") as tmpdir:
-        tmp = Path(tmpdir)
         for n in sizes:
-            mesh, curves = bench_mesh(n)
-            m = mesh.n_elements
-            centroid_r = np.hypot(*mesh.nodes[mesh.elements].mean(axis=1).T)
-            marked = np.argsort(centroid_r, kind="stable")[: m // 10]  # the 10 % nearest the wall
-            ops = _ours(mesh, curves, marked, tmp) + (_peers(mesh, marked, tmp) if peers else [])
-            reps = repeat if m < 1_000_000 else min(repeat, 2)
-            for op in ops:
-                key = (op.name, op.library)
-                if key in skipped:
-                    result.rows.append(Row(op.name, op.library, m, None, None,
-                                           f"skipped: over {cap:g} s at {skipped[key]}"))
-                    continue
-                seconds = _time(op, reps)
-                peak = _peak(op) if memory else None
-                result.rows.append(Row(op.name, op.library, m, seconds, peak))
-                log(f"{m:>9} {op.name:<22} {op.library:<26} {seconds:8.3f} s")
-                if not op.library.startswith("airfoilmesh") and seconds > cap:
-                    skipped[key] = m
-            del mesh, ops
+            for side in ("ours", "peers") if peers else ("ours",):
+                with ctx.Pool(1) as pool:
+                    rows = pool.apply(_measure, (n, side, repeat, memory, dict(skipped), cap, tmpdir))
+                for r in rows:
+                    result.rows.append(r)
+                    if r.seconds is not None:
+                        log(f"{r.elements:>9} {r.operation:<22} {r.library:<26} {r.seconds:8.3f} s")
+                        if not r.ours and r.seconds > cap:
+                            skipped[(r.operation, r.library)] = r.elements
     result.slopes = _slopes(result.rows, slope_from)
     result.slope_from = slope_from
     return result
+
+
+def _measure(n: int, side: str, repeat: int, memory: bool, skipped: dict, cap: float, tmpdir: str) -> list[Row]:
+    """Time one side ("ours" or "peers") at one size; runs in a child process."""
+    mesh, curves = bench_mesh(n)
+    m = mesh.n_elements
+    centroid_r = np.hypot(*mesh.nodes[mesh.elements].mean(axis=1).T)
+    marked = np.argsort(centroid_r, kind="stable")[: m // 10]  # the 10 % nearest the wall
+    tmp = Path(tmpdir)
+    ops = _ours(mesh, curves, marked, tmp) if side == "ours" else _peers(mesh, marked, tmp)
+    reps = repeat if m < 1_000_000 else min(repeat, 2)
+    rows = []
+    for op in ops:
+        key = (op.name, op.library)
+        if key in skipped:
+            rows.append(Row(op.name, op.library, m, None, None, f"skipped: over {cap:g} s at {skipped[key]:,}"))
+            continue
+        seconds = _time(op, reps)
+        rows.append(Row(op.name, op.library, m, seconds, _peak(op) if memory else None))
+    return rows
 
 
 def _slopes(rows: list[Row], lo: int = 50_000) -> dict[str, float]:
