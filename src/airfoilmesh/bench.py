@@ -1,8 +1,9 @@
 """``airfoilmesh bench``: our operations against the libraries a user would pick instead, on the same meshes.
 
 The meshes are annuli around a unit-diameter circle (the wall, an exact :class:`CircleCurve`, so snapping is
-real work), nearly isotropic cells, with node and element numbering shuffled as in real meshes. Every
-repetition starts from freshly built mesh objects (ours and the peers'), so no cached topology is reused; the
+real work), nearly isotropic cells, with node and element numbering shuffled as in real meshes. Each size runs
+in fresh processes, one for ours and one for the peers, so that one library's memory churn does not slow
+another down. Every repetition starts from freshly built mesh objects (ours and the peers'), so no cached topology is reused; the
 best of several runs is reported. Peak memory is the tracemalloc peak of one more run (numpy's allocations;
 Gmsh's C++ memory is not seen and is reported as n/a).
 
