@@ -304,3 +304,16 @@ def test_write_is_atomic_and_does_not_clobber(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert target.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_write_into_missing_folder_names_the_target(tmp_path, capsys):
+    from airfoilmesh.cli import main
+
+    target = tmp_path / "nofolder" / "x.gri"
+    with pytest.raises(FileNotFoundError, match="the folder .*nofolder does not exist"):
+        write_gri(random_mesh(20), target)
+    src = tmp_path / "m.gri"
+    write_gri(random_mesh(20), src)
+    assert main(["refine", "uniform", str(src), "-o", str(target)]) == 2
+    assert f"{target}: the folder" in capsys.readouterr().err
+    assert not (tmp_path / "nofolder").exists()
