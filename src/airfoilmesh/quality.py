@@ -241,20 +241,18 @@ def plot_quality(report: QualityReport, axes=None):
     ax_a.set_xlabel("angle (degrees)")
     ax_a.set_ylabel("corners")
     ax_a.set_title(f"angles: min {report.min_angle:.1f}, max {report.max_angle:.1f}")
-    finite = report.aspect[np.isfinite(report.aspect)]
-    top = max(float(finite.max()) if finite.size else 2.0, 1.0 + 1e-9)
-    ax_r.hist(finite, bins=np.geomspace(1.0, top * 1.0001, 30), color="tab:orange", edgecolor="white")
-    ax_r.set_xscale("log")
-    log_ticks(ax_r, top)
-    ax_r.set_xlabel("aspect ratio R / 2r")
-    ax_r.set_ylabel("elements")
-    ax_r.set_title(f"aspect ratio: max {report.max_aspect_ratio:.3g}")
-    ratio = report.area_ratio[np.isfinite(report.area_ratio)]
-    top = max(float(ratio.max()) if ratio.size else 2.0, 1.0 + 1e-9)
-    ax_q.hist(ratio, bins=np.geomspace(1.0, top * 1.0001, 30), color="tab:green", edgecolor="white")
-    ax_q.set_xscale("log")
-    log_ticks(ax_q, top)
-    ax_q.set_xlabel("largest area ratio to a neighbour")
-    ax_q.set_ylabel("elements")
-    ax_q.set_title(f"area ratio: max {report.max_area_ratio:.3g}")
+    def ratio_histogram(ax, values, color, xlabel, title):  # ratios >= 1, on log-spaced bins
+        finite = values[np.isfinite(values)]
+        top = max(float(finite.max()) if finite.size else 2.0, 1.0 + 1e-9)
+        ax.hist(finite, bins=np.geomspace(1.0, top * 1.0001, 30), color=color, edgecolor="white")
+        ax.set_xscale("log")
+        log_ticks(ax, top)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("elements")
+        ax.set_title(title)
+
+    ratio_histogram(ax_r, report.aspect, "tab:orange", "aspect ratio R / 2r",
+                    f"aspect ratio: max {report.max_aspect_ratio:.3g}")
+    ratio_histogram(ax_q, report.area_ratio, "tab:green", "largest area ratio to a neighbour",
+                    f"area ratio: max {report.max_area_ratio:.3g}")
     return axes
