@@ -43,3 +43,24 @@ def test_bench_cli_json(tmp_path, capsys):
 def test_bench_bad_sizes(capsys):
     assert main(["bench", "--sizes", "10"]) == 2
     assert "sizes must be >= 100" in capsys.readouterr().err
+
+
+def _child_environ() -> dict:
+    import os
+
+    return dict(os.environ)
+
+
+def test_child_processes_get_the_malloc_settings_and_the_parent_keeps_its_own(monkeypatch):
+    import multiprocessing
+    import os
+
+    from airfoilmesh.bench import KEEP_MEMORY_ENV, _environ
+
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "123")
+    monkeypatch.delenv("MALLOC_MMAP_MAX_", raising=False)
+    with _environ(KEEP_MEMORY_ENV), multiprocessing.get_context("spawn").Pool(1) as pool:
+        child = pool.apply(_child_environ)
+    assert {k: child[k] for k in KEEP_MEMORY_ENV} == KEEP_MEMORY_ENV
+    assert os.environ["MALLOC_TRIM_THRESHOLD_"] == "123" and "MALLOC_MMAP_MAX_" not in os.environ
+    assert main(["bench", "--sizes", "1000", "--repeat", "1", "--no-memory", "--no-peers", "--system-malloc"]) == 0

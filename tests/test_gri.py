@@ -317,3 +317,28 @@ def test_write_into_missing_folder_names_the_target(tmp_path, capsys):
     assert main(["refine", "uniform", str(src), "-o", str(target)]) == 2
     assert f"{target}: the folder" in capsys.readouterr().err
     assert not (tmp_path / "nofolder").exists()
+
+
+@pytest.mark.parametrize("block", [1, 3])
+def test_orientation_checked_block_by_block(tmp_path, monkeypatch, block):
+    # clockwise elements spread over many blocks of the orientation pass are all found and reoriented
+    import airfoilmesh.topology as topology
+    from airfoilmesh.bench import bench_mesh
+
+    mesh, _ = bench_mesh(200, seed=2)
+    path = write_gri(mesh, tmp_path / "a.gri")
+    text = path.read_text().splitlines()
+    first = 3 + mesh.n_nodes + sum(len(f) + 1 for f in mesh.boundaries.values())  # 0-based first element line
+    flipped = range(0, mesh.n_elements, 5)
+    for i in flipped:
+        a, b, c = (int(v) for v in text[first + i].split())
+        text[first + i] = f"{a} {c} {b}"
+    path.write_text("\n".join(text) + "\n")
+    monkeypatch.setattr(topology, "_BLOCK", block)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        m = read_gri(path)
+    assert [str(x.message).split(": ")[1] for x in w] == [f"{len(flipped)} clockwise element(s) reoriented "
+                                                         "counter-clockwise"]
+    assert verify(m).ok
+    np.testing.assert_array_equal(np.sort(m.elements, axis=1), np.sort(mesh.elements, axis=1))

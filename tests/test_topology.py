@@ -155,3 +155,49 @@ def test_connectivity_is_cached_and_readonly(rmesh):
         c.I2E[0, 0] = 5
     with pytest.raises(ValueError):
         rmesh.nodes[0, 0] = 1.0
+
+
+@pytest.mark.parametrize("spread", [1, 7, 2**12])
+def test_sorted_half_edges_reorders_truncated_key_runs(spread):
+    # 2**31 nodes: the sort drops the keys' low bits; pairs that differ only there must still come out sorted,
+    # ties by index
+    from airfoilmesh.topology import _sorted_half_edges
+
+    rng = np.random.default_rng(spread)
+    lo = rng.integers(0, 40, 30_000)
+    hi = 2**30 + rng.integers(0, spread + 1, lo.size)
+    keys, order = _sorted_half_edges(lo, hi, 2**31)
+    expect = np.lexsort((np.arange(lo.size), hi, lo))
+    np.testing.assert_array_equal(order, expect)
+    np.testing.assert_array_equal(keys, lo[expect] * 2**31 + hi[expect])
+
+
+@pytest.mark.parametrize("block", [1, 7, 64])
+def test_blockwise_passes_match_one_block(monkeypatch, block):
+    # the passes over elements and faces run block by block: any block size gives the same arrays, bit for bit
+    import airfoilmesh.topology as topology
+    from airfoilmesh.bench import bench_mesh
+    from airfoilmesh.topology import element_areas
+
+    mesh, _ = bench_mesh(3000, seed=block)
+    nodes, tri, groups = mesh.nodes, mesh.elements, mesh.boundaries
+    whole = connectivity(Mesh(nodes, tri, groups))
+    monkeypatch.setattr(topology, "_BLOCK", block)
+    parts = connectivity(Mesh(nodes, tri, groups))
+    for name in ("I2E", "B2E", "In", "Bn", "Il", "Bl", "area", "I2Edge", "B2Edge"):
+        np.testing.assert_array_equal(getattr(parts, name), getattr(whole, name), err_msg=name)
+    np.testing.assert_array_equal(parts.topology.he_edge, whole.topology.he_edge)
+    np.testing.assert_array_equal(whole.area, element_areas(nodes, mesh.corners))  # the same bits
+
+
+def test_permute_by_sort_matches_scatter():
+    # above 2**20 entries the inverse permutation is applied by a sort rather than a scatter
+    from airfoilmesh.topology import _permute_by_sort
+
+    rng = np.random.default_rng(1)
+    n = (1 << 20) + 17
+    order = rng.permutation(n).astype(np.int64)
+    values = rng.integers(0, n // 2, n)
+    expect = np.empty(n, dtype=np.int64)
+    expect[order] = values
+    np.testing.assert_array_equal(_permute_by_sort(order.copy(), values, 21), expect)

@@ -7,6 +7,11 @@ another down. Every repetition starts from freshly built mesh objects (ours and 
 best of several runs is reported. Peak memory is the tracemalloc peak of one more run (numpy's allocations;
 Gmsh's C++ memory is not seen and is reported as n/a).
 
+Freed memory is kept in each child process by default (glibc's ``MALLOC_MMAP_MAX_=0`` and a large
+``MALLOC_TRIM_THRESHOLD_``, for ours and the peers alike): the repetitions after the first then measure the
+computation rather than the first-touch page faults of fresh memory, which on a virtual machine cost ~2.5 ms
+per MB and vary run to run by up to 3x at 4M elements. ``keep_memory=False`` (``--system-malloc``) turns it off.
+
 Peers (an optional extra, ``pip install '.[bench]'``): scikit-fem (connectivity, ``refined()``,
 ``refined(marked)``), Gmsh (``gmsh.model.mesh.refine()``, always installed), meshio (Gmsh 2.2 ASCII ``.msh``
 and ``.vtu`` write + read). A peer that is missing is reported as such; one that passes the time cap at a
@@ -22,6 +27,7 @@ import io
 import json
 import math
 import multiprocessing
+import os
 import platform
 import tempfile
 import time
@@ -245,9 +251,28 @@ class BenchResult:
     slope_from: int = 50_000
 
 
+# glibc malloc settings of the child processes when freed memory is kept (see the module docstring)
+KEEP_MEMORY_ENV = {"MALLOC_MMAP_MAX_": "0", "MALLOC_TRIM_THRESHOLD_": str(1 << 40)}
+
+
+@contextlib.contextmanager
+def _environ(extra: dict[str, str]):
+    """``os.environ`` with ``extra`` set, for the processes started inside (spawn copies the environment)."""
+    saved = {k: os.environ.get(k) for k in extra}
+    os.environ.update(extra)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: bool = True,
               peers: bool = True, log: Callable[[str], None] = lambda s: None,
-              slope_from: int = 50_000) -> BenchResult:
+              slope_from: int = 50_000, keep_memory: bool = True) -> BenchResult:
     """Time every operation at every size; see the module docstring.
 
     Parameters
@@ -264,9 +289,12 @@ def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: b
         Include the peer libraries.
     slope_from : int
         Smallest size that enters the log-log slopes (the issue's: from 64k up).
+    keep_memory : bool
+        Run the child processes with :data:`KEEP_MEMORY_ENV` (see the module docstring).
     """
     result = BenchResult(machine=f"{platform.machine()}, {platform.python_implementation()} "
-                                 f"{platform.python_version()}, numpy {np.__version__}",
+                                 f"{platform.python_version()}, numpy {np.__version__}, "
+                                 f"{'freed memory kept' if keep_memory else 'system malloc'}",
                          date=time.strftime("%Y-%m-%d"))
     skipped: dict[tuple[str, str], int] = {}
     # Each size, and ours apart from the peers, runs in a fresh process: one library's memory churn (GBs at
@@ -275,7 +303,7 @@ def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: b
     with tempfile.TemporaryDirectory(prefix="airfoilmesh-bench-") as tmpdir:
         for n in sizes:
             for side in ("ours", "peers") if peers else ("ours",):
-                with ctx.Pool(1) as pool:
+                with _environ(KEEP_MEMORY_ENV if keep_memory else {}), ctx.Pool(1) as pool:
                     rows = pool.apply(_measure, (n, side, repeat, memory, dict(skipped), cap, tmpdir))
                 for r in rows:
                     result.rows.append(r)

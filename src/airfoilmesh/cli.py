@@ -148,6 +148,9 @@ def _args_bench(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-peers", action="store_true", help="time airfoilmesh only")
     p.add_argument("--no-memory", action="store_true", help="skip the peak-memory runs")
     p.add_argument("--json", type=Path, metavar="FILE", help="also write the results as JSON")
+    p.add_argument("--system-malloc", action="store_true",
+                   help="let glibc return freed memory to the system (by default the timing processes keep it, "
+                        "so repeated runs do not measure first-touch page faults)")
 
 
 def _cmd_bench(args) -> int:
@@ -158,7 +161,8 @@ def _cmd_bench(args) -> int:
     if any(n < 100 for n in sizes) or args.repeat < 1:
         raise InputError("bench sizes must be >= 100 elements and --repeat >= 1")
     result = run_bench(sizes, repeat=1 if args.quick else args.repeat, cap=args.cap,
-                       memory=not args.no_memory, peers=not args.no_peers, log=log.info)
+                       memory=not args.no_memory, peers=not args.no_peers, log=log.info,
+                       keep_memory=not args.system_malloc)
     print(format_table(result))
     if args.json:
         atomic_write(args.json, to_json(result))

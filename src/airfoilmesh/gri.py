@@ -18,7 +18,7 @@ import numpy as np
 from .errors import GriError
 from .mesh import Mesh, corner_columns
 from .textio import atomic_write, float_table, int_table
-from .topology import edge_topology, match_faces
+from .topology import _blocks, edge_topology, match_faces
 
 __all__ = ["read_gri", "write_gri", "gri_bytes", "reflect_permutation"]
 
@@ -45,28 +45,33 @@ def reflect_permutation(q: int) -> np.ndarray:
 class _Lines:
     """The non-blank lines of a file as byte offsets, with their 1-based line numbers."""
 
+    _CHUNK = 1 << 24  # bytes scanned for newlines at a time (no file-sized temporary)
+
     def __init__(self, data: bytes):
         self.data = data
         buf = np.frombuffer(data, dtype=np.uint8)
-        nl = np.flatnonzero(buf == 10)
+        nl = np.concatenate([np.flatnonzero(buf[i : i + self._CHUNK] == 10) + i
+                             for i in range(0, max(buf.size, 1), self._CHUNK)])
         self.last_line = int(nl.size + 1)
-        starts = np.concatenate([[0], nl + 1])
-        ends = np.concatenate([nl, [len(data)]])
-        numbers = np.arange(1, starts.size + 1)
-        body = data
-        if data.endswith(b"\n"):  # a final newline ends the last line; it does not start a blank one
-            starts, ends, numbers, body = starts[:-1], ends[:-1], numbers[:-1], data[:-1]
-        first_nl = body.find(b"\n")
-        last_nl = body.rfind(b"\n")
-        has_blank = (not body.strip() or not body[: first_nl if first_nl >= 0 else len(body)].strip()
-                     or not body[last_nl + 1 :].strip() or _BLANK_LINE.search(body) is not None)
-        if has_blank:
+        n = nl.size if data.endswith(b"\n") else nl.size + 1  # a final newline ends the last line
+        starts = np.empty(n, dtype=np.int64)
+        ends = np.empty(n, dtype=np.int64)
+        if n:
+            starts[0] = 0
+            starts[1:] = nl[: n - 1] + 1
+            ends[: nl.size] = nl[:n]
+            ends[nl.size :] = len(data)
+        numbers = None  # line k is line k + 1 while no blank line is dropped
+        first = data[: ends[0]] if n else b""
+        last = data[starts[-1] : ends[-1]] if n else b""
+        if not first.strip() or not last.strip() or _BLANK_LINE.search(data) is not None:
             space = np.isin(buf, np.frombuffer(b" \t\r\n\f\v", dtype=np.uint8))
             line_of_byte = np.searchsorted(nl, np.arange(buf.size), side="left")
-            keep = np.zeros(starts.size + 1, dtype=bool)
+            keep = np.zeros(n + 1, dtype=bool)
             keep[line_of_byte[~space]] = True
-            keep = keep[: starts.size]
-            starts, ends, numbers = starts[keep], ends[keep], numbers[keep]
+            keep = keep[:n]
+            numbers = np.flatnonzero(keep) + 1
+            starts, ends = starts[keep], ends[keep]
         self.starts, self.ends, self.numbers = starts, ends, numbers
         self.n = starts.size
 
@@ -80,7 +85,9 @@ class _Lines:
         return self.data[self.starts[k] : self.ends[k + n - 1]]
 
     def number(self, k: int) -> int:
-        return int(self.numbers[k]) if k < self.n else self.last_line
+        if k >= self.n:
+            return self.last_line
+        return k + 1 if self.numbers is None else int(self.numbers[k])
 
 
 @dataclass
@@ -275,11 +282,30 @@ def read_gri(path: str | os.PathLike) -> Mesh:
 
 
 def _check_range(r: _Reader, arr: np.ndarray, k0: int, n_node: int, what: str) -> None:
+    if arr.size == 0 or (arr.min() >= 1 and arr.max() <= n_node):
+        return
     bad = (arr < 1) | (arr > n_node)
-    if bad.any():
-        row = _first(bad.any(axis=1))
-        value = int(arr[row][bad[row]][0])
-        r.fail(k0 + row, f"{what} refers to node {value}; expected 1..nNode = {n_node}")
+    row = _first(bad.any(axis=1))
+    value = int(arr[row][bad[row]][0])
+    r.fail(k0 + row, f"{what} refers to node {value}; expected 1..nNode = {n_node}")
+
+
+def _orientation(x: np.ndarray, y: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which corner triangles ``c`` are clockwise, and which degenerate (area tiny against the size), block by
+    block (no mesh-sized float temporaries)."""
+    cw = np.empty(c.shape[0], dtype=bool)
+    degenerate = np.empty(c.shape[0], dtype=bool)
+    for i, j in _blocks(c.shape[0]):
+        ct = c[i:j].T
+        xc = np.take(x, ct)
+        yc = np.take(y, ct)
+        dx1, dy1 = xc[1] - xc[0], yc[1] - yc[0]
+        dx2, dy2 = xc[2] - xc[0], yc[2] - yc[0]
+        area2 = dx1 * dy2 - dy1 * dx2
+        size2 = np.maximum(dx1 * dx1 + dy1 * dy1, dx2 * dx2 + dy2 * dy2)
+        np.less_equal(np.abs(area2), 1e-13 * size2, out=degenerate[i:j])
+        np.less(area2, 0, out=cw[i:j])
+    return cw, degenerate
 
 
 def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
@@ -291,8 +317,9 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
     for kind, pairs, k0 in periodic:
         _check_range(r, pairs, k0, n_node, "periodic pair")
 
-    # 0-based from here on
-    elem_groups = [(e - 1, q, k0) for e, q, k0 in elem_groups]
+    # 0-based from here on (the parsed arrays are ours to change)
+    for e, _, _ in elem_groups:
+        e -= 1
     n_flipped = 0
     fixed = []
     x = np.ascontiguousarray(nodes[:, 0])
@@ -307,29 +334,22 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
             i = _first(rep)
             vals, counts = np.unique(e[i], return_counts=True)
             r.fail(k0 + i, f"element lists node {int(vals[counts > 1][0]) + 1} twice; expected distinct nodes")
-        c = e[:, list(corner_columns(q))]
-        # Orientation: reorient clockwise elements, reject degenerate ones (area tiny against the size).
-        i0, i1, i2 = c[:, 0], c[:, 1], c[:, 2]
-        dx1, dy1 = x[i1] - x[i0], y[i1] - y[i0]
-        dx2, dy2 = x[i2] - x[i0], y[i2] - y[i0]
-        area2 = dx1 * dy2 - dy1 * dx2
-        size2 = np.maximum(dx1 * dx1 + dy1 * dy1, dx2 * dx2 + dy2 * dy2)
-        degenerate = np.abs(area2) <= 1e-13 * size2
+        c = e if q == 1 else np.ascontiguousarray(e[:, list(corner_columns(q))])
+        # Orientation: reorient clockwise elements, reject degenerate ones.
+        cw, degenerate = _orientation(x, y, c)
         if degenerate.any():
             i = _first(degenerate)
             r.fail(k0 + i, f"element has zero area (corners {(c[i] + 1).tolist()}); expected a proper triangle")
-        cw = area2 < 0
         if cw.any():
             n_flipped += int(cw.sum())
-            e = e.copy()
             e[cw] = e[cw][:, reflect_permutation(q)]
-            c = c.copy()
-            c[cw] = c[cw][:, [0, 2, 1]]
+            if q > 1:
+                c[cw] = c[cw][:, [0, 2, 1]]
         fixed.append((e, q, k0, c))
     if n_flipped:
         warnings.warn(f"{r.path}: {n_flipped} clockwise element(s) reoriented counter-clockwise", stacklevel=3)
 
-    corners = np.concatenate([c for *_, c in fixed])
+    corners = fixed[0][3] if len(fixed) == 1 else np.concatenate([c for *_, c in fixed])
     group_start = np.cumsum([0] + [len(e) for e, *_ in fixed])
 
     def line_of_elem(elem: int) -> int:

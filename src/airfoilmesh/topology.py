@@ -34,52 +34,90 @@ def _freeze(*arrays):
         a.flags.writeable = False
 
 
-def _packed_sort(keys: np.ndarray, idx_bits: int) -> tuple[np.ndarray, np.ndarray]:
-    """Sorted ``keys`` (non-negative, < 2**(63 - idx_bits)) and their stable order, by one sort of
-    (key, index) packed in an int64: several times faster than an argsort, deterministic, and the sorted
-    keys come out without a gather."""
-    packed = keys << idx_bits
-    packed |= np.arange(keys.size, dtype=np.int64)
-    packed.sort()
-    order = packed & ((1 << idx_bits) - 1)
-    packed >>= idx_bits
-    return packed, order
+# Elements per block where a pass over the mesh is done block by block: the block's temporaries stay in the
+# cache and are recycled by the allocator, where whole-mesh temporaries of a 4M-element mesh would be fresh
+# pages (first-touch faults cost more than the arithmetic) on every call.
+_BLOCK = 1 << 15
+
+
+def _blocks(n: int, scale: int = 1):
+    """``(start, stop)`` of consecutive blocks of ``scale * _BLOCK`` covering ``range(n)``."""
+    size = scale * _BLOCK
+    return [(i, min(i + size, n)) for i in range(0, n, size)]
+
+
+def _bits(n: int) -> int:
+    """Bits needed to hold the integers 0..n."""
+    return max(int(n).bit_length(), 1)
+
+
+@dataclass(frozen=True)
+class _KeyPacking:
+    """How (key, index) pairs are packed into one int64 for a sort: ``(key >> shift) << idx_bits | index``.
+
+    When a key and an index do not fit 63 bits together, the key's ``shift`` lowest bits are dropped from the
+    sort (a monotone function of the key) and kept aside in ``low``, to be put back and fixed afterwards.
+    """
+
+    idx_bits: int
+    shift: int
+
+    @classmethod
+    def of(cls, n: int, key_bits: int) -> _KeyPacking:
+        idx_bits = _bits(max(n - 1, 0))
+        return cls(idx_bits, max(key_bits + idx_bits - 63, 0))
+
+    def low_array(self, n: int) -> np.ndarray | None:
+        if self.shift == 0:
+            return None
+        return np.empty(n, dtype=np.uint8 if self.shift <= 8 else np.uint16 if self.shift <= 16 else np.int64)
+
+    def pack(self, keys: np.ndarray, start: int, packed: np.ndarray, low: np.ndarray | None) -> None:
+        """Pack ``keys`` (consumed) of indices ``start, start+1, ...`` into ``packed[start:...]``."""
+        stop = start + keys.size
+        if self.shift:
+            low[start:stop] = keys & ((1 << self.shift) - 1)
+            keys >>= self.shift
+        keys <<= self.idx_bits
+        keys |= np.arange(start, stop, dtype=np.int64)
+        packed[start:stop] = keys
+
+    def sort(self, packed: np.ndarray, low: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Sort ``packed`` in place; return it as the sorted full keys, and the stable order (ties by index).
+
+        One sort of an int64 is several times faster than an argsort, and the sorted keys come out without
+        a gather of the keys."""
+        packed.sort()
+        order = packed & ((1 << self.idx_bits) - 1)
+        packed >>= self.idx_bits
+        if not self.shift:
+            return packed, order
+        full = packed
+        full <<= self.shift
+        full |= low[order]  # low is small (uint8 for a 4M-element mesh): a cheap gather
+        bad = np.flatnonzero(full[1:] < full[:-1])
+        if bad.size:
+            # Inversions lie inside runs of equal truncated keys; sort those runs again by (key, index).
+            # ``full`` is sorted on its truncated keys, so binary search finds the runs.
+            run = np.unique(full[bad] >> self.shift)
+            start = np.searchsorted(full, run << self.shift, "left")
+            stop = np.searchsorted(full, (run + 1) << self.shift, "left")
+            length = stop - start
+            pos = np.repeat(start - np.cumsum(length) + length, length) + np.arange(length.sum())
+            sub = np.lexsort((order[pos], full[pos]))
+            full[pos] = full[pos][sub]
+            order[pos] = order[pos][sub]
+        return full, order
 
 
 def _sorted_half_edges(lo: np.ndarray, hi: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
     """The keys ``lo * N + hi`` of the half-edges, sorted, and the order that sorts them (ties by index)."""
-    n = lo.size
-    base = np.int64(max(n_nodes, 1))
-    if n == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    idx_bits = max(int(n - 1).bit_length(), 1)
-    node_bits = max(int(base - 1).bit_length(), 1)
-    group_bits = max(2 * node_bits + idx_bits - 63, 0)
-    if group_bits == 0:
-        return _packed_sort(lo * base + hi, idx_bits)
-    # Too many bits for one packed key: split by the top bits of lo (the groups come out in order), so that
-    # within a group the rest of lo, hi and the index fit one int64.
-    low_bits = node_bits - group_bits
-    top = lo >> low_bits
-    # a stable partition by group: numpy's stable sort of <= 16-bit integers is a linear radix sort
-    by_group = np.argsort(top.astype(np.uint16 if group_bits <= 16 else np.int64), kind="stable")
-    bounds = np.concatenate([[0], np.cumsum(np.bincount(top, minlength=1 << group_bits))])
-    keys = np.empty(n, dtype=np.int64)
-    order = np.empty(n, dtype=np.int64)
-    for g in np.flatnonzero(np.diff(bounds)).tolist():
-        i, j = int(bounds[g]), int(bounds[g + 1])
-        sel = by_group[i:j]
-        packed = keys[i:j]
-        np.bitwise_and(lo[sel], (1 << low_bits) - 1, out=packed)
-        packed *= base
-        packed += hi[sel]
-        packed <<= idx_bits
-        packed |= sel
-        packed.sort()
-        np.bitwise_and(packed, (1 << idx_bits) - 1, out=order[i:j])
-        packed >>= idx_bits
-        packed += (np.int64(g) << low_bits) * base
-    return keys, order
+    base = max(n_nodes, 1)
+    how = _KeyPacking.of(lo.size, 2 * _bits(base - 1))
+    packed = np.empty(lo.size, dtype=np.int64)
+    low = how.low_array(lo.size)
+    how.pack(lo * np.int64(base) + hi, 0, packed, low)
+    return how.sort(packed, low)
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,6 +184,23 @@ class EdgeTopology:
         return out
 
 
+def _permute_by_sort(order: np.ndarray, values: np.ndarray, idx_bits: int) -> np.ndarray:
+    """``out[order] = values`` for a permutation ``order`` of ``0..n-1`` (consumed as scratch space).
+
+    Packs (order, value) and sorts: on millions of entries a sort streams through memory, where the
+    scatter it replaces misses the cache on every write."""
+    value_bits = _bits(values.max(initial=0))
+    if idx_bits + value_bits > 63 or values.size < (1 << 20):  # small: the scatter is in cache, and quicker
+        out = np.empty_like(values)
+        out[order] = values
+        return out
+    order <<= value_bits
+    order |= values
+    order.sort()
+    order &= (1 << value_bits) - 1
+    return order
+
+
 def edge_topology(corners: np.ndarray, n_nodes: int) -> EdgeTopology:
     """Find the unique edges of a triangulation.
 
@@ -161,25 +216,39 @@ def edge_topology(corners: np.ndarray, n_nodes: int) -> EdgeTopology:
     EdgeTopology
     """
     corners = np.ascontiguousarray(corners, dtype=np.int64)
-    a = corners.ravel()
-    b = np.empty_like(corners)  # corner j+1 of each element (slices copy much faster than fancy indexing)
-    b[:, :2] = corners[:, 1:]
-    b[:, 2] = corners[:, 0]
-    b = b.ravel()
-    sk, order = _sorted_half_edges(np.minimum(a, b), np.maximum(a, b), n_nodes)
-    new = np.empty(sk.size, dtype=bool)
-    if sk.size:
+    n = corners.size
+    base = np.int64(max(n_nodes, 1))
+    how = _KeyPacking.of(n, 2 * _bits(base - 1))
+    packed = np.empty(n, dtype=np.int64)
+    low = how.low_array(n)
+    for i, j in _blocks(corners.shape[0]):
+        a = corners[i:j]
+        b = np.roll(a, -1, axis=1)  # corner j+1
+        keys = np.minimum(a, b)
+        keys *= base
+        keys += np.maximum(a, b)
+        how.pack(keys.ravel(), 3 * i, packed, low)
+    keys, order = how.sort(packed, low)
+    del packed, low
+
+    new = np.empty(n, dtype=bool)
+    if n:
         new[0] = True
-        np.not_equal(sk[1:], sk[:-1], out=new[1:])
+        np.not_equal(keys[1:], keys[:-1], out=new[1:])
     starts = np.flatnonzero(new)
-    count = np.diff(np.append(starts, sk.size))
-    he_edge = np.empty(sk.size, dtype=np.int64)
-    he_edge[order] = np.cumsum(new) - 1
-    first = order[starts]
-    second = np.full(starts.size, -1, dtype=np.int64)
-    two = count >= 2
-    second[two] = order[starts[two] + 1]
-    ukeys = sk[starts]
+    count = np.empty_like(starts)
+    np.subtract(starts[1:], starts[:-1], out=count[:-1])
+    if starts.size:
+        count[-1] = n - starts[-1]
+    ukeys = np.take(keys, starts)
+    first = np.take(order, starts)
+    starts += 1
+    second = np.take(order, starts, mode="clip")
+    del starts
+    second[count < 2] = -1
+    edge_of_sorted = np.cumsum(new, dtype=np.int64, out=keys)
+    edge_of_sorted -= 1
+    he_edge = _permute_by_sort(order, edge_of_sorted, how.idx_bits)
     _freeze(ukeys, he_edge, first, second, count)
     return EdgeTopology(int(n_nodes), ukeys, he_edge, first, second, count)
 
@@ -290,30 +359,83 @@ class Connectivity:
         return FaceLengths(self.Il, self.Bl)
 
 
-def _split_half_edges(h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Element, position j in the element, and local face of half-edges ``h = 3 * elem + j``."""
-    elem = h // 3
-    j = h - 3 * elem
-    face = j + 2  # FACE_OF_HALF_EDGE[j] = (j + 2) % 3, without a gather
-    face -= 3 * (face >= 3)
-    return elem, j, face
+def _elem_and_face(h: np.ndarray, elem: np.ndarray, face: np.ndarray) -> None:
+    """Write the element and the local face of half-edges ``h = 3 * elem + j`` into ``elem`` and ``face``
+    (columns of an output table), block by block."""
+    for i, j in _blocks(h.size, 4):
+        e = h[i:j] // 3
+        elem[i:j] = e
+        jj = h[i:j] - 3 * e
+        face[i:j] = jj + 2 - 3 * (jj > 0)  # FACE_OF_HALF_EDGE[j] = (j + 2) % 3
 
 
-def _face_geometry(x: np.ndarray, y: np.ndarray, corners_flat: np.ndarray, h: np.ndarray, j: np.ndarray):
-    """Outward unit normals (K, 2) and lengths (K,) of half-edges ``h`` (position ``j`` in their element) of
-    counter-clockwise elements."""
-    a = corners_flat[h]
-    b = corners_flat[h + 1 - 3 * (j == 2)]  # corner j + 1 of the same element
-    dx = x[b] - x[a]
-    dy = y[b] - y[a]
-    length = np.hypot(dx, dy)
-    n = np.empty((h.size, 2))
+def _face_block(h: np.ndarray, e0: int, dx: np.ndarray, dy: np.ndarray, normal: np.ndarray,
+                length: np.ndarray) -> None:
+    """Outward unit normals and lengths of half-edges ``h`` of elements ``e0...``, whose half-edge vectors
+    are ``dx, dy`` (3, B) (row j: from corner j to corner j+1), into ``normal`` and ``length``."""
+    e = h // 3
+    idx = (h - 3 * e) * dx.shape[1]
+    idx += e
+    idx -= e0
+    vx = np.take(dx, idx)
+    vy = np.take(dy, idx)
+    np.hypot(vx, vy, out=length)
     with np.errstate(invalid="ignore", divide="ignore"):
-        np.divide(dy, length, out=n[:, 0])
-        np.divide(dx, length, out=n[:, 1])
-    np.negative(n[:, 1], out=n[:, 1])
-    n += 0.0  # turns -0.0 into 0.0, so the text tables show 0 as the seed's do
-    return n, length
+        np.divide(vy, length, out=normal[:, 0])
+        np.divide(vx, length, out=normal[:, 1])
+    np.negative(normal[:, 1], out=normal[:, 1])
+    normal += 0.0  # turns -0.0 into 0.0, so the text tables show 0 as the seed's do
+
+
+def _face_geometry(nodes: np.ndarray, corners: np.ndarray, hL: np.ndarray, hb: np.ndarray):
+    """Signed element areas, and the outward normals and lengths of the half-edges ``hL`` and ``hb``
+    (each sorted), in one pass over the elements, block by block.
+
+    Bit for bit the same areas as :func:`element_areas` (``y2 - y0`` is exactly ``-(y0 - y2)``).
+    """
+    x = np.ascontiguousarray(nodes[:, 0], dtype=np.float64)
+    y = np.ascontiguousarray(nodes[:, 1], dtype=np.float64)
+    m = corners.shape[0]
+    area = np.empty(m)
+    out = [(h, np.empty((h.size, 2)), np.empty(h.size)) for h in (hL, hb)]
+    blocks = _blocks(m)
+    edges = 3 * np.array([i for i, _ in blocks] + [m], dtype=np.int64)
+    rows = [np.searchsorted(h, edges) for h in (hL, hb)]
+    for k, (i, j) in enumerate(blocks):
+        ct = corners[i:j].T
+        xc = np.take(x, ct)  # (3, B)
+        yc = np.take(y, ct)
+        dx = np.roll(xc, -1, axis=0)
+        dx -= xc
+        dy = np.roll(yc, -1, axis=0)
+        dy -= yc
+        a = dy[0] * dx[2]
+        a -= dx[0] * dy[2]
+        a *= 0.5
+        area[i:j] = a
+        for (h, normal, length), r in zip(out, rows):
+            r0, r1 = r[k], r[k + 1]
+            _face_block(h[r0:r1], i, dx, dy, normal[r0:r1], length[r0:r1])
+    (_, In, Il), (_, Bn, Bl) = out
+    return area, In, Il, Bn, Bl
+
+
+def _interior_half_edges(topo: EdgeTopology) -> tuple[np.ndarray, np.ndarray]:
+    """The two half-edges (smaller first) of every two-sided edge, in the order of the first: the order the
+    seed's element loop meets the faces. One packed sort where the pair fits an int64."""
+    two = topo.second >= 0
+    idx_bits = _bits(topo.he_edge.size)
+    if 2 * idx_bits > 63:
+        hL, hR = topo.first[two], topo.second[two]
+        order = np.argsort(hL, kind="stable")
+        return hL[order], hR[order]
+    packed = topo.first[two]
+    packed <<= idx_bits
+    packed |= topo.second[two]
+    packed.sort()
+    hR = packed & ((1 << idx_bits) - 1)
+    packed >>= idx_bits
+    return packed, hR
 
 
 def connectivity(mesh: Mesh) -> Connectivity:
@@ -362,9 +484,6 @@ def _periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray):
 def _connectivity(mesh: Mesh) -> Connectivity:
     topo = mesh_edges(mesh)
     corners = mesh.corners
-    cflat = corners.ravel()
-    x = np.ascontiguousarray(mesh.nodes[:, 0])
-    y = np.ascontiguousarray(mesh.nodes[:, 1])
 
     edge_group = np.full(topo.n_edges, -1, dtype=np.int64)
     for g, faces in enumerate(mesh.boundaries.values()):
@@ -373,30 +492,27 @@ def _connectivity(mesh: Mesh) -> Connectivity:
 
     one_sided = topo.second < 0
     unmatched = np.flatnonzero(one_sided & (edge_group < 0))
-    # Rows in the order the seed's element loop meets them: sorted by the left element's half-edge.
-    hL = np.sort(topo.first[~one_sided])
-    iedge = topo.he_edge[hL]
-    hR = topo.second[iedge]
+    hL, hR = _interior_half_edges(topo)
     if mesh.periodic and unmatched.size:
         pL, pR, unmatched = _periodic_face_pairs(mesh, topo, unmatched)
         if pL.size:
             hL = np.concatenate([hL, pL])
             hR = np.concatenate([hR, pR])
-            order = np.argsort(hL)
+            order = np.argsort(hL, kind="stable")
             hL, hR = hL[order], hR[order]
-            iedge = topo.he_edge[hL]
+    iedge = np.take(topo.he_edge, hL)
     hb = np.sort(topo.first[one_sided & (edge_group >= 0)])
-    bedge = topo.he_edge[hb]
+    bedge = np.take(topo.he_edge, hb)
 
-    eL, jL, fL = _split_half_edges(hL)
-    eR, _, fR = _split_half_edges(hR)
-    I2E = np.stack([eL, fL, eR, fR], axis=1)
-    eb, jb, fb = _split_half_edges(hb)
-    B2E = np.stack([eb, fb, edge_group[bedge]], axis=1)
+    I2E = np.empty((hL.size, 4), dtype=np.int64)
+    _elem_and_face(hL, I2E[:, 0], I2E[:, 1])
+    _elem_and_face(hR, I2E[:, 2], I2E[:, 3])
+    del hR
+    B2E = np.empty((hb.size, 3), dtype=np.int64)
+    _elem_and_face(hb, B2E[:, 0], B2E[:, 1])
+    B2E[:, 2] = edge_group[bedge]
 
-    In, Il = _face_geometry(x, y, cflat, hL, jL)
-    Bn, Bl = _face_geometry(x, y, cflat, hb, jb)
-    area = element_areas(mesh.nodes, corners)
+    area, In, Il, Bn, Bl = _face_geometry(mesh.nodes, corners, hL, hb)
     _freeze(I2E, B2E, In, Bn, Il, Bl, area, iedge, bedge, unmatched)
     return Connectivity(I2E, B2E, In, Bn, Il, Bl, area, tuple(mesh.boundaries), iedge, bedge, unmatched, topo)
 
