@@ -33,7 +33,7 @@ from .geometry.curve import BoundaryCurve
 from .mesh import Mesh
 from .quality import triangle_angles
 from .smooth import check_omega, guarded_move, neighbour_mean
-from .topology import EdgeTopology, match_faces, mesh_edges
+from .topology import EdgeTopology, _blocks, match_faces, mesh_edges
 
 __all__ = ["refine_uniform", "refine_uniform_result", "refine_local", "refine_marked", "RefineResult",
            "elements_in_circles", "check_curves"]
@@ -451,17 +451,17 @@ def refine_uniform_result(mesh: Mesh | RefineResult, curves: Mapping[str, Any] |
     n, m = mesh.n_nodes, mesh.n_elements
     topo = mesh_edges(mesh)
     corners = mesh.corners
-    ee = topo.elem_edges
-    x = mesh.nodes
-    e = topo.edges
     new_x = np.empty((n + topo.n_edges, 2))
-    new_x[:n] = x
-    np.add(x[e[:, 0]], x[e[:, 1]], out=new_x[n:])
+    new_x[:n] = mesh.nodes
+    for i, j in _blocks(topo.n_edges, 4):  # midpoints; block by block, no edge-sized temporaries
+        a, b = np.divmod(topo.keys[i:j], max(n, 1))  # the edge's nodes
+        np.add(np.take(mesh.nodes, a, axis=0), np.take(mesh.nodes, b, axis=0), out=new_x[n + i : n + j])
     new_x[n:] *= 0.5
-    six = np.empty((m, 6), dtype=np.int64)
-    six[:, :3] = corners
-    np.add(ee, n, out=six[:, 3:])
-    elements = np.take(six, _RED, axis=1).reshape(-1, 3)
+    elements = np.empty((4 * m, 3), dtype=np.int64)
+    ee = topo.elem_edges
+    for i, j in _blocks(m):
+        six = np.concatenate([corners[i:j], ee[i:j] + n], axis=1)  # corners, then the midpoints of faces 0-2
+        elements[4 * i : 4 * j] = np.take(six, _RED, axis=1).reshape(-1, 3)
 
     boundaries, face_mid = {}, {}
     for name, faces in mesh.boundaries.items():

@@ -1,7 +1,8 @@
 """Edges and connectivity: the only place that finds edges.
 
 Edges are found once, by sorting the element half-edges on a packed integer key of their node pair; no
-coordinates are compared and there is no Python loop over elements or faces.
+coordinates are compared and there is no Python loop per element or face (long passes over a mesh go block by
+block, see ``_BLOCK``).
 
 Conventions (the seed's): local face i of a triangle is the edge opposite local corner i, running
 counter-clockwise from corner i+1 to corner i+2. I2E rows are (elemL, faceL, elemR, faceR) with
@@ -25,7 +26,6 @@ __all__ = ["EdgeTopology", "Connectivity", "FaceLengths", "edge_topology", "conn
            "element_areas", "connectivity_tables", "write_connectivity_tables"]
 
 # Half-edge j of an element runs from corner j to corner j+1; it is local face FACE_OF_HALF_EDGE[j].
-_NEXT = np.array([1, 2, 0])
 FACE_OF_HALF_EDGE = np.array([2, 0, 1])
 
 
