@@ -201,3 +201,11 @@ def test_permute_by_sort_matches_scatter():
     expect = np.empty(n, dtype=np.int64)
     expect[order] = values
     np.testing.assert_array_equal(_permute_by_sort(order.copy(), values, 21), expect)
+
+
+def test_nodes_and_elems_of_some_edges(rmesh):
+    topo = edge_topology(rmesh.corners, rmesh.n_nodes)
+    ids = np.array([0, 3, topo.n_edges - 1, 3])
+    np.testing.assert_array_equal(topo.nodes_of(ids), topo.edges[ids])
+    np.testing.assert_array_equal(topo.elems_of(ids), topo.edge_elems[ids])
+    assert topo.nodes_of(ids[:0]).shape == (0, 2) and topo.elems_of(ids[:0]).shape == (0, 2)

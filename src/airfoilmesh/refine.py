@@ -305,7 +305,7 @@ def _closure(topo: EdgeTopology, marked: np.ndarray, green: np.ndarray, parents:
             break
         split[e] = True
         # The elements on the newly split edges (a mask, not np.unique: cheaper for large fronts).
-        around = topo.edge_elems[e].ravel()
+        around = topo.elems_of(e).ravel()
         seen[around[around >= 0]] = True
         cand = np.flatnonzero(seen)
         seen[cand] = False
@@ -350,7 +350,7 @@ def _periodic(mesh: Mesh, topo: EdgeTopology, mid_of_edge: np.ndarray) -> list[t
     """Periodic groups with the pairs of the new midpoints appended."""
     n = mesh.n_nodes
     split_ids = np.flatnonzero(mid_of_edge >= 0)
-    ends = topo.edges[split_ids]
+    ends = topo.nodes_of(split_ids)
     out = []
     for kind, pairs in mesh.periodic:
         new = []
@@ -477,7 +477,7 @@ def refine_uniform_result(mesh: Mesh | RefineResult, curves: Mapping[str, Any] |
         snap_elems = []
         for name in curves:
             ids = match_faces(topo, mesh.boundaries[name], n)
-            owner = topo.edge_elems[ids[ids >= 0]].ravel()  # one element on a true boundary face
+            owner = topo.elems_of(ids[ids >= 0]).ravel()  # one element on a true boundary face
             owner = owner[owner >= 0]
             snap_elems.append((4 * owner[:, None] + np.arange(4)).ravel())
         new_x, _, off_curve = _snap(new_x, elements, mesh.boundaries, face_mid, curves,
@@ -581,7 +581,7 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
     ns = split_ids.size
     mid_of_edge = np.full(topo.n_edges, -1, dtype=np.int64)
     mid_of_edge[split_ids] = n + np.arange(ns, dtype=np.int64)
-    ends = topo.edges[split_ids]
+    ends = topo.nodes_of(split_ids)
     new_x = np.concatenate([x, 0.5 * (x[ends[:, 0]] + x[ends[:, 1]])])
 
     member = green >= 0

@@ -219,7 +219,7 @@ def _boundary_nodes(mesh: Mesh) -> np.ndarray:
     """(N,) bool: nodes on a one-sided edge, on a boundary face or in a periodic pair."""
     topo = mesh_edges(mesh)
     on = np.zeros(mesh.n_nodes, dtype=bool)
-    on[topo.edges[topo.second < 0].ravel()] = True
+    on[topo.nodes_of(np.flatnonzero(topo.second < 0)).ravel()] = True
     for faces in mesh.boundaries.values():
         on[faces.ravel()] = True
     for _, pairs in mesh.periodic:

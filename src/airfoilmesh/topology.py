@@ -160,6 +160,16 @@ class EdgeTopology:
         _freeze(e)
         return e
 
+    def nodes_of(self, ids: np.ndarray) -> np.ndarray:
+        """(K, 2) node pairs (smaller first) of edges ``ids``: ``edges[ids]`` without building ``edges``."""
+        a, b = np.divmod(self.keys[ids], np.int64(max(self.n_nodes, 1)))
+        return np.stack([a, b], axis=-1)
+
+    def elems_of(self, ids: np.ndarray) -> np.ndarray:
+        """(K, 2) elements on edges ``ids`` (-1 for none): ``edge_elems[ids]`` without building ``edge_elems``."""
+        second = self.second[ids]
+        return np.stack([self.first[ids] // 3, np.where(second >= 0, second // 3, -1)], axis=-1)
+
     @cached_property
     def elem_edges(self) -> np.ndarray:
         """(M, 3) int64 edge index of local face i (0-based) of every element."""
@@ -466,7 +476,7 @@ def _periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray):
     for _, pairs in mesh.periodic:
         image[pairs[:, 0]] = pairs[:, 1]
         image[pairs[:, 1]] = pairs[:, 0]
-    e = topo.edges[unmatched]
+    e = topo.nodes_of(unmatched)
     ia, ib = image[e[:, 0]], image[e[:, 1]]
     partner = np.full(unmatched.size, -1, dtype=np.int64)
     ok = (ia >= 0) & (ib >= 0)

@@ -197,6 +197,6 @@ def verify(mesh: Mesh) -> VerifyReport:
         faces_not_edges=faces_not_edges,
         faces_on_interior_edges=faces_on_interior,
         faces_in_several_groups=int((claimed > 1).sum()),
-        hanging_nodes=_hanging_nodes(mesh.nodes, topo.edges[unmatched]),
+        hanging_nodes=_hanging_nodes(mesh.nodes, topo.nodes_of(unmatched)),
         unused_nodes=int((~used).sum()),
     )
