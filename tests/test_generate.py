@@ -341,8 +341,8 @@ def test_a_million_elements():
 
 # ------------------------------------------------------------------------------------------- writing
 def test_write_generated(preset, tmp_path):
-    from airfoilmesh.gri import read_gri
-    from airfoilmesh.sidecar import read_sidecar
+    from airfoilmesh.formats.gri import read_gri
+    from airfoilmesh.formats.sidecar import read_sidecar
 
     paths = write_generated(preset, tmp_path / "coarse.gri")
     assert [p.name for p in paths] == ["coarse.gri", "coarse.geo", "coarse.geom.json"]

@@ -10,7 +10,7 @@ import pytest
 from airfoilmesh import read_gri, verify
 from airfoilmesh.cli import main
 from airfoilmesh.geometry import naca4, place
-from airfoilmesh.sidecar import read_sidecar
+from airfoilmesh.formats.sidecar import read_sidecar
 
 
 def test_preset_subprocess(tmp_path):

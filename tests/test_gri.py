@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from airfoilmesh import GriError, Mesh, read_gri, verify, write_gri
-from airfoilmesh.gri import gri_bytes, reflect_permutation
+from airfoilmesh.formats.gri import gri_bytes, reflect_permutation
 from airfoilmesh.topology import match_faces, mesh_edges
 
 SQUARE = """4 2 2

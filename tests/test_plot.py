@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 from matplotlib.image import imread
 
 from airfoilmesh import InputError, Mesh, write_gri
-from airfoilmesh import plot
+from airfoilmesh.study import plot
 from airfoilmesh.cli import main
 from airfoilmesh.topology import mesh_edges
 
@@ -255,7 +255,7 @@ def test_sampling_and_histogram_figures(mesh, fine, tmp_path):
 
 def test_no_pyplot_and_lazy_matplotlib():
     code = ("import sys, airfoilmesh.cli; assert 'matplotlib' not in sys.modules, 'cli imports matplotlib'; "
-            "import airfoilmesh.plot; assert 'matplotlib.pyplot' not in sys.modules, 'plot imports pyplot'")
+            "import airfoilmesh.study.plot; assert 'matplotlib.pyplot' not in sys.modules, 'plot imports pyplot'")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
 

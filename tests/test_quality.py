@@ -80,7 +80,7 @@ def test_plot_quality_draws_three_histograms(tmp_path):
 
 
 def test_matplotlib_is_not_imported_by_quality():
-    code = ("import sys, airfoilmesh.quality, airfoilmesh.refine, airfoilmesh.smooth, airfoilmesh.cli; "
+    code = ("import sys, airfoilmesh.quality, airfoilmesh.refine, airfoilmesh.refine.smooth, airfoilmesh.cli; "
             "print('matplotlib' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.stdout.strip() == "False", r.stderr

@@ -17,9 +17,9 @@ from airfoilmesh import InputError, Mesh, MeshError, read_gri, verify, write_gri
 from airfoilmesh.cli import main
 from airfoilmesh.geometry import CircleCurve
 from airfoilmesh.quality import quality, triangle_angles
-from airfoilmesh.refine import (RefineResult, _split_rows, elements_in_circles, refine_local, refine_marked,
+from airfoilmesh.refine.redgreen import (RefineResult, _split_rows, elements_in_circles, refine_local, refine_marked,
                                 refine_uniform, refine_uniform_result)
-from airfoilmesh.sidecar import read_sidecar, sidecar_path, write_sidecar
+from airfoilmesh.formats.sidecar import read_sidecar, sidecar_path, write_sidecar
 from airfoilmesh.topology import element_areas, mesh_edges
 
 

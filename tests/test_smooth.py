@@ -9,8 +9,8 @@ from conftest import random_mesh
 from airfoilmesh import InputError, Mesh, read_gri, verify, write_gri
 from airfoilmesh.cli import main
 from airfoilmesh.geometry import CircleCurve
-from airfoilmesh.sidecar import read_sidecar, sidecar_path, write_sidecar
-from airfoilmesh.smooth import guarded_move, neighbour_mean, smooth
+from airfoilmesh.formats.sidecar import read_sidecar, sidecar_path, write_sidecar
+from airfoilmesh.refine.smooth import guarded_move, neighbour_mean, smooth
 from airfoilmesh.topology import element_areas, mesh_edges
 
 

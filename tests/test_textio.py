@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from airfoilmesh.textio import float_table, int_table
+from airfoilmesh.formats.textio import float_table, int_table
 
 
 @settings(max_examples=50, deadline=None)

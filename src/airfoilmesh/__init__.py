@@ -3,12 +3,12 @@
 __version__ = "0.1.0"
 
 from .errors import ConfigError, GeometryError, GriError, InputError, MeshError
-from .gri import read_gri, write_gri
+from .formats.gri import read_gri, write_gri
 from .mesh import Mesh
 from .geometry import AirfoilElement, BoundaryCurve, CircleCurve, naca4, read_coordinates, three_element
 from .quality import QualityReport, quality
 from .refine import RefineResult, refine_local, refine_marked, refine_uniform
-from .smooth import smooth
+from .refine.smooth import smooth
 from .topology import Connectivity, connectivity
 from .verify import VerifyReport, closure_error, verify
 

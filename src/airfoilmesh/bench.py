@@ -109,7 +109,7 @@ class Op:
 
 
 def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
-    from .gri import read_gri, write_gri
+    from .formats.gri import read_gri, write_gri
     from .refine import refine_marked, refine_uniform
     from .topology import connectivity
 

@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .mesh import Mesh
-from .textio import atomic_write, float_table, int_table
+from .formats.textio import atomic_write, float_table, int_table
 
 __all__ = ["EdgeTopology", "Connectivity", "FaceLengths", "edge_topology", "connectivity", "match_faces",
            "element_areas", "connectivity_tables", "write_connectivity_tables"]

@@ -15,8 +15,8 @@ import sys
 import warnings
 from pathlib import Path
 
-from . import __version__
-from .errors import InputError
+from .. import __version__
+from ..errors import InputError
 
 log = logging.getLogger("airfoilmesh")
 
@@ -27,7 +27,7 @@ def _args_info(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_info(args) -> int:
-    from .gri import read_gri
+    from ..formats.gri import read_gri
 
     mesh = read_gri(args.mesh)
     lo = mesh.nodes.min(axis=0)
@@ -52,8 +52,8 @@ def _args_verify(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_verify(args) -> int:
-    from .gri import read_gri
-    from .verify import verify
+    from ..formats.gri import read_gri
+    from ..verify import verify
 
     report = verify(read_gri(args.mesh))
     if args.json:
@@ -71,8 +71,8 @@ def _args_connectivity(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_connectivity(args) -> int:
-    from .gri import read_gri
-    from .topology import connectivity, write_connectivity_tables
+    from ..formats.gri import read_gri
+    from ..topology import connectivity, write_connectivity_tables
 
     c = connectivity(read_gri(args.mesh))
     written = write_connectivity_tables(c, args.output)
@@ -93,8 +93,8 @@ def _args_generate(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_generate(args) -> int:
-    from .config import config_toml, load_config, preset_config
-    from .generate import generate, write_generated
+    from ..config import config_toml, load_config, preset_config
+    from ..generate import generate, write_generated
 
     if args.print_config:
         sys.stdout.write(config_toml())
@@ -125,8 +125,8 @@ def _args_run(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_run(args) -> int:
-    from .config import load_config, preset_config
-    from .study import run_study
+    from ..config import load_config, preset_config
+    from ..study import run_study
 
     cfg = load_config(args.config) if args.config else preset_config()
     result = run_study(cfg, args.output, quiet=args.quiet, figures=not args.no_figures)
@@ -154,8 +154,8 @@ def _args_bench(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_bench(args) -> int:
-    from .bench import DEFAULT_SIZES, QUICK_SIZES, format_table, run_bench, to_json
-    from .textio import atomic_write
+    from ..bench import DEFAULT_SIZES, QUICK_SIZES, format_table, run_bench, to_json
+    from ..formats.textio import atomic_write
 
     sizes = args.sizes or (QUICK_SIZES if args.quick else DEFAULT_SIZES)
     if any(n < 100 for n in sizes) or args.repeat < 1:
@@ -177,8 +177,8 @@ COMMANDS = {
     "verify": (_args_verify, _cmd_verify, "closure, conformity and orientation; exit 1 if any check fails"),
     "connectivity": (_args_connectivity, _cmd_connectivity, "write the seed's I2E, B2E, In, Bn, Area tables"),
 }
-from .cli_plot import COMMANDS as _PLOT_COMMANDS; COMMANDS.update(_PLOT_COMMANDS)  # noqa: E402, E702
-from .cli_refine import COMMANDS as _REFINE_COMMANDS; COMMANDS.update(_REFINE_COMMANDS)  # noqa: E402, E702
+from .plot import COMMANDS as _PLOT_COMMANDS; COMMANDS.update(_PLOT_COMMANDS)  # noqa: E402, E702
+from .refine import COMMANDS as _REFINE_COMMANDS; COMMANDS.update(_REFINE_COMMANDS)  # noqa: E402, E702
 
 
 # ---------------------------------------------------------------------------------------------- main

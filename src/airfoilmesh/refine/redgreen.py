@@ -12,7 +12,7 @@ triangles (its opposite corner joined to the midpoint), with two split edges thr
 (same direction, same group, same order), periodic pairs are extended to the new midpoints, new nodes on a
 curved boundary group are projected onto its curve, and (local refinement) the new interior nodes are
 relaxed towards the mean of their neighbours (the seed's eq. 4). Snapping and smoothing go through
-:func:`~airfoilmesh.smooth.guarded_move`, so no element is ever inverted.
+:func:`~airfoilmesh.refine.smooth.guarded_move`, so no element is ever inverted.
 
 Green closures are remembered (:class:`RefineResult`): refining a green element again would make ever
 thinner triangles, so the green family is first replaced by its parent, which is then refined red (the
@@ -28,12 +28,12 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, MeshError
-from .geometry.curve import BoundaryCurve
-from .mesh import Mesh
-from .quality import triangle_angles
+from ..errors import InputError, MeshError
+from ..geometry.curve import BoundaryCurve
+from ..mesh import Mesh
+from ..quality import triangle_angles
 from .smooth import check_omega, guarded_move, neighbour_mean
-from .topology import EdgeTopology, _blocks, match_faces, mesh_edges
+from ..topology import EdgeTopology, _blocks, match_faces, mesh_edges
 
 __all__ = ["refine_uniform", "refine_uniform_result", "refine_local", "refine_marked", "RefineResult",
            "elements_in_circles", "check_curves"]
@@ -557,7 +557,7 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
       or less). So every element stays at most one green closure away from a red descendant of the input
       mesh, and repeated refinement at one spot keeps the minimum angle bounded.
     * The new nodes on edges inside the domain are smoothed once: ``(1 - omega) x + omega mean(neighbours)``
-      after the boundary nodes are snapped; both moves are guarded (:func:`~airfoilmesh.smooth.guarded_move`).
+      after the boundary nodes are snapped; both moves are guarded (:func:`~airfoilmesh.refine.smooth.guarded_move`).
       The smoothing guard also checks the red refinement of every new green parent (with the straight
       midpoints of its other faces), so that removing the family later can never make an inverted element
       from a smoothed midpoint.

@@ -1,6 +1,6 @@
 """Command-line handlers of ``airfoilmesh refine uniform|local``, ``airfoilmesh smooth`` and ``airfoilmesh quality``.
 
-Same shape as :data:`airfoilmesh.cli.COMMANDS`: name -> (add_args(parser), handler(args) -> exit status, help).
+Same shape as :data:`airfoilmesh.cli.main.COMMANDS`: name -> (add_args(parser), handler(args) -> exit status, help).
 Everything is read and checked, and the new mesh made in memory, before anything is written; the ``.gri`` is
 written atomically and, when the curves of its boundary groups are known, a geometry sidecar beside it.
 """
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 log = logging.getLogger("airfoilmesh")
 
@@ -25,21 +25,21 @@ def _load_geometry(path: Path) -> dict:
     """Curves by group name from a geometry sidecar (``.geom.json``) or a generate config (``.toml``)."""
     if path.suffix.lower() == ".toml":
         try:
-            from .config import load_config
+            from ..config import load_config
         except ImportError:
             raise InputError(f"{path}: reading the geometry from a .toml config needs airfoilmesh.config, "
                              "which this installation lacks; give the .geom.json sidecar instead") from None
         config = load_config(path)
         return {e.name: e.curve for e in config.elements}
-    from .sidecar import read_sidecar
+    from ..formats.sidecar import read_sidecar
 
     return read_sidecar(path)
 
 
 def _curves(mesh_path: Path, geometry: Path | None, mesh) -> dict | None:
     """The curves for ``mesh``: from ``--geometry``, else the sidecar beside the mesh, else None (warned once)."""
-    from .refine import check_curves
-    from .sidecar import find_sidecar, sidecar_path
+    from ..refine import check_curves
+    from ..formats.sidecar import find_sidecar, sidecar_path
 
     if geometry is not None:
         curves = _load_geometry(geometry)
@@ -60,8 +60,8 @@ def _curves(mesh_path: Path, geometry: Path | None, mesh) -> dict | None:
 
 
 def _write(mesh, out: Path, curves: dict | None) -> list[Path]:
-    from .gri import write_gri
-    from .sidecar import write_sidecar
+    from ..formats.gri import write_gri
+    from ..formats.sidecar import write_sidecar
 
     written = [write_gri(mesh, out)]
     if curves:
@@ -140,8 +140,8 @@ def _cmd_refine(args) -> int:
 
 
 def _cmd_uniform(args) -> int:
-    from .gri import read_gri
-    from .refine import refine_uniform
+    from ..formats.gri import read_gri
+    from ..refine import refine_uniform
 
     if args.levels < 1:
         raise InputError(f"--levels {args.levels}: expected a whole number >= 1")
@@ -153,9 +153,9 @@ def _cmd_uniform(args) -> int:
 
 
 def _cmd_local(args) -> int:
-    from .gri import read_gri
-    from .refine import elements_in_circles, refine_marked
-    from .smooth import check_omega
+    from ..formats.gri import read_gri
+    from ..refine import elements_in_circles, refine_marked
+    from ..refine.smooth import check_omega
 
     omega = check_omega(args.omega)
     if not args.at and args.marked is None:
@@ -187,9 +187,9 @@ def _args_smooth(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_smooth(args) -> int:
-    from .gri import read_gri
-    from .sidecar import find_sidecar
-    from .smooth import check_omega, smooth
+    from ..formats.gri import read_gri
+    from ..formats.sidecar import find_sidecar
+    from ..refine.smooth import check_omega, smooth
 
     omega = check_omega(args.omega)
     if args.iterations < 0:
@@ -221,8 +221,8 @@ def _args_quality(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_quality(args) -> int:
-    from .gri import read_gri
-    from .quality import quality
+    from ..formats.gri import read_gri
+    from ..quality import quality
 
     if args.plot is not None and args.plot.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise InputError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
@@ -233,7 +233,7 @@ def _cmd_quality(args) -> int:
         print(f"mesh              {args.mesh}")
         print(report.format())
     if args.plot is not None:
-        from .plot import quality_figure
+        from ..study.plot import quality_figure
 
         quality_figure(report, args.plot, title=f"{args.mesh.name}: {report.n_elements:,} elements")
         if not args.json:

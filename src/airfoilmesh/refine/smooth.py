@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, MeshError
-from .mesh import Mesh
-from .topology import mesh_edges
+from ..errors import InputError, MeshError
+from ..mesh import Mesh
+from ..topology import mesh_edges
 
 __all__ = ["smooth", "SmoothResult", "guarded_move", "GuardedMove", "neighbour_mean", "check_omega",
            "MIN_AREA_FRACTION"]

@@ -12,8 +12,8 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
-from .errors import GeometryError
-from .geometry import curve_from_dict
+from ..errors import GeometryError
+from ..geometry import curve_from_dict
 from .textio import atomic_write
 
 __all__ = ["sidecar_path", "write_sidecar", "read_sidecar", "find_sidecar", "sidecar_bytes"]

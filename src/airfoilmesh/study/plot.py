@@ -4,7 +4,7 @@ This is the only module that imports matplotlib. It never touches pyplot: every 
 :class:`matplotlib.figure.Figure` with its own ``FigureCanvasAgg``, so no global figure state is created or
 leaked, and it works without a display. The ``draw_*`` functions take an ``Axes`` and return it; the
 ``*_figure`` functions build a whole figure, render it to bytes and write it atomically
-(:func:`airfoilmesh.textio.atomic_write`), so a failure never leaves a half-written image behind.
+(:func:`airfoilmesh.formats.textio.atomic_write`), so a failure never leaves a half-written image behind.
 
 Speed: the edges of a mesh are one :class:`~matplotlib.collections.LineCollection` built from
 :func:`airfoilmesh.topology.mesh_edges` (each edge once, no loop over elements), and a zoom window first
@@ -28,10 +28,10 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
-from .errors import InputError
-from .mesh import Mesh
-from .textio import atomic_write
-from .topology import mesh_edges
+from ..errors import InputError
+from ..mesh import Mesh
+from ..formats.textio import atomic_write
+from ..topology import mesh_edges
 
 __all__ = [
     "check_window",
@@ -717,7 +717,7 @@ def quality_figure(report: Any, path: str | os.PathLike, title: str | None = Non
     -------
     pathlib.Path
     """
-    from .quality import plot_quality
+    from ..quality import plot_quality
 
     _check_output(path)
     fig = _new_figure(12.0, 4.0, dpi)

@@ -1,6 +1,6 @@
 """The ``airfoilmesh plot`` subcommand: a figure of a mesh, or of two side by side.
 
-Matplotlib is imported only when the command runs (through :mod:`airfoilmesh.plot`), so the rest of the
+Matplotlib is imported only when the command runs (through :mod:`airfoilmesh.study.plot`), so the rest of the
 command line starts without it.
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["COMMANDS", "add_args", "handler"]
 
@@ -31,8 +31,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 def handler(args) -> int:
     """Run ``airfoilmesh plot``; return 0. Bad input raises :class:`~airfoilmesh.errors.InputError`."""
-    from .gri import read_gri
-    from .plot import check_window, compare_figure, mesh_figure
+    from ..formats.gri import read_gri
+    from ..study.plot import check_window, compare_figure, mesh_figure
 
     window = None if args.window is None else check_window(args.window)
     suffix = args.output.suffix.lower()

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import GriError
-from .mesh import Mesh, corner_columns
+from ..errors import GriError
+from ..mesh import Mesh, corner_columns
 from .textio import atomic_write, float_table, int_table
-from .topology import _blocks, edge_topology, match_faces
+from ..topology import _blocks, edge_topology, match_faces
 
 __all__ = ["read_gri", "write_gri", "gri_bytes", "reflect_permutation"]
 
@@ -452,7 +452,7 @@ def _corner_pair(faces: np.ndarray, topo, n_node: int) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------- writing
 def _oriented_faces(mesh: Mesh) -> dict[str, np.ndarray]:
     """Boundary faces turned so that the domain is on their left (the element's counter-clockwise order)."""
-    from .topology import mesh_edges
+    from ..topology import mesh_edges
 
     topo = mesh_edges(mesh)
     cflat = mesh.corners.ravel()

@@ -17,17 +17,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import Config, Spot, default_spots, preset_config
-from .errors import InputError
-from .generate import generate, write_generated
-from .gri import read_gri, write_gri
-from .mesh import Mesh
-from .quality import QualityReport, quality
-from .refine import elements_in_circles, refine_local, refine_uniform
-from .sidecar import write_sidecar
-from .textio import atomic_write
-from .topology import connectivity, write_connectivity_tables
-from .verify import VerifyReport, verify
+from ..config import Config, Spot, default_spots, preset_config
+from ..errors import InputError
+from ..generate import generate, write_generated
+from ..formats.gri import read_gri, write_gri
+from ..mesh import Mesh
+from ..quality import QualityReport, quality
+from ..refine import elements_in_circles, refine_local, refine_uniform
+from ..formats.sidecar import write_sidecar
+from ..formats.textio import atomic_write
+from ..topology import connectivity, write_connectivity_tables
+from ..verify import VerifyReport, verify
 
 __all__ = ["run_study", "StudyResult", "MESH_FILES"]
 

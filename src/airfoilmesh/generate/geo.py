@@ -1,0 +1,79 @@
+"""The Gmsh ``.geo`` script of a model, to open in the Gmsh GUI."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+from .model import _Model
+
+# ---------------------------------------------------------------------------------------- .geo text
+def _fmt(v: float) -> str:
+    return repr(float(v))  # shortest text that reads back as the same double
+
+
+def _ranges(tags: Sequence[int]) -> str:
+    """Gmsh list text, consecutive runs written as a:b."""
+    out, i = [], 0
+    tags = list(tags)
+    while i < len(tags):
+        j = i
+        while j + 1 < len(tags) and tags[j + 1] == tags[j] + 1:
+            j += 1
+        out.append(f"{tags[i]}:{tags[j]}" if j > i + 1 else ", ".join(map(str, tags[i:j + 1])))
+        i = j + 1
+    return "{" + ", ".join(out) + "}"
+
+
+def _geo_script(model: _Model, splits: int = 0) -> str:
+    """The Gmsh ``.geo`` script of a model (built-in kernel): open it in Gmsh and mesh 2D.
+
+    Deterministic: equal models give equal text. Coordinates are written with ``repr`` so the points read
+    back bit for bit.
+    """
+    h = model.half_width
+    s = model.first_tags
+    lines = [
+        "// Made by airfoilmesh: far field, airfoil elements sampled at the wall size, box and gap size",
+        "// fields. Open in Gmsh and mesh in 2D (Mesh > 2D, or `gmsh -2 file.geo`).",
+        'SetFactory("Built-in");',
+        "",
+        f"h = {_fmt(h)};  // far-field half width",
+        "Point(1) = {-h, -h, 0};",
+        "Point(2) = {h, -h, 0};",
+        "Point(3) = {h, h, 0};",
+        "Point(4) = {-h, h, 0};",
+        "Line(1) = {1, 2};  // Bottom",
+        "Line(2) = {2, 3};  // Right",
+        "Line(3) = {3, 4};  // Top",
+        "Line(4) = {4, 1};  // Left",
+        "Curve Loop(1) = {1, 2, 3, 4};",
+    ]
+    for k, (name, poly) in enumerate(zip(model.names, model.polygons)):
+        a, b = s[k], s[k + 1]
+        lines += ["", f"// {name}: {len(poly)} points on its curve, first = trailing edge"]
+        lines += [f"Point({a + i}) = {{{_fmt(x)}, {_fmt(y)}, 0}};" for i, (x, y) in enumerate(poly)]
+        lines += [f"Line({t}) = {{{t}, {t + 1 if t + 1 < b else a}}};" for t in range(a, b)]
+        lines.append(f"Curve Loop({k + 2}) = {_ranges(range(a, b))};")
+        lines.append(f"Transfinite Curve {_ranges(range(a, b))} = 2;  // no node added between samples")
+    lines += ["", f"Plane Surface(1) = {_ranges(range(1, len(model.polygons) + 2))};", ""]
+    for i, (name, tags) in enumerate(model.groups(), start=1):
+        lines.append(f'Physical Curve("{name}", {i}) = {_ranges(tags)};')
+    lines.append(f'Physical Surface("Domain", {len(model.groups()) + 1}) = {{1}};')
+    lines.append("")
+    for i, f in enumerate(model.fields, start=1):
+        lines.append(f"Field[{i}] = {f.kind};")
+        for key, val in f.params:
+            text = _ranges(val) if isinstance(val, tuple) else (str(val) if key == "InField" else _fmt(val))
+            lines.append(f"Field[{i}].{key} = {text};")
+    lines.append(f"Background Field = {len(model.fields)};")
+    lines.append("")
+    for key, val in model.options:
+        whole = float(val).is_integer() and key != "Mesh.MeshSizeFactor"
+        lines.append(f"{key} = {int(val) if whole else _fmt(val)};")
+    if splits:
+        lines.append(f"// airfoilmesh then split this mesh uniformly {splits} time(s) (Mesh > Refine by")
+        lines.append("// splitting) and moved the new airfoil nodes onto the curves.")
+    return "\n".join(lines) + "\n"
+
+

@@ -1,0 +1,216 @@
+"""The Gmsh model as data: wall sampling, size fields and options (both the API build and the .geo read it)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import GeometryError
+from .spec import MIN_WALL_POINTS, MeshSpec
+
+# ------------------------------------------------------------------------------------------ the model
+@dataclass(frozen=True)
+class _Field:
+    kind: str                      # Gmsh field type
+    params: tuple[tuple[str, Any], ...]  # (option, number or tuple of numbers), in writing order
+
+
+@dataclass(frozen=True)
+class _Model:
+    """Everything Gmsh is told, in one place: both the API build and the .geo script read it.
+
+    Tags (1-based, Gmsh's): far-field corners are points 1-4 (counter-clockwise from (-h, -h)), its sides
+    lines 1-4 (bottom, right, top, left); then each airfoil's points and lines in sample order, line i from
+    point i to point i+1 (closing back to the first). Curve loop 1 is the far field, loop k+1 airfoil k.
+    """
+
+    half_width: float
+    names: tuple[str, ...]
+    polygons: tuple[np.ndarray, ...]   # (m_k, 2) sampled airfoil points, first = trailing edge
+    fields: tuple[_Field, ...]         # Field[i] is fields[i - 1]; the last one is the background field
+    options: tuple[tuple[str, float], ...]
+
+    @property
+    def first_tags(self) -> tuple[int, ...]:
+        """Tag of the first point (= first line) of each airfoil; one more entry, one past the end."""
+        starts = [5]
+        for p in self.polygons:
+            starts.append(starts[-1] + len(p))
+        return tuple(starts)
+
+    def groups(self) -> list[tuple[str, list[int]]]:
+        """(name, line tags) of every boundary group, in group order."""
+        out = [("Bottom", [1]), ("Right", [2]), ("Left", [4]), ("Top", [3])]
+        s = self.first_tags
+        out += [(name, list(range(s[k], s[k + 1]))) for k, name in enumerate(self.names)]
+        return out
+
+
+def _box_value(xy: np.ndarray, box, v_in: float, v_out: float, growth: float) -> np.ndarray:
+    dx = np.maximum(np.maximum(box[0] - xy[:, 0], xy[:, 0] - box[1]), 0.0)
+    dy = np.maximum(np.maximum(box[2] - xy[:, 1], xy[:, 1] - box[3]), 0.0)
+    return np.minimum(v_in + growth * np.hypot(dx, dy), v_out)
+
+
+def _wall_size_at(xy: np.ndarray, spec: MeshSpec, box, gaps) -> np.ndarray:
+    """Wall size from the box and gap fields (before curvature and the size factor) at points ``xy``."""
+    h = np.full(len(xy), min(spec.wall_size, spec.farfield_size))
+    h = np.minimum(h, _box_value(xy, box, spec.box_size, spec.farfield_size, spec.growth))
+    for x, y, r in gaps:
+        d = np.maximum(np.hypot(xy[:, 0] - x, xy[:, 1] - y) - r, 0.0)
+        h = np.minimum(h, np.minimum(spec.gap_size + spec.growth * d, spec.farfield_size))
+    return h
+
+
+def _lipschitz_along(s: np.ndarray, arc: np.ndarray, length: float, rate: float) -> np.ndarray:
+    """Largest sizes <= ``s`` that change by at most ``rate`` per unit arc length round a closed curve."""
+    a = np.concatenate([arc - length, arc, arc + length])
+    v = np.tile(s, 3)
+    fwd = rate * a + np.minimum.accumulate(v - rate * a)
+    bwd = -rate * a + np.minimum.accumulate((v + rate * a)[::-1])[::-1]
+    return np.minimum(fwd, bwd)[len(s):2 * len(s)]
+
+
+class _WallTable:
+    """The wanted wall spacing (before the size factor) at dense points of one curve."""
+
+    def __init__(self, xy: np.ndarray, size: np.ndarray, cap: float):
+        from scipy.spatial import cKDTree
+
+        self.xy = xy          # (k, 2) dense points on the curve
+        self.size = size      # (k,) wanted spacing there
+        self.cap = cap        # largest spacing, whatever the factor: perimeter / MIN_WALL_POINTS
+        self._tree = cKDTree(xy)
+
+    def at(self, xy: np.ndarray) -> np.ndarray:
+        """Spacing at points on (or next to) the curve: that of the nearest dense point."""
+        return self.size[self._tree.query(np.asarray(xy, dtype=float).reshape(-1, 2))[1]]
+
+
+def _wall_table(element, spec: MeshSpec, box, gaps) -> _WallTable:
+    """Wall spacing of one element: wall, box and gap sizes, ``wall_angle`` of turning per span at most
+    (curvature), changing along the wall by at most ``growth`` per unit length."""
+    fine = np.asarray(element.curve.sample(min(spec.wall_size, spec.gap_size) / 8), dtype=float)
+    seg = np.roll(fine, -1, axis=0) - fine
+    seg_len = np.hypot(*seg.T)
+    arc = np.concatenate([[0.0], np.cumsum(seg_len)[:-1]])
+    length = float(seg_len.sum())
+    size = _wall_size_at(fine, spec, box, gaps)
+    if spec.wall_angle > 0:
+        prev = np.roll(seg, 1, axis=0)
+        turn = np.abs(np.arctan2(prev[:, 0] * seg[:, 1] - prev[:, 1] * seg[:, 0], (prev * seg).sum(axis=1)))
+        kappa = turn / (0.5 * (seg_len + np.roll(seg_len, 1)))
+        # A corner (a trailing edge: a turn of more than 45 degrees between dense spans) is no curvature;
+        # it takes the curvature of its neighbours.
+        corner = turn > np.pi / 4
+        kappa[corner] = 0.0
+        kappa[corner] = np.maximum(np.roll(kappa, 1), np.roll(kappa, -1))[corner]
+        with np.errstate(divide="ignore"):
+            size = np.minimum(size, np.radians(spec.wall_angle) / kappa)
+    size = _lipschitz_along(size, arc, length, spec.growth)
+    return _WallTable(fine, size, length / MIN_WALL_POINTS)
+
+
+def _auto_box(elements, spec: MeshSpec) -> tuple[float, float, float, float]:
+    if spec.box is not None:
+        return spec.box
+    pts = np.vstack([np.asarray(e.points, dtype=float) for e in elements])
+    lo, hi = pts.min(axis=0) - spec.box_margin, pts.max(axis=0) + spec.box_margin
+    h = spec.farfield_half_width
+    return (max(lo[0], -h), min(hi[0], h), max(lo[1], -h), min(hi[1], h))
+
+
+def _auto_gaps(elements, spec: MeshSpec) -> tuple[tuple[float, float, float], ...]:
+    """Gap balls: the midpoint of the closest approach of each pair of elements closer than 2 radii."""
+    if spec.gaps is not None:
+        return spec.gaps
+    from scipy.spatial import cKDTree
+
+    fine = [np.asarray(e.curve.sample(spec.gap_size / 2), dtype=float) for e in elements]
+    gaps = []
+    for i in range(len(fine)):
+        tree = cKDTree(fine[i])
+        for j in range(i + 1, len(fine)):
+            d, k = tree.query(fine[j])
+            b = int(np.argmin(d))
+            if d[b] < 2 * spec.gap_radius:
+                mid = (fine[i][k[b]] + fine[j][b]) / 2
+                gaps.append((float(mid[0]), float(mid[1]), spec.gap_radius))
+    return tuple(gaps)
+
+
+#: Ratio between the wall sizes of neighbouring Distance/Threshold pairs (see :func:`_model`).
+_SIZE_CLASS_RATIO = 1.5
+
+
+def _model(elements, tables: Sequence[_WallTable], spec: MeshSpec, box, gaps, factor: float) -> _Model:
+    """Sample the curves and set up fields and options for one size factor."""
+    polygons, sizes = [], []
+    for e, table in zip(elements, tables):
+
+        def spacing(xy, table=table):
+            return np.minimum(factor * table.at(xy), table.cap)
+
+        p = np.ascontiguousarray(np.asarray(e.curve.sample(spacing), dtype=np.float64))
+        if p.ndim != 2 or p.shape[1] != 2 or len(p) < 3:
+            raise GeometryError(f"curve of element {e.name!r} sampled to {p.shape}, expected (m >= 3, 2)")
+        polygons.append(p)
+        sizes.append(np.minimum(table.at(p), table.cap / factor))  # before the factor, like the fields
+
+    starts = [5]
+    for p in polygons:
+        starts.append(starts[-1] + len(p))
+    tags = np.arange(starts[0], starts[-1])
+    sizes = np.concatenate(sizes)
+    g, big = spec.growth, spec.farfield_size
+
+    # The cell size away from the wall is the wall spacing s(p) of the nearest-ish wall point p grown by
+    # `growth` per unit distance: min over p of s(p) + growth * |x - p|. Gmsh's Threshold on a Distance
+    # gives that for one s; the wall points are grouped into classes of similar spacing (ratio 1.5), one
+    # Distance + Threshold per class with SizeMin = the smallest spacing of the class.
+    fields: list[_Field] = []
+    thresholds = []
+    cls = np.floor(np.log(sizes.max() / sizes) / math.log(_SIZE_CLASS_RATIO) + 1e-9).astype(int)
+    for c in np.unique(cls):
+        members = cls == c
+        smin = float(sizes[members].min())
+        fields.append(_Field("Distance", (("PointsList", tuple(int(t) for t in tags[members])),)))
+        fields.append(_Field("Threshold", (("InField", len(fields)), ("SizeMin", smin), ("SizeMax", big),
+                                           ("DistMin", 0.0), ("DistMax", max(big - smin, 0.0) / g))))
+        thresholds.append(len(fields))
+    # The seed's box around the airfoil; Thickness makes it grow at the same rate outside.
+    fields.append(_Field("Box", (("VIn", spec.box_size), ("VOut", big), ("XMin", box[0]), ("XMax", box[1]),
+                                 ("YMin", box[2]), ("YMax", box[3]), ("ZMin", -1.0), ("ZMax", 1.0),
+                                 ("Thickness", max(big - spec.box_size, 0.0) / g))))
+    thresholds.append(len(fields))
+    # The gaps between elements, likewise.
+    for x, y, r in gaps:
+        fields.append(_Field("Ball", (("VIn", spec.gap_size), ("VOut", big), ("Radius", r),
+                                      ("Thickness", max(big - spec.gap_size, 0.0) / g),
+                                      ("XCenter", x), ("YCenter", y), ("ZCenter", 0.0))))
+        thresholds.append(len(fields))
+    fields.append(_Field("Min", (("FieldsList", tuple(thresholds)),)))
+
+    options = (
+        ("Mesh.Algorithm", float(spec.algorithm)),
+        ("Mesh.MeshSizeFactor", float(factor)),
+        # Sizes come from the background field only: not from point sizes, not extended from the
+        # boundary (the airfoil spans are fixed by the transfinite lines), not from curvature.
+        ("Mesh.MeshSizeFromPoints", 0.0),
+        ("Mesh.MeshSizeExtendFromBoundary", 0.0),
+        ("Mesh.MeshSizeFromCurvature", 0.0),
+        # One thread and a fixed seed: the same inputs give the same mesh, node for node.
+        ("General.NumThreads", 1.0),
+        ("Mesh.MaxNumThreads1D", 1.0),
+        ("Mesh.MaxNumThreads2D", 1.0),
+        ("Mesh.RandomSeed", float(spec.seed)),
+        ("Mesh.Smoothing", float(spec.smoothing)),
+    )
+    return _Model(spec.farfield_half_width, tuple(e.name for e in elements), tuple(polygons),
+                  tuple(fields), options)
+
+

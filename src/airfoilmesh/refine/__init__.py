@@ -1,0 +1,9 @@
+"""Refinement and smoothing: uniform and red-green local refinement with snapping, relaxation smoothing."""
+
+from .redgreen import (RefineResult, check_curves, elements_in_circles, refine_local, refine_marked,
+                       refine_uniform, refine_uniform_result)
+from .smooth import MIN_AREA_FRACTION, GuardedMove, SmoothResult, check_omega, guarded_move, neighbour_mean, smooth
+
+__all__ = ["refine_uniform", "refine_uniform_result", "refine_local", "refine_marked", "RefineResult",
+           "elements_in_circles", "check_curves", "smooth", "SmoothResult", "guarded_move", "GuardedMove",
+           "neighbour_mean", "check_omega", "MIN_AREA_FRACTION"]
