@@ -1,4 +1,4 @@
-"""Shared fixtures: the seed's data (skipped where ../shared is absent) and random meshes."""
+"""Shared fixtures: the seed's data (copies in tests/data, see its README) and random meshes."""
 
 from __future__ import annotations
 
@@ -9,14 +9,15 @@ import pytest
 
 from airfoilmesh import Mesh
 
-SHARED = Path(__file__).resolve().parents[1] / ".." / "shared"
-COURSE = SHARED / "data" / "course"
+DATA = Path(__file__).resolve().parent / "data"
+COURSE = DATA / "course"
+BLADE = DATA / "blade"
 
 
 def course_file(name: str) -> Path:
+    """Path of a file of the seed's course data (``test.gri``, ``main.txt``, ...), carried in tests/data."""
     path = COURSE / name
-    if not path.exists():
-        pytest.skip(f"the seed's data {path} is absent (it lives in ../shared/data/course)")
+    assert path.is_file(), f"{path} is missing: tests/data/course holds copies of ../shared/data/course"
     return path
 
 

@@ -28,14 +28,11 @@ from airfoilmesh.geometry import (
     three_element,
 )
 
-COURSE = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "course"
+from conftest import course_file as _course_file
 
 
 def course_file(name: str) -> Path:
-    path = COURSE / f"{name}.txt"
-    if not path.is_file():
-        pytest.skip(f"course data not available at {COURSE}")
-    return path
+    return _course_file(f"{name}.txt")
 
 
 def signed_area(xy: np.ndarray) -> float:
