@@ -69,3 +69,37 @@ def test_pickle_round_trip():
     m = Mesh(NODES, TRI, {"wall": [[0, 1]]})
     back = pickle.loads(pickle.dumps(m))
     assert np.array_equal(back.nodes, m.nodes) and list(back.boundaries) == ["wall"]
+
+
+def _error_examples() -> dict:
+    """One instance of every exception class of airfoilmesh.errors, built as the code raises it."""
+    from airfoilmesh import errors
+
+    examples = {
+        errors.InputError: errors.InputError("bad input"),
+        errors.MeshError: errors.MeshError("elements refer to node 9, outside 0..3"),
+        errors.GriError: errors.GriError("case.gri", 7, "found 'x'; expected a number"),
+        errors.GeometryError: errors.GeometryError("NACA code '24x2'"),
+        errors.ConfigError: errors.ConfigError("unknown key mesh.elemnts"),
+    }
+    classes = {c for c in vars(errors).values() if isinstance(c, type) and issubclass(c, BaseException)
+               and c.__module__ == errors.__name__}
+    assert classes == set(examples), "an error class without an example here"
+    return examples
+
+
+@pytest.mark.parametrize("cls", sorted(_error_examples(), key=lambda c: c.__name__), ids=lambda c: c.__name__)
+def test_every_error_survives_a_pickle_round_trip(cls):
+    # errors raised in worker processes (bench, figures) come back to the parent through pickle
+    import pickle
+
+    err = _error_examples()[cls]
+    err.add_note("while reading the mesh")
+    back = pickle.loads(pickle.dumps(err))
+    assert type(back) is cls and str(back) == str(err) and back.args == err.args
+    assert vars(back) == vars(err)
+    if cls.__name__ == "GriError":
+        assert (back.path, back.line, back.detail) == ("case.gri", 7, "found 'x'; expected a number")
+        assert str(back) == "case.gri:7: found 'x'; expected a number"
+        none = pickle.loads(pickle.dumps(cls("whole.gri", None, "the file is empty")))
+        assert none.line is None and str(none) == "whole.gri: the file is empty"

@@ -37,6 +37,11 @@ class GriError(InputError):
         where = f"{self.path}:{line}" if line is not None else self.path
         super().__init__(f"{where}: {message}")
 
+    def __reduce__(self):
+        # The default rebuilds from ``self.args`` (the one formatted message), which does not fit __init__:
+        # an error raised in a worker process could not be sent back to the parent.
+        return (type(self), (self.path, self.line, self.detail), self.__dict__)
+
 
 class GeometryError(InputError):
     """Malformed airfoil geometry (coordinate file, NACA code, placement, overlapping elements)."""
