@@ -1,12 +1,26 @@
-"""Smoke test of the benchmark: it runs, compares with the peers it finds, and reports slopes and memory."""
+"""Smoke test of the benchmark: it runs, compares with the peers it finds, and reports slopes and memory.
+
+Every test that starts a process has a timeout, so a hang fails instead of blocking the suite."""
 
 import json
+import multiprocessing
+import subprocess
+import sys
+import time
 
 import numpy as np
+import pytest
 
-from airfoilmesh import verify
+from airfoilmesh import GriError, verify
 from airfoilmesh.bench import bench_mesh, format_table, run_bench
 from airfoilmesh.cli import main
+
+TIMEOUT = 300  # seconds; the runs here take a few
+
+
+def _bench_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "airfoilmesh", "bench", *args], capture_output=True, text=True,
+                          timeout=TIMEOUT)
 
 
 def test_bench_mesh_is_valid_and_shuffled():
@@ -20,7 +34,7 @@ def test_bench_mesh_is_valid_and_shuffled():
 
 
 def test_run_bench_small():
-    result = run_bench(sizes=(2000, 8000), repeat=1, slope_from=0)
+    result = run_bench(sizes=(2000, 8000), repeat=1, slope_from=0, timeout=TIMEOUT)
     ops = {(r.operation, r.library) for r in result.rows}
     for op in ("uniform refinement", "local refinement 10%", "connectivity", "file write", "file read"):
         assert any(o == op and lib.startswith("airfoilmesh") for o, lib in ops), op
@@ -32,12 +46,13 @@ def test_run_bench_small():
     assert "| uniform refinement |" in table and "x |" in table and "bytes per output element" in table
 
 
-def test_bench_cli_json(tmp_path, capsys):
+def test_bench_cli_json(tmp_path):
     out = tmp_path / "bench.json"
-    assert main(["bench", "--sizes", "2000", "--repeat", "1", "--no-memory", "--no-peers", "--json", str(out)]) == 0
+    r = _bench_cli("--sizes", "2000", "--repeat", "1", "--no-memory", "--no-peers", "--json", str(out))
+    assert r.returncode == 0, r.stderr
     data = json.loads(out.read_text())
     assert {r["library"] for r in data["rows"]} >= {"airfoilmesh (snapped)", "airfoilmesh .gri"}
-    assert "connectivity" in capsys.readouterr().out
+    assert "connectivity" in r.stdout
 
 
 def test_bench_bad_sizes(capsys):
@@ -60,7 +75,40 @@ def test_child_processes_get_the_malloc_settings_and_the_parent_keeps_its_own(mo
     monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "123")
     monkeypatch.delenv("MALLOC_MMAP_MAX_", raising=False)
     with _environ(KEEP_MEMORY_ENV), multiprocessing.get_context("spawn").Pool(1) as pool:
-        child = pool.apply(_child_environ)
+        child = pool.apply_async(_child_environ).get(TIMEOUT)
     assert {k: child[k] for k in KEEP_MEMORY_ENV} == KEEP_MEMORY_ENV
     assert os.environ["MALLOC_TRIM_THRESHOLD_"] == "123" and "MALLOC_MMAP_MAX_" not in os.environ
-    assert main(["bench", "--sizes", "1000", "--repeat", "1", "--no-memory", "--no-peers", "--system-malloc"]) == 0
+    r = _bench_cli("--sizes", "1000", "--repeat", "1", "--no-memory", "--no-peers", "--system-malloc")
+    assert r.returncode == 0, r.stderr
+
+
+def _raise_gri_error(path: str):
+    raise GriError(path, 3, "found 'x'; expected a number")
+
+
+class _Unpicklable(Exception):
+    def __init__(self, a, b):  # pickle rebuilds from args = ("a and b",): one argument short
+        super().__init__(f"{a} and {b}")
+
+
+def _raise_unpicklable():
+    raise _Unpicklable(1, 2)
+
+
+def _sleep(seconds: float) -> float:
+    time.sleep(seconds)
+    return seconds
+
+
+def test_a_worker_that_raises_returns_its_error_instead_of_hanging():
+    from airfoilmesh.bench import _in_child
+
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        with pytest.raises(GriError, match=r"^case\.gri:3: found 'x'; expected a number$") as info:
+            _in_child(pool, _raise_gri_error, ("case.gri",), 60)
+        assert info.value.line == 3
+        with pytest.raises(RuntimeError, match=r"^_Unpicklable: 1 and 2$"):
+            _in_child(pool, _raise_unpicklable, (), 60)
+        assert _in_child(pool, _sleep, (0.0,), 60) == 0.0  # the worker still answers
+        with pytest.raises(TimeoutError, match="within 0.5 s"):
+            _in_child(pool, _sleep, (60.0,), 0.5)

@@ -270,9 +270,38 @@ def _environ(extra: dict[str, str]):
                 os.environ[k] = v
 
 
+def _returning_errors(fn: Callable, args: tuple) -> tuple[bool, object]:
+    """``(True, fn(*args))``, or ``(False, error)``: runs in a worker process.
+
+    An exception the parent could not unpickle would kill the pool's result thread and leave the parent
+    waiting forever, so an error that does not survive a pickle round trip is sent as a RuntimeError naming it.
+    """
+    import pickle
+
+    try:
+        return True, fn(*args)
+    except Exception as exc:
+        try:
+            pickle.loads(pickle.dumps(exc))
+        except Exception:
+            exc = RuntimeError(f"{type(exc).__name__}: {exc}")
+        return False, exc
+
+
+def _in_child(pool, fn: Callable, args: tuple, timeout: float | None):
+    """``fn(*args)`` in ``pool``'s worker; its error is raised here; TimeoutError after ``timeout`` seconds."""
+    try:
+        ok, value = pool.apply_async(_returning_errors, (fn, args)).get(timeout)
+    except multiprocessing.TimeoutError:
+        raise TimeoutError(f"bench: a worker process gave no answer within {timeout:g} s") from None
+    if not ok:
+        raise value
+    return value
+
+
 def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: bool = True,
               peers: bool = True, log: Callable[[str], None] = lambda s: None,
-              slope_from: int = 50_000, keep_memory: bool = True) -> BenchResult:
+              slope_from: int = 50_000, keep_memory: bool = True, timeout: float | None = None) -> BenchResult:
     """Time every operation at every size; see the module docstring.
 
     Parameters
@@ -291,6 +320,9 @@ def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: b
         Smallest size that enters the log-log slopes (the issue's: from 64k up).
     keep_memory : bool
         Run the child processes with :data:`KEEP_MEMORY_ENV` (see the module docstring).
+    timeout : float, optional
+        Seconds one size of one side may take before the run fails with a TimeoutError (None: no limit).
+        An error in a child process is raised here.
     """
     result = BenchResult(machine=f"{platform.machine()}, {platform.python_implementation()} "
                                  f"{platform.python_version()}, numpy {np.__version__}, "
@@ -304,7 +336,8 @@ def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: b
         for n in sizes:
             for side in ("ours", "peers") if peers else ("ours",):
                 with _environ(KEEP_MEMORY_ENV if keep_memory else {}), ctx.Pool(1) as pool:
-                    rows = pool.apply(_measure, (n, side, repeat, memory, dict(skipped), cap, tmpdir))
+                    rows = _in_child(pool, _measure, (n, side, repeat, memory, dict(skipped), cap, tmpdir),
+                                     timeout)
                 for r in rows:
                     result.rows.append(r)
                     if r.seconds is not None:
