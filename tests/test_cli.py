@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import random_mesh
+from conftest import COURSE, random_mesh
 
 from airfoilmesh import __version__, write_gri
 from airfoilmesh.cli import main
@@ -100,3 +100,79 @@ def test_warnings_go_to_stderr_once(tmp_path, capsys):
 def test_no_command_prints_help(argv, capsys):
     assert main(argv) == 0
     assert "usage" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv", [["-v", "verify", "{mesh}"], ["verify", "{mesh}", "-v"],
+                                  ["verify", "-v", "{mesh}"], ["--verbose", "verify", "{mesh}", "--debug"]])
+def test_verbose_before_or_after_the_subcommand(argv, test_gri, capsys):
+    assert main([a.format(mesh=test_gri) for a in argv]) == 0
+    assert "PASS" in capsys.readouterr().out
+
+
+def test_verbose_after_the_subcommand_turns_on_progress(tmp_path, capsys):
+    mesh = tmp_path / "m.gri"
+    write_gri(random_mesh(40), mesh)
+    assert main(["connectivity", str(mesh), "-o", str(tmp_path / "t")]) == 0
+    assert "interior and" not in capsys.readouterr().err
+    for argv in (["-v", "connectivity", str(mesh), "-o", str(tmp_path / "t")],
+                 ["connectivity", str(mesh), "-o", str(tmp_path / "t"), "-v"]):
+        assert main(argv) == 0
+        assert "interior and" in capsys.readouterr().err, argv
+
+
+@pytest.mark.parametrize("where", ["before", "after", "nested"])
+def test_debug_before_or_after_the_subcommand_shows_the_traceback(where, tmp_path):
+    bad = tmp_path / "bad.gri"
+    bad.write_text("4 2 2\n0 0\n1 zero\n0 1\n1 1\n0\n2 1 TriLagrange\n1 2 3\n2 4 3\n")
+    args = {"before": ["--debug", "verify", bad], "after": ["verify", bad, "--debug"],
+            "nested": ["refine", "uniform", bad, "-o", tmp_path / "out.gri", "--debug"]}[where]
+    r = run(*args)
+    assert r.returncode != 0 and "Traceback" in r.stderr and "GriError" in r.stderr
+    assert not (tmp_path / "out.gri").exists()
+
+
+HEAVY = ("scipy", "matplotlib", "gmsh", "rich", "airfoilmesh.generate", "airfoilmesh.study",
+         "airfoilmesh.geometry", "airfoilmesh.refine", "airfoilmesh.config")
+
+
+def _modules_after(argv: list[str]) -> set[str]:
+    """The modules imported by running the command line with ``argv`` in a fresh interpreter."""
+    code = ("import contextlib, io, sys\n"
+            "from airfoilmesh.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    try:\n"
+            f"        status = main({argv!r})\n"
+            "    except SystemExit as exc:\n"
+            "        status = exc.code\n"
+            "assert status == 0, status\n"
+            "print('\\n'.join(sys.modules))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    return set(r.stdout.split())
+
+
+def test_version_and_info_import_no_heavy_module(test_gri):
+    # the time a user waits for `--version` and `info` is mostly imports: these are the costly ones
+    loaded = _modules_after(["--version"])
+    assert not {m for m in loaded if m.split(".")[0] in ("numpy", *HEAVY) or m.startswith(HEAVY)}
+    loaded = _modules_after(["info", str(test_gri)])
+    assert "numpy" in loaded and "airfoilmesh.formats.gri" in loaded  # the check can see an import
+    assert not {m for m in loaded if m.split(".")[0] in HEAVY or m.startswith(HEAVY)}
+
+
+def test_lazy_package_keeps_the_public_api():
+    import airfoilmesh as am
+    import airfoilmesh.quality  # noqa: F401 - binding the module must not hide the function
+    import airfoilmesh.verify  # noqa: F401
+
+    m = am.read_gri(str(COURSE / "test.gri"))
+    assert isinstance(m, am.Mesh)
+    assert am.verify(m).ok and am.quality(m).n_elements == 2
+    assert am.connectivity(m).I2E.shape == (1, 4)
+    assert callable(am.refine_uniform) and callable(am.smooth) and callable(am.generate_preset)
+    assert am.geometry.naca4 is am.naca4
+    assert set(am.__all__) <= set(dir(am))
+    for name in am.__all__:
+        getattr(am, name)
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        am.nonexistent  # noqa: B018

@@ -183,15 +183,20 @@ from .refine import COMMANDS as _REFINE_COMMANDS; COMMANDS.update(_REFINE_COMMAN
 
 # ---------------------------------------------------------------------------------------------- main
 def _versions() -> str:
-    import numpy
+    """The versions of airfoilmesh, numpy and gmsh.
 
-    try:
-        import gmsh
+    Read from the installed metadata: importing numpy and Gmsh's shared library would cost more than the
+    rest of the command.
+    """
+    from importlib import metadata
 
-        gmsh_version = getattr(gmsh, "__version__", "unknown")
-    except Exception as exc:  # gmsh's shared library may be missing on a broken install
-        gmsh_version = f"unavailable ({exc.__class__.__name__})"
-    return f"airfoilmesh {__version__} (numpy {numpy.__version__}, gmsh {gmsh_version})"
+    def version(dist: str) -> str:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    return f"airfoilmesh {__version__} (numpy {version('numpy')}, gmsh {version('gmsh')})"
 
 
 class _VersionAction(argparse.Action):
@@ -203,15 +208,30 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
+def _add_common_options(p: argparse.ArgumentParser, default) -> None:
+    p.add_argument("-v", "--verbose", action="store_true", default=default, help="show progress and Gmsh's log")
+    p.add_argument("--debug", action="store_true", default=default, help="show a traceback on errors")
+
+
+class _SubcommandParser(argparse.ArgumentParser):
+    """A subcommand's parser: it takes ``-v`` and ``--debug`` too, and so do its own subcommands.
+
+    Their default is SUPPRESS, so that an option given before the subcommand is not reset by its parser.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        _add_common_options(self, argparse.SUPPRESS)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="airfoilmesh",
         description="Unstructured triangular meshes around single- and multi-element airfoils for 2D CFD.",
     )
     parser.add_argument("--version", action=_VersionAction)
-    parser.add_argument("-v", "--verbose", action="store_true", help="show progress and Gmsh's log")
-    parser.add_argument("--debug", action="store_true", help="show a traceback on errors")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_common_options(parser, False)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_SubcommandParser)
     for name, (add_args, handler, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         add_args(p)

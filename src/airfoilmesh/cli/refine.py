@@ -13,8 +13,6 @@ import logging
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import InputError
 
 log = logging.getLogger("airfoilmesh")
@@ -69,8 +67,10 @@ def _write(mesh, out: Path, curves: dict | None) -> list[Path]:
     return written
 
 
-def _read_marked(path: Path, n_elements: int) -> np.ndarray:
-    """1-based element indices, one per line (blank lines and ``#`` comments allowed) -> 0-based."""
+def _read_marked(path: Path, n_elements: int):
+    """1-based element indices, one per line (blank lines and ``#`` comments allowed) -> 0-based int64 array."""
+    import numpy as np
+
     try:
         text = path.read_text()
     except OSError as exc:
