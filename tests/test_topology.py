@@ -209,3 +209,73 @@ def test_nodes_and_elems_of_some_edges(rmesh):
     np.testing.assert_array_equal(topo.nodes_of(ids), topo.edges[ids])
     np.testing.assert_array_equal(topo.elems_of(ids), topo.edge_elems[ids])
     assert topo.nodes_of(ids[:0]).shape == (0, 2) and topo.elems_of(ids[:0]).shape == (0, 2)
+
+
+# ----------------------------------------------------------------------------------------- periodic faces
+def _face_nodes(mesh: Mesh, elem: np.ndarray, face: np.ndarray) -> np.ndarray:
+    """(K, 2, 2) coordinates of local face ``face`` (opposite corner ``face``) of elements ``elem``."""
+    t = mesh.corners[elem]
+    k = np.arange(len(elem))
+    return mesh.nodes[np.stack([t[k, (face + 1) % 3], t[k, (face + 2) % 3]], axis=1)]
+
+
+@pytest.mark.parametrize("n, seed", [(3, None), (4, 7), (7, 8)])
+def test_torus_every_periodic_face_is_one_i2e_row(n, seed):
+    from test_verify import square_grid
+
+    mesh = square_grid(n, x_periodic=True, y_periodic=True, seed=seed)
+    c = connectivity(mesh)
+    m = mesh.n_elements
+    assert c.B2E.shape == (0, 3) and c.unmatched.size == 0
+    # every (element, face) in exactly one I2E row
+    sides = np.concatenate([3 * c.I2E[:, 0] + c.I2E[:, 1], 3 * c.I2E[:, 2] + c.I2E[:, 3]])
+    np.testing.assert_array_equal(np.sort(sides), np.arange(3 * m))
+    assert (c.I2E[:, 0] < c.I2E[:, 2]).all()
+    # the rows across the periodic sides: n in x (x = 0 against x = 1), n in y, each joining a face to its image
+    a = _face_nodes(mesh, c.I2E[:, 0], c.I2E[:, 1])
+    b = _face_nodes(mesh, c.I2E[:, 2], c.I2E[:, 3])
+    mid_a, mid_b = a.mean(axis=1), b.mean(axis=1)
+    across = np.flatnonzero((np.abs(mid_a - mid_b) > 1e-12).any(axis=1))
+    assert across.size == 2 * n
+    offset = np.abs(mid_a[across] - mid_b[across])
+    np.testing.assert_array_equal(np.sort(offset.max(axis=1)), np.ones(2 * n))  # translated by one period
+    np.testing.assert_array_equal(offset.min(axis=1), 0.0)  # along one axis only
+    # ordinary interior faces: the two sides are the same segment, run in opposite directions
+    same = np.setdiff1d(np.arange(len(c.I2E)), across)
+    np.testing.assert_array_equal(a[same], b[same][:, ::-1])
+    # a periodic row is a side face of length h, normal to its side
+    np.testing.assert_allclose(c.Il[across], 1 / n, rtol=1e-15)
+    np.testing.assert_array_equal(np.abs(c.In[across]).sum(axis=1), 1.0)
+    sums = np.zeros((m, 2))
+    np.add.at(sums, c.I2E[:, 0], c.In * c.Il[:, None])
+    np.add.at(sums, c.I2E[:, 2], -c.In * c.Il[:, None])
+    assert np.abs(sums).max() <= 1e-15  # closure of every element
+
+
+def test_periodic_group_listed_twice_gives_each_face_once():
+    from test_verify import square_grid
+
+    base = square_grid(4, x_periodic=True, y_periodic=True)
+    twice = Mesh(base.nodes, base.elements, {}, list(base.periodic) + list(base.periodic[:1]))
+    c, c0 = connectivity(twice), connectivity(base)
+    np.testing.assert_array_equal(c.I2E, c0.I2E)
+    assert c.unmatched.size == 0
+
+
+def test_ambiguous_periodic_faces_are_left_unmatched():
+    # a second group pairs the left side with the right side upside down: each left face now has two
+    # images, so neither is trusted and verify reports the faces as ungrouped
+    from test_verify import square_grid
+
+    from airfoilmesh import verify
+
+    base = square_grid(4, x_periodic=True)
+    (kind, pairs), = [p for p in base.periodic]
+    mirrored = np.stack([pairs[:, 0], pairs[::-1, 1]], axis=1)
+    mesh = Mesh(base.nodes, base.elements, base.boundaries, [(kind, pairs), (kind, mirrored)])
+    c = connectivity(mesh)
+    assert c.unmatched.size == 8 and len(c.I2E) == len(connectivity(base).I2E) - 4
+    sides = np.concatenate([3 * c.I2E[:, 0] + c.I2E[:, 1], 3 * c.I2E[:, 2] + c.I2E[:, 3]])
+    assert np.unique(sides).size == sides.size  # no face in two rows
+    rep = verify(mesh)
+    assert not rep.conforming and rep.ungrouped_boundary_edges == 8

@@ -7,10 +7,48 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from airfoilmesh import Mesh, closure_error, read_gri, verify
-from airfoilmesh.verify import CLOSURE_TOLERANCE, closure_vectors
+from airfoilmesh.verify import closure_vectors
 
 SQUARE_NODES = [[0, 0], [1, 0], [0, 1], [1, 1]]
 SQUARE_GROUPS = {"Bottom": [[0, 1]], "Right": [[1, 3]], "Top": [[3, 2]], "Left": [[2, 0]]}
+
+BAR = 1e-14  # the closure bar of the issue, written here rather than read from the code under test
+
+
+def square_grid(n: int, x_periodic: bool = False, y_periodic: bool = False, seed: int | None = None) -> Mesh:
+    """The unit square as n x n cells of two triangles (h = 1/n).
+
+    A periodic direction pairs the nodes of its two sides in one 'Translational' group (left or bottom node
+    first) instead of listing those sides as boundary groups; with both, the mesh is a torus and each
+    corner node has an image in each group. With ``seed``, the node and element numbering and each element's
+    first corner are shuffled.
+    """
+    j, i = np.mgrid[0:n + 1, 0:n + 1]
+    nodes = np.stack([i / n, j / n], axis=-1).reshape(-1, 2).astype(float)
+    idx = j * (n + 1) + i
+    q = np.stack([idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]], axis=-1).reshape(-1, 4)
+    tri = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
+    groups, periodic = {}, []
+    if y_periodic:
+        periodic.append(("Translational", np.stack([idx[0, :], idx[-1, :]], axis=1)))
+    else:
+        groups.update(Bottom=np.stack([idx[0, :-1], idx[0, 1:]], axis=1),
+                      Top=np.stack([idx[-1, 1:], idx[-1, :-1]], axis=1))
+    if x_periodic:
+        periodic.append(("Translational", np.stack([idx[:, 0], idx[:, -1]], axis=1)))
+    else:
+        groups.update(Right=np.stack([idx[:-1, -1], idx[1:, -1]], axis=1),
+                      Left=np.stack([idx[1:, 0], idx[:-1, 0]], axis=1))
+    if seed is not None:
+        rng = np.random.default_rng(seed)
+        perm = rng.permutation(len(nodes))  # old node k becomes perm[k]
+        moved = np.empty_like(nodes)
+        moved[perm] = nodes
+        nodes = moved
+        tri = np.roll(perm[tri][rng.permutation(len(tri))], int(rng.integers(0, 3)), axis=1)
+        groups = {k: perm[v] for k, v in groups.items()}
+        periodic = [(kind, perm[pairs]) for kind, pairs in periodic]
+    return Mesh(nodes, tri, groups, periodic)
 
 
 def test_seed_test_gri_closure_is_zero(test_gri):
@@ -28,9 +66,10 @@ def test_closure_to_machine_precision_on_random_meshes(n, seed, scale, shift):
     m = m0.replace(nodes=m0.nodes * scale + shift)
     sums, perimeter = closure_vectors(m)
     rel = np.hypot(*sums.T) / perimeter
-    assert rel.max() <= CLOSURE_TOLERANCE
+    assert rel.max() <= BAR
     rep = verify(m)
     assert rep.ok, rep.format()
+    assert rep.closed and rep.closure_max_relative <= BAR
     assert rep.n_interior_faces * 2 + rep.n_boundary_faces == 3 * rep.n_elements
 
 
@@ -70,3 +109,49 @@ def test_report_dict_and_text(test_gri):
     d = rep.to_dict()
     assert d["ok"] is True and d["n_elements"] == 2 and d["closure_max"] == 0.0
     assert "PASS" in rep.format()
+
+
+@pytest.mark.parametrize("shift", [1e-3, 1e-7, 1e-11])
+def test_closure_alone_fails_on_a_periodic_square_with_one_node_moved(shift):
+    # x = 0 and x = 1 periodic; node (1, 0.5) moved up by `shift`: the mesh stays conforming and
+    # counter-clockwise, but the two periodic faces at that node no longer match their images (0, y), so
+    # the elements on the other side of them do not close by exactly the shift
+    m = square_grid(4, x_periodic=True)
+    assert verify(m).ok and verify(m).closure_max == 0.0
+    nodes = np.array(m.nodes)
+    k = int(np.flatnonzero((nodes[:, 0] == 1.0) & (nodes[:, 1] == 0.5))[0])
+    nodes[k, 1] += shift
+    rep = verify(m.replace(nodes=nodes))
+    assert rep.conforming and rep.oriented and rep.ungrouped_boundary_edges == 0  # closure is the only defect
+    assert rep.closure_max == pytest.approx(shift, rel=1e-4)
+    perimeter = 0.25 * (2 + np.sqrt(2))  # of a cell's triangle, legs h = 0.25
+    assert rep.closure_max_relative == pytest.approx(shift / perimeter, rel=1e-2)  # the perimeter moves too
+    assert rep.closure_max_relative > 1000 * BAR
+    assert not rep.closed and not rep.ok
+    assert rep.to_dict()["closed"] is False and rep.to_dict()["ok"] is False
+    lines = rep.format().splitlines()
+    closure_line = next(line for line in lines if "relative to perim." in line)
+    assert closure_line.endswith("FAILED") and lines[-1].endswith("FAIL")
+    assert sum(line.endswith("FAILED") for line in lines) == 1
+
+
+def test_closure_bar_is_the_literal_one():
+    rep = verify(square_grid(2))
+    assert rep.tolerance == BAR and rep.ok and rep.closure_max == 0.0
+    assert "(bar 1e-14)" in rep.format()
+
+
+@pytest.mark.parametrize("n, seed", [(2, None), (3, None), (5, 1), (6, 2)])
+def test_doubly_periodic_square_passes_verify(n, seed):
+    # a torus: pairs in x and in y, every corner node has two images (one per group)
+    rep = verify(square_grid(n, x_periodic=True, y_periodic=True, seed=seed))
+    assert rep.ok, rep.format()
+    assert rep.n_boundary_faces == 0 and rep.n_interior_faces == 3 * n * n  # 3M/2: every face is interior
+    assert rep.closure_max_relative <= BAR and rep.ungrouped_boundary_edges == 0
+
+
+@pytest.mark.parametrize("x, y", [(True, False), (False, True)])
+def test_singly_periodic_squares_pass_verify(x, y):
+    rep = verify(square_grid(4, x_periodic=x, y_periodic=y, seed=3))
+    assert rep.ok, rep.format()
+    assert rep.n_boundary_faces == 8 and rep.n_interior_faces == (3 * 32 - 8) // 2

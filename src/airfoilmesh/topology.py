@@ -469,26 +469,40 @@ def connectivity(mesh: Mesh) -> Connectivity:
 def _periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray):
     """Pair one-sided, ungrouped edges that are periodic images of each other.
 
+    Edge (a, b) is the image of edge (a', b') when one periodic group pairs a with a' and b with b' (a pair
+    counts in both directions). A node may have images in several groups (each corner of a doubly periodic
+    mesh has one per direction) and, where pairs chain, several in one group: every image is tried, group
+    by group, so an edge is paired through the group that holds both its nodes. An edge that would pair
+    with more than one edge is ambiguous and left unmatched (verify reports it).
+
     Returns the half-edges of the smaller and the larger element of each pair (they become interior faces,
     I2E rows across the periodic boundary) and the edges left unmatched.
     """
-    image = np.full(mesh.n_nodes, -1, dtype=np.int64)
+    ends = topo.nodes_of(unmatched)
+    found = [np.zeros((0, 2), dtype=np.int64)]
     for _, pairs in mesh.periodic:
-        image[pairs[:, 0]] = pairs[:, 1]
-        image[pairs[:, 1]] = pairs[:, 0]
-    e = topo.nodes_of(unmatched)
-    ia, ib = image[e[:, 0]], image[e[:, 1]]
-    partner = np.full(unmatched.size, -1, dtype=np.int64)
-    ok = (ia >= 0) & (ib >= 0)
-    partner[ok] = match_faces(topo, np.stack([ia[ok], ib[ok]], axis=1), mesh.n_nodes)
-    good = (partner >= 0) & np.isin(partner, unmatched) & (partner != unmatched)
-    u, p = unmatched[good], partner[good]
-    keep = u < p
-    u, p = u[keep], p[keep]
-    h1, h2 = topo.first[u], topo.first[p]
+        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        order = np.argsort(src, kind="stable")
+        src = src[order]
+        dst = np.concatenate([pairs[:, 1], pairs[:, 0]])[order]
+        # images of node v in this group: dst[start[v] : start[v] + count[v]]
+        start = [np.searchsorted(src, ends[:, k], "left") for k in (0, 1)]
+        count = [np.searchsorted(src, ends[:, k], "right") - start[k] for k in (0, 1)]
+        for ra in range(int(count[0].max(initial=0))):  # a few rounds (one per image), not one per node
+            for rb in range(int(count[1].max(initial=0))):
+                ok = np.flatnonzero((count[0] > ra) & (count[1] > rb))
+                image = np.stack([dst[start[0][ok] + ra], dst[start[1][ok] + rb]], axis=1)
+                partner = match_faces(topo, image, mesh.n_nodes)
+                u = unmatched[ok]
+                hit = (partner > u) & np.isin(partner, unmatched)  # each pair once, from its smaller edge
+                found.append(np.stack([u[hit], partner[hit]], axis=1))
+    pair = np.unique(np.concatenate(found), axis=0)
+    _, inv, uses = np.unique(pair.ravel(), return_inverse=True, return_counts=True)
+    pair = pair[(uses[inv.reshape(-1, 2)] == 1).all(axis=1)]
+    h1, h2 = topo.first[pair[:, 0]], topo.first[pair[:, 1]]
     left = np.minimum(h1, h2)
     right = np.maximum(h1, h2)
-    return left, right, np.setdiff1d(unmatched, np.concatenate([u, p]))
+    return left, right, np.setdiff1d(unmatched, pair.ravel())
 
 
 def _connectivity(mesh: Mesh) -> Connectivity:
