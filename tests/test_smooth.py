@@ -101,17 +101,18 @@ def test_guard_stops_smoothing_from_inverting():
     r = smooth(m, 1.0)
     assert r.guarded_nodes == 1
     assert verify(r.mesh).ok and element_areas(r.mesh.nodes, m.corners).min() > 0
-    moved = r.mesh.nodes[0] - m.nodes[0]
-    step = target[0] - m.nodes[0]
-    frac = np.dot(moved, step) / np.dot(step, step)
-    assert 0 < frac < 1 and np.log2(1 / frac) == pytest.approx(round(np.log2(1 / frac)))  # halved
+    # the mean of the ring is (5/3, 5/3); from (0.5, 0.5) half the step, (13/12, 13/12), still leaves the
+    # square 0 < x, y < 1 where the fan is valid, a quarter, (19/24, 19/24), does not
+    np.testing.assert_allclose(target[0], [5 / 3, 5 / 3], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(r.mesh.nodes[0], [19 / 24, 19 / 24], rtol=0, atol=1e-15)
 
 
 def test_guarded_move_halves_only_the_offenders():
     m = l_shape_mesh()
     x = m.nodes
     g = guarded_move(x, m.corners, np.array([0]), np.array([[1.7, 1.7]]))
-    assert g.n_reduced == 1 and g.fraction[0] in (0.5, 0.25, 0.125)
+    assert g.n_reduced == 1 and g.fraction.tolist() == [0.25]  # (1.1, 1.1) is outside, (0.8, 0.8) inside
+    np.testing.assert_allclose(g.nodes[0], [0.8, 0.8], rtol=0, atol=1e-15)
     assert element_areas(g.nodes, m.corners).min() > 0
     ok = guarded_move(x, m.corners, np.array([0]), np.array([[0.6, 0.4]]))
     assert ok.n_reduced == 0 and ok.fraction[0] == 1.0
@@ -165,3 +166,74 @@ def test_cli_smooth(tmp_path, capsys):
     assert main(["smooth", str(gri), "-o", str(bad), "--omega", "1.5"]) == 2
     assert not bad.exists()
     assert capsys.readouterr().err.count("error:") == 2
+
+
+# ------------------------------------------------------------------- exact amounts after one step
+# The valid region of node 0 of the L-shaped fan is the open square 0 < x, y < 1 (each fan triangle on the
+# notch sides needs x < 1 or y < 1). From (0.5, 0.5) a move of dx along x takes fraction f where
+# 0.5 + f dx < 1, halving f until then.
+@pytest.mark.parametrize("dx, fraction", [(0.4, 1.0), (0.8, 0.5), (1.6, 0.25), (3.0, 0.125)])
+def test_guard_halves_the_move_exactly(dx, fraction):
+    m = l_shape_mesh()
+    g = guarded_move(m.nodes, m.corners, np.array([0]), np.array([[0.5 + dx, 0.5]]))
+    assert g.fraction.tolist() == [fraction]
+    np.testing.assert_array_equal(g.nodes[0], [0.5 + fraction * dx, 0.5])
+    np.testing.assert_array_equal(g.nodes[1:], m.nodes[1:])
+
+
+def test_guarded_smoothing_step_is_exact():
+    # omega = 0.6: target (1-w) 0.5 + w 5/3 = 1.2 (outside), half of the step: 0.85 (inside)
+    m = l_shape_mesh()
+    r = smooth(m, 0.6)
+    assert r.guarded_nodes == 1
+    np.testing.assert_allclose(r.mesh.nodes[0], [0.85, 0.85], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(r.mesh.nodes[1:], m.nodes[1:])
+
+
+def kite_mesh() -> Mesh:
+    """Element 0 = (0,0), (4,0), (0,4) and element 1 = (4,0), (3,2.5), (0,4), sharing the edge (4,0)-(0,4)."""
+    p = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 4.0], [3.0, 2.5]])
+    return Mesh(p, [[0, 1, 2], [1, 3, 2]], {"Wall": [[0, 1], [1, 3], [3, 2], [2, 0]]})
+
+
+@pytest.mark.parametrize("omega, expected", [(0.25, [1.95, 1.925]), (0.125, [1.975, 1.9625]), (1.0, [1.8, 1.7])])
+def test_local_refinement_smooths_the_new_interior_node_by_omega(omega, expected):
+    # refining element 0 splits its three edges; the only new interior node is the midpoint (2, 2) of the
+    # shared edge. Its neighbours after refinement: (4,0), (0,4), the midpoints (2,0) and (0,2) (red
+    # element 0) and (3,2.5) (green element 1): mean (9/5, 8.5/5) = (1.8, 1.7), and it moves to
+    # (1 - omega) (2, 2) + omega (1.8, 1.7)
+    from airfoilmesh.refine.redgreen import refine_marked
+
+    m = kite_mesh()
+    r = refine_marked(m, [0], omega=omega)
+    assert r.guarded_nodes == 0 and r.mesh.n_elements == 6 and verify(r.mesh).ok
+    new = r.mesh.nodes[m.n_nodes:]
+    straight = refine_marked(m, [0], omega=0.0).mesh.nodes[m.n_nodes:]  # the same numbering, not smoothed
+    mid = int(np.flatnonzero((straight == 2.0).all(axis=1))[0])
+    np.testing.assert_allclose(new[mid], expected, rtol=0, atol=1e-14)
+    others = np.delete(new, mid, axis=0)
+    assert sorted(map(tuple, others.tolist())) == [(0.0, 2.0), (2.0, 0.0)]  # boundary midpoints stay
+    np.testing.assert_array_equal(r.mesh.nodes[:m.n_nodes], m.nodes)
+
+
+def circle_fan_mesh() -> Mesh:
+    """A centre node and six nodes on the unit circle at 30, 100, 150, 200, 260 and 320 degrees; one group."""
+    angle = np.radians([30, 100, 150, 200, 260, 320])
+    p = np.vstack([[0.0, 0.0], np.stack([np.cos(angle), np.sin(angle)], axis=1)])
+    tri = [[0, 1 + i, 1 + (i + 1) % 6] for i in range(6)]
+    return Mesh(p, tri, {"Wall": [[1 + i, 1 + (i + 1) % 6] for i in range(6)]})
+
+
+@pytest.mark.parametrize("omega", [0.5, 0.25])
+def test_sliding_step_is_the_mean_of_the_two_neighbours_projected(omega):
+    # node 2 (100 degrees) relaxes towards the mean of its neighbours along the group, at 30 and 150 degrees
+    # (their mean is (0, 1/2)), and is projected radially back onto the circle
+    m = circle_fan_mesh()
+    r = smooth(m, omega, curves={"Wall": CircleCurve((0, 0), 1.0)}, nodes=[2])
+    p100 = np.array([np.cos(np.radians(100)), np.sin(np.radians(100))])
+    relaxed = (1 - omega) * p100 + omega * np.array([0.0, 0.5])
+    np.testing.assert_allclose(r.mesh.nodes[2], relaxed / np.hypot(*relaxed), rtol=0, atol=1e-15)
+    angle = np.degrees(np.arctan2(r.mesh.nodes[2, 1], r.mesh.nodes[2, 0]))
+    assert angle == pytest.approx({0.5: 96.6704369, 0.25: 98.5758722}[omega], abs=1e-6)
+    assert r.guarded_nodes == 0 and r.moved.tolist() == [2]
+    np.testing.assert_array_equal(np.delete(r.mesh.nodes, 2, axis=0), np.delete(m.nodes, 2, axis=0))
