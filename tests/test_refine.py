@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from airfoilmesh import InputError, Mesh, MeshError, read_gri, verify, write_gri
 from airfoilmesh.cli import main
+from airfoilmesh.errors import GeometryError
 from airfoilmesh.geometry import CircleCurve
 from airfoilmesh.quality import quality, triangle_angles
 from airfoilmesh.refine.redgreen import (RefineResult, _split_rows, elements_in_circles, refine_local, refine_marked,
@@ -341,21 +342,40 @@ def test_green_family_of_a_marked_green_element_is_replaced_by_its_red_parent():
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(8, 60), seed=st.integers(0, 10_000), frac=st.floats(0.0, 1.0), cycles=st.integers(1, 3))
 def test_random_marks_stay_conforming(n, seed, frac, cycles):
+    # The exact count, whatever mix of red, green and removed green families: a conforming triangulation of
+    # a domain with B boundary nodes and N nodes in all has M = 2 N - B - 2 chi elements (Euler; chi = 1 for
+    # the convex hull), so each new interior node adds 2 elements and each new boundary node 1. (A marked
+    # green element can add as few as 2: its parent is refined red, reusing the family's midpoint.)
     m = random_mesh(n, seed=seed)
     rng = np.random.default_rng(seed)
     r = m
-    elems = m.n_elements
     for _ in range(cycles):
         mesh = r.mesh if isinstance(r, RefineResult) else r
         marks = rng.random(mesh.n_elements) < frac
         r = refine_marked(r, marks, omega=0.1)
         rep = verify(r.mesh)
         assert rep.ok, rep.format()
-        assert r.mesh.n_elements >= elems + 3 * int(marks.sum() > 0)
+        on_boundary = np.isin(r.new_nodes, np.concatenate(list(r.mesh.boundaries.values())))
+        new_boundary, new_interior = int(on_boundary.sum()), int((~on_boundary).sum())
+        assert r.mesh.n_elements - mesh.n_elements == 2 * new_interior + new_boundary
+        assert r.mesh.n_nodes - mesh.n_nodes == r.new_nodes.size == r.split_edges
+        assert (r.new_nodes.size >= 2) == bool(marks.any())  # a marked element always splits 2 or 3 edges
         assert len(r.green) == r.mesh.n_elements
-        elems = r.mesh.n_elements
-        for name, faces in mesh.boundaries.items():
-            assert len(r.mesh.boundaries[name]) >= len(faces)
+        added = sum(len(r.mesh.boundaries[k]) - len(f) for k, f in mesh.boundaries.items())
+        assert added == new_boundary  # each split boundary face became two
+
+
+def test_a_marked_green_element_can_add_only_two_elements():
+    # the case the old bound (3 new elements per marked element) failed on: a green element of a family
+    # whose parent lies on the boundary with one face split; refining it red reuses that midpoint and adds
+    # the two boundary midpoints: 2 new boundary nodes, 2 more elements
+    p = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0], [2.0, 2.0]])
+    m = Mesh(p, [[0, 1, 2], [1, 3, 2]], {"Wall": [[0, 1], [1, 3], [3, 2], [2, 0]]})
+    r = refine_marked(m, [1], omega=0.0)  # element 0 becomes a green pair around the diagonal's midpoint
+    member = int(np.flatnonzero(r.green >= 0)[0])
+    r2 = refine_marked(r, [member], omega=0.0)
+    assert verify(r2.mesh).ok and r2.new_nodes.size == 2 and r2.n_green == 0
+    assert r2.mesh.n_elements - r.mesh.n_elements == 2
 
 
 def test_removed_family_reusing_a_smoothed_midpoint_stays_valid():
@@ -527,5 +547,5 @@ def test_project_warm_start_matches_the_full_search_and_falls_back():
     # a guess a few spline intervals off: the minimum is outside its window, so the full search is used
     off = curve.project(pts, t_guess=np.mod(t + 0.06, curve.length))
     np.testing.assert_allclose(off[0], full[0], atol=1e-12)
-    with pytest.raises(Exception, match="t_guess"):
+    with pytest.raises(GeometryError, match=r"t_guess has 3 values for 400 points; expected one per point"):
         curve.project(pts, t_guess=t[:3])
