@@ -47,16 +47,50 @@ def test_aspect_ratio_and_area_ratio():
     assert np.isinf(aspect_ratios(degenerate, np.array([[0, 1, 2]]))[0])
 
 
-def test_quality_report_numbers_and_arrays():
+def reference_quality(mesh: Mesh) -> dict:
+    """The report's numbers the slow, obvious way: the law of cosines, Heron's formula, a dict of edges."""
+    angles, aspect, area, edge_elems = [], [], [], {}
+    for e, t in enumerate(mesh.corners.tolist()):
+        p = [np.asarray(mesh.nodes[i], dtype=float) for i in t]
+        side = [float(np.hypot(*(p[(i + 2) % 3] - p[(i + 1) % 3]))) for i in range(3)]  # opposite corner i
+        for i in range(3):
+            a, b, c = side[i], side[(i + 1) % 3], side[(i + 2) % 3]
+            angles.append(np.degrees(np.arccos(np.clip((b * b + c * c - a * a) / (2 * b * c), -1, 1))))
+        s = sum(side) / 2
+        heron = np.sqrt(s * (s - side[0]) * (s - side[1]) * (s - side[2]))
+        area.append(heron)
+        aspect.append((side[0] * side[1] * side[2] / (4 * heron)) / (2 * heron / s))  # R / 2r
+        for i in range(3):
+            edge_elems.setdefault(frozenset((t[i], t[(i + 1) % 3])), []).append(e)
+    ratio = [1.0] * len(area)
+    for elems in edge_elems.values():
+        if len(elems) == 2:
+            a, b = area[elems[0]], area[elems[1]]
+            for e in elems:
+                ratio[e] = max(ratio[e], max(a, b) / min(a, b))
+    return {"elements": len(area), "min_angle": min(angles), "median_angle": float(np.median(angles)),
+            "max_angle": max(angles), "max_aspect_ratio": max(aspect), "max_area_ratio": max(ratio)}
+
+
+def test_quality_report_numbers_of_known_triangles():
+    q = quality(two_triangles())
+    # angles 60, 60, 60 and 45, 90, 45; R / 2r of the right isosceles triangle is (1 + sqrt 2) / 2
+    assert q.min_angle == pytest.approx(45) and q.max_angle == pytest.approx(90)
+    assert q.median_angle == pytest.approx(60)
+    assert q.max_aspect_ratio == pytest.approx((1 + np.sqrt(2)) / 2)
+    assert q.max_area_ratio == pytest.approx(np.sqrt(3))  # (sqrt(3)/4) / (1/4)
+    assert q.summary() == pytest.approx({"elements": 2, "min_angle": 45, "median_angle": 60, "max_angle": 90,
+                                         "max_aspect_ratio": (1 + np.sqrt(2)) / 2, "max_area_ratio": np.sqrt(3)})
+
+
+def test_quality_report_matches_the_slow_reference():
     m = random_mesh(300, seed=5)
     q = quality(m)
     assert q.angles.shape == (m.n_elements, 3) and q.aspect.shape == (m.n_elements,)
     assert q.area_ratio.shape == (m.n_elements,)
-    assert q.min_angle == pytest.approx(q.angles.min()) and q.max_angle == pytest.approx(q.angles.max())
-    assert q.median_angle == pytest.approx(np.median(q.angles))
-    assert q.max_aspect_ratio == pytest.approx(q.aspect.max()) and q.max_area_ratio >= 1
-    assert q.summary()["elements"] == m.n_elements
+    assert q.summary() == pytest.approx(reference_quality(m), rel=1e-9)
     text = q.format()
+    assert f"min {reference_quality(m)['min_angle']:.3f}" in text
     assert "angle (degrees)" in text and "aspect ratio" in text and "[50, 60)" in text
 
 
@@ -71,9 +105,22 @@ def test_text_histogram_counts_every_value():
 
 
 def test_plot_quality_draws_three_histograms(tmp_path):
-    q = quality(random_mesh(80, seed=1))
+    m = random_mesh(80, seed=1)
+    q = quality(m)
     axes = plot_quality(q)
     assert len(axes) == 3 and axes[0].figure is axes[2].figure
+    # what is drawn: every corner in the angle bars, every element in each ratio's bars, at the right place
+    bars = [ax.patches for ax in axes]
+    assert sum(b.get_height() for b in bars[0]) == 3 * m.n_elements
+    assert [sum(b.get_height() for b in bars[k]) for k in (1, 2)] == [m.n_elements, m.n_elements]
+    counts, _ = np.histogram(q.angles.ravel(), ANGLE_BINS)
+    assert [b.get_height() for b in bars[0]] == counts.tolist()
+    assert [b.get_x() for b in bars[0]] == pytest.approx(ANGLE_BINS[:-1].tolist())
+    ref = reference_quality(m)
+    assert axes[0].get_title() == f"angles: min {ref['min_angle']:.1f}, max {ref['max_angle']:.1f}"
+    assert axes[1].get_title() == f"aspect ratio: max {ref['max_aspect_ratio']:.3g}"
+    assert axes[2].get_title() == f"area ratio: max {ref['max_area_ratio']:.3g}"
+    assert [ax.get_xscale() for ax in axes] == ["linear", "log", "log"]
     path = tmp_path / "q.png"
     axes[0].figure.savefig(path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -94,10 +141,17 @@ def test_cli_quality(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "min" in out and "median" in out and "aspect ratio" in out and "#" in out
     assert fig.read_bytes()[:4] == b"\x89PNG"
+    from matplotlib.image import imread
+
+    image = imread(fig)
+    assert image.shape[1] > 2.5 * image.shape[0]  # three panels side by side (12 x 3.6 inches)
+    blue = (image[..., 2] > 0.6) & (image[..., 0] < 0.3)  # tab:blue angle bars
+    orange = (image[..., 0] > 0.9) & (image[..., 1] > 0.4) & (image[..., 1] < 0.6) & (image[..., 2] < 0.2)
+    assert blue.mean() > 0.005 and orange.mean() > 0.002
     assert main(["quality", str(gri), "--json"]) == 0
     import json
 
     d = json.loads(capsys.readouterr().out)
-    assert set(d) == {"elements", "min_angle", "median_angle", "max_angle", "max_aspect_ratio", "max_area_ratio"}
+    assert d == pytest.approx(reference_quality(random_mesh(150, seed=2)), rel=1e-9)
     assert main(["quality", str(gri), "--plot", str(tmp_path / "fig.txt")]) == 2
     assert not (tmp_path / "fig.txt").exists()
