@@ -40,6 +40,21 @@ def signed_area(xy: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
+def polyline_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest distance between two closed outlines that do not cross: from a vertex of one to a segment of
+    the other."""
+
+    def vertex_to_segments(p, v):
+        s0, s1 = v, np.roll(v, -1, axis=0)
+        keep = (s1 != s0).any(axis=1)  # a repeated closing point is no segment
+        s0, d = s0[keep], (s1 - s0)[keep]
+        t = np.clip(np.einsum("psk,sk->ps", p[:, None] - s0[None], d) / np.einsum("sk,sk->s", d, d), 0, 1)
+        gap = p[:, None] - (s0[None] + t[..., None] * d[None])
+        return float(np.hypot(gap[..., 0], gap[..., 1]).min())
+
+    return min(vertex_to_segments(a, b), vertex_to_segments(b, a))
+
+
 def unit_normals(curve, t: np.ndarray) -> np.ndarray:
     d = curve.evaluate(t, 1)
     n = np.column_stack([-d[:, 1], d[:, 0]])
@@ -142,10 +157,16 @@ class TestPlace:
         np.testing.assert_allclose(normalized(place(xy, chord, (x, y), angle)), xy, atol=1e-11)
 
     @pytest.mark.parametrize(
-        "kwargs", [dict(chord=0), dict(chord=-1), dict(angle=np.nan), dict(leading_edge=(0, 0, 0))]
+        "kwargs, message",
+        [
+            (dict(chord=0), r"chord = 0.0; expected a finite number > 0"),
+            (dict(chord=-1), r"chord = -1.0; expected a finite number > 0"),
+            (dict(angle=np.nan), r"angle = nan; expected a finite number of degrees"),
+            (dict(leading_edge=(0, 0, 0)), r"leading_edge = \(0, 0, 0\); expected two finite numbers \(x, y\)"),
+        ],
     )
-    def test_bad_arguments(self, kwargs):
-        with pytest.raises(GeometryError):
+    def test_bad_arguments(self, kwargs, message):
+        with pytest.raises(GeometryError, match=message):
             place(naca4("2412", 21), **kwargs)
 
 
@@ -279,7 +300,22 @@ class TestThreeElement:
             np.testing.assert_allclose(data[0], element.trailing_edge, atol=1e-4)
 
     def test_preset_passes_checks(self):
-        check_elements(three_element(), farfield_half_width=100.0)
+        from matplotlib.path import Path as MplPath
+
+        elements = three_element()
+        assert check_elements(elements, farfield_half_width=100.0) is None
+        # what the checks promise, measured without them: the outlines are apart by the seed's gaps (main
+        # TE (1, 0) to flap LE (1.04, -0.02)), none holds a point of another, all well inside the far field
+        slat, main, flap = elements
+        assert polyline_distance(slat.points, main.points) == pytest.approx(0.0286391, abs=1e-6)
+        assert polyline_distance(main.points, flap.points) == pytest.approx(np.hypot(0.04, 0.02), abs=1e-9)
+        assert polyline_distance(slat.points, flap.points) > 1.0
+        for a in elements:
+            for b in elements:
+                if a is not b:
+                    assert not MplPath(b.points).contains_points(a.points).any(), (a.name, b.name)
+        allpts = np.vstack([e.points for e in elements])
+        assert np.abs(allpts).max() < 100.0 and 2 * np.ptp(allpts, axis=0).max() <= 100.0
 
 
 # -- spline boundary curves ----------------------------------------------------------------------------------
@@ -506,6 +542,9 @@ class TestElements:
             check_elements([a, b])
 
     def test_elements_do_not_warn(self):
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            three_element()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            elements = three_element()
+            check_elements(elements, farfield_half_width=100.0)
+        assert [str(w.message) for w in caught] == []
+        assert [e.name for e in elements] == ["Slat", "Main", "Flap"]
