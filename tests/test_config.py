@@ -7,7 +7,7 @@ import pytest
 
 from airfoilmesh.cli import main
 from airfoilmesh.config import config_toml, default_spots, load_config, parse_config, preset_config
-from airfoilmesh.errors import ConfigError, InputError
+from airfoilmesh.errors import ConfigError
 from airfoilmesh.geometry import naca4, three_element
 
 
@@ -76,10 +76,10 @@ uniform_levels = 1
 def test_bad_config_names_the_key(tmp_path, text, fragment):
     p = tmp_path / "bad.toml"
     p.write_text(text)
-    with pytest.raises(InputError) as info:
+    with pytest.raises(ConfigError) as info:
         load_config(p)
     assert fragment in str(info.value)
-    assert str(p) in str(info.value)
+    assert str(info.value).startswith(f"{p}") and "\n" not in str(info.value)
 
 
 def test_generate_cli_bad_config_exit_2_nothing_written(tmp_path, capsys):

@@ -283,9 +283,9 @@ def test_bad_element_names(no_gmsh):
         renamed = AirfoilElement(bad, wing.points, wing.curve)
         with pytest.raises(InputError, match=match):
             generate([renamed])
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=r"needs at least one airfoil element"):
         generate([])
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=r"elements must be a list of AirfoilElement, got str"):
         generate("Wing")
 
 
