@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from dataclasses import FrozenInstanceError
 from pathlib import Path
 
 import numpy as np
@@ -324,7 +325,7 @@ class TestBoundaryCurve:
         c = spline_2412
         pts = c.points
         assert not pts.flags.writeable
-        with pytest.raises(AttributeError):
+        with pytest.raises(AttributeError, match="'length' of 'BoundaryCurve' object has no setter"):
             c.length = 1.0
         seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         t = np.concatenate([[0.0], np.cumsum(seg)])
@@ -499,7 +500,7 @@ class TestElements:
     def test_element_is_immutable(self):
         e = AirfoilElement.from_naca("Main", "2412", n=51)
         assert not e.points.flags.writeable
-        with pytest.raises(AttributeError):
+        with pytest.raises(FrozenInstanceError, match="cannot assign to field 'name'"):
             e.name = "Other"
         with pytest.raises(GeometryError, match="name"):
             AirfoilElement.from_naca("", "2412")

@@ -16,9 +16,9 @@ def test_arrays_are_copied_and_readonly():
     assert m.nodes[0, 0] == 0
     for a in (m.nodes, m.elements, m.boundaries["wall"]):
         assert not a.flags.writeable
-    with pytest.raises(AttributeError):
+    with pytest.raises(AttributeError, match="Mesh is immutable; use Mesh.replace"):
         m.nodes = nodes
-    with pytest.raises(TypeError):
+    with pytest.raises(TypeError, match="does not support item assignment"):
         m.boundaries["new"] = np.zeros((0, 2), int)
     assert m.elements.dtype == np.int64 and m.nodes.dtype == np.float64
 
@@ -59,7 +59,7 @@ def test_replace_keeps_topology_cache():
     moved = m.replace(nodes=np.asarray(NODES, float) * 2)
     assert mesh_edges(moved) is topo
     assert moved.periodic[0][0] == "Translational"
-    with pytest.raises(TypeError):
+    with pytest.raises(TypeError, match=r"unknown fields \['colour'\]"):
         m.replace(colour="red")
 
 

@@ -151,9 +151,9 @@ def test_sorted_half_edges_match_lexsort(n_nodes):
 def test_connectivity_is_cached_and_readonly(rmesh):
     c = connectivity(rmesh)
     assert connectivity(rmesh) is c
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         c.I2E[0, 0] = 5
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         rmesh.nodes[0, 0] = 1.0
 
 
