@@ -112,3 +112,13 @@ def test_impossible_target_option(tmp_path, capsys):
     assert main(["generate", "--elements", "10", "-o", str(tmp_path / "x.gri")]) == 2
     assert "impossible" in capsys.readouterr().err
     assert os.listdir(tmp_path) == []
+
+
+def test_generate_prints_the_count_it_reached(tmp_path, capsys):
+    out = tmp_path / "coarse.gri"
+    assert main(["generate", "-o", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.split() == [str(out), str(out.with_suffix(".geo")), str(tmp_path / "coarse.geom.json")]
+    mesh = read_gri(out)
+    assert captured.err.splitlines() == [f"airfoilmesh: coarse mesh with Gmsh: {mesh.n_elements:,} elements, "
+                                         f"{mesh.n_nodes:,} nodes (asked for 1,554 ± 3%)"]

@@ -117,3 +117,236 @@ def test_spot_outside_the_mesh(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "'nowhere'" in err and "(500, 0)" in err
     assert not out.exists()
+
+
+# --------------------------------------------------------------------- the seed's numbers (issue 10, part 2)
+SEED_TABLE_1 = {"coarse": 1554, "local": 2084, "uniform1": 8336, "uniform2": 33344, "uniform3": 133376}
+
+
+@pytest.fixture(scope="module")
+def seed_study(tmp_path_factory):
+    """The default study, as `airfoilmesh run` makes it (figures left out), and its progress lines."""
+    import contextlib
+    import io
+
+    out = tmp_path_factory.mktemp("seed_study") / "out"
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main(["run", "-o", str(out), "--no-figures"]) == 0
+    return out, err.getvalue()
+
+
+def _counts(folder, names):
+    return {name: read_gri(folder / f"{name}.gri").n_elements for name in names}
+
+
+def test_default_study_reproduces_the_seeds_table_1(seed_study):
+    folder, _ = seed_study
+    counts = _counts(folder, SEED_TABLE_1)
+    for name, theirs in SEED_TABLE_1.items():
+        assert abs(counts[name] - theirs) <= 0.03 * theirs, (name, counts[name], theirs)
+    assert not (folder / "uniform4.gri").exists()
+
+
+def test_report_sets_the_seeds_column_beside_ours(seed_study):
+    folder, _ = seed_study
+    counts = _counts(folder, SEED_TABLE_1)
+    report = (folder / "report.md").read_text()
+    rows = re.findall(r"^\| (\w+) \| \[\w+\.gri\]\(\w+\.gri\) \| (\d+) \| (\d+) \| ([\d.]+) \(([-+][\d.]+)%\) \|",
+                      report, re.M)
+    assert [r[0] for r in rows] == list(SEED_TABLE_1)
+    for name, ours, theirs, ratio, percent in rows:
+        assert int(ours) == counts[name] and int(theirs) == SEED_TABLE_1[name]
+        assert float(ratio) == pytest.approx(counts[name] / SEED_TABLE_1[name], abs=5e-4)
+        assert float(percent) == pytest.approx(100 * (counts[name] / SEED_TABLE_1[name] - 1), abs=0.05)
+    assert f"The coarse mesh has {counts['coarse']:,} elements (asked for 1,554" in report
+
+
+def test_progress_gives_the_counts_reached(seed_study):
+    folder, err = seed_study
+    counts = _counts(folder, SEED_TABLE_1)
+    lines = err.splitlines()
+    expected = [f"coarse mesh with Gmsh: {counts['coarse']:,} elements",
+                f"local refinement at 4 spots, omega = 0.1: {counts['local']:,} elements",
+                *(f"uniform refinement {k}: {counts[f'uniform{k}']:,} elements" for k in (1, 2, 3))]
+    for i, text in enumerate(expected):
+        assert f"[{i + 1}/8] {text} " in lines[i], (text, lines[i])
+    report = (folder / "report.md").read_text()
+    for text in expected:
+        assert f"| {text} |" in report  # the time table names the same steps
+
+
+def test_preset_still_resolves_the_geometry(seed_study):
+    """Fewer cells in the spots, but a coarse mesh of good angles and several cells across each gap."""
+    from airfoilmesh.formats.sidecar import read_sidecar
+
+    folder, _ = seed_study
+    coarse, local = read_gri(folder / "coarse.gri"), read_gri(folder / "local.gri")
+    assert _min_angle(coarse) >= 25.0 and _min_angle(local) >= 12.0
+    curves = read_sidecar(folder / "coarse.geom.json")
+    for one, other in [("Slat", "Main"), ("Main", "Flap")]:
+        a, b = _closest_approach(curves[one], curves[other])
+        assert 0.02 < np.hypot(*(b - a)) < 0.05  # the preset's gaps: 0.029 and 0.045 chord
+        assert _triangles_crossed(coarse, a, b) >= 5, (one, other)
+        assert _triangles_crossed(local, a, b) >= 10, (one, other)
+
+
+def _closest_approach(curve_a, curve_b):
+    """The two points, one on each curve, closest to each other (to 1e-4)."""
+    from scipy.spatial import cKDTree
+
+    pa, pb = np.asarray(curve_a.sample(1e-4)), np.asarray(curve_b.sample(1e-4))
+    d, k = cKDTree(pa).query(pb)
+    j = int(np.argmin(d))
+    return pa[k[j]], pb[j]
+
+
+def _min_angle(mesh):
+    p = mesh.nodes[mesh.corners]
+    e = [p[:, (i + 1) % 3] - p[:, i] for i in range(3)]  # edge i from corner i to corner i+1
+    cos = [-(e[i] * e[i - 1]).sum(axis=1) / np.hypot(*e[i].T) / np.hypot(*e[i - 1].T) for i in range(3)]
+    return float(np.degrees(np.arccos(np.clip(cos, -1, 1))).min())
+
+
+def _triangles_crossed(mesh, a, b, samples=4000):
+    """Distinct triangles containing points of the segment a-b (strictly inside it)."""
+    t = np.linspace(0.0, 1.0, samples)[1:-1, None]
+    q = a * (1 - t) + b * t                                  # (S, 2)
+    p = mesh.nodes[mesh.corners]                             # (M, 3, 2)
+    near = np.hypot(*(p.mean(axis=1) - 0.5 * (a + b)).T) < 0.2
+    p = p[near]
+    inside = np.ones((len(q), len(p)), dtype=bool)
+    for i in range(3):
+        d = p[:, (i + 1) % 3] - p[:, i]
+        rel = q[:, None, :] - p[None, :, i]
+        inside &= d[None, :, 0] * rel[..., 1] - d[None, :, 1] * rel[..., 0] >= 0
+    return int(inside.any(axis=0).sum())
+
+
+def _spot_rows(report):
+    """The smoothing table of the report: label -> (elements, max aspect, mean aspect, smallest angle)."""
+    section = report.split("## Smoothing at", 1)[1].split("\n## ", 1)[0]
+    rows = re.findall(r"^\| (coarse|ω = [^|]+?) \| (\d+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+)° \|$", section, re.M)
+    return {r[0]: (int(r[1]), float(r[2]), float(r[3]), float(r[4])) for r in rows}, section
+
+
+def _in_spot(mesh, x, y, r):
+    """Aspect ratio R / 2r and smallest angle (degrees) of the elements whose centroid is within r of (x, y),
+    computed here from edge lengths (circumradius abc / 4A, inradius A / s), apart from the package."""
+    p = mesh.nodes[mesh.corners]
+    inside = np.hypot(*(p.mean(axis=1) - (x, y)).T) < r
+    p = p[inside]
+    a, b, c = (np.hypot(*(p[:, (i + 1) % 3] - p[:, (i + 2) % 3]).T) for i in range(3))
+    s = (a + b + c) / 2
+    area = np.sqrt(s * (s - a) * (s - b) * (s - c))
+    aspect = (a * b * c / (4 * area)) / (2 * area / s)
+    angles = np.degrees(np.arccos(np.clip([(b**2 + c**2 - a**2) / (2 * b * c), (a**2 + c**2 - b**2) / (2 * a * c),
+                                           (a**2 + b**2 - c**2) / (2 * a * b)], -1, 1)))
+    return int(inside.sum()), aspect, float(angles.min())
+
+
+def test_fig04_numbers_come_from_the_meshes(seed_study):
+    from airfoilmesh import refine_local
+    from airfoilmesh.formats.sidecar import read_sidecar
+
+    folder, _ = seed_study
+    rows, _ = _spot_rows((folder / "report.md").read_text())
+    assert list(rows) == ["coarse", "ω = 0 (not smoothed)", "ω = 0.25", "ω = 0.1"]
+    coarse = read_gri(folder / "coarse.gri")
+    curves = read_sidecar(folder / "coarse.geom.json")
+    spots = [(-0.19, -0.10, 0.04), (-0.013084795571100816, 0.007357643635104605, 0.06), (1.02, -0.01, 0.06),
+             (1.2665769467591625, -0.12565456543517486, 0.04)]
+    meshes = {"coarse": coarse, "ω = 0.1": read_gri(folder / "local.gri"),
+              "ω = 0.25": refine_local(coarse, spots, omega=0.25, curves=curves).mesh,
+              "ω = 0 (not smoothed)": refine_local(coarse, spots, omega=0.0, curves=curves).mesh}
+    for label, mesh in meshes.items():
+        n, aspect, smallest = _in_spot(mesh, *spots[0])
+        assert rows[label][0] == n
+        assert rows[label][1] == pytest.approx(aspect.max(), abs=6e-4), label
+        assert rows[label][2] == pytest.approx(aspect.mean(), abs=6e-4), label
+        assert rows[label][3] == pytest.approx(smallest, abs=6e-3), label
+    assert rows["ω = 0.1"][0] > 2 * rows["coarse"][0]  # the spot was refined
+
+
+def test_fig04_verdict_follows_the_numbers(seed_study):
+    folder, _ = seed_study
+    rows, section = _spot_rows((folder / "report.md").read_text())
+    big, small = rows["ω = 0.25"], rows["ω = 0.1"]
+    assert "highly anisotropic" in section  # the seed's claim is quoted
+    marked = big[1] > 1.25 * small[1] or big[3] < small[3] - 5.0
+    if marked:
+        assert "ω = 0.25 is markedly more anisotropic than ω = 0.1" in section
+    else:
+        assert "ω = 0.25 is not markedly more anisotropic than ω = 0.1" in section
+        assert "differs from the seed's" in section
+    assert f"{big[1]:.3f} against {small[1]:.3f}" in section
+    assert f"{big[3]:.2f}° against {small[3]:.2f}°" in section
+
+
+def test_spot_quality_of_two_known_triangles():
+    from airfoilmesh.config import Spot
+    from airfoilmesh.mesh import Mesh
+    from airfoilmesh.study.seed import spot_quality
+
+    # a right isosceles triangle (centroid (1/3, 1/3)) and an equilateral one far from it
+    h = np.sqrt(3) / 2
+    nodes = np.array([[0, 0], [1, 0], [0, 1], [10, 0], [11, 0], [10.5, h]], dtype=float)
+    mesh = Mesh(nodes, np.array([[0, 1, 2], [3, 4, 5]]), {})
+    q = spot_quality(mesh, Spot("corner", 0.3, 0.3, 0.5), "test")
+    assert q.elements == 1 and q.label == "test"
+    assert q.max_aspect_ratio == pytest.approx(1 / (2 * (2 - np.sqrt(2)) / np.sqrt(2)), rel=1e-12)  # 1.2071
+    assert q.min_angle == pytest.approx(45.0, rel=1e-12)
+    both = spot_quality(mesh, Spot("all", 5.0, 0.3, 6.0), "test")
+    assert both.elements == 2 and both.min_angle == pytest.approx(45.0, rel=1e-12)
+    assert both.mean_aspect_ratio == pytest.approx((q.max_aspect_ratio + 1.0) / 2, rel=1e-12)
+    from airfoilmesh.errors import InputError
+
+    with pytest.raises(InputError, match="'nowhere' contains no element"):
+        spot_quality(mesh, Spot("nowhere", 50.0, 50.0, 0.1), "test")
+
+
+# ------------------------------------------------------------------------ a circle gets default spots
+CIRCLE = """
+[farfield]
+half_width = 20.0
+[mesh]
+elements = 1500
+[[element]]
+name = "Cylinder"
+circle = { center = [0.0, 0.0], radius = 0.5 }
+[study]
+uniform_levels = 1
+"""
+
+
+def test_circle_gets_default_spots_front_and_back(tmp_path):
+    cfg = tmp_path / "circle.toml"
+    cfg.write_text(CIRCLE)
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "-o", str(out), "--quiet", "--no-figures"]) == 0
+    report = (out / "report.md").read_text()
+    assert "| Cylinder front | -0.5 | 0 | 0.04 |" in report and "| Cylinder back | 0.5 | 0 | 0.04 |" in report
+    coarse, local = read_gri(out / "coarse.gri"), read_gri(out / "local.gri")
+    assert local.n_elements > coarse.n_elements and verify(local).ok
+    # the old nodes stay where they were; the new ones are made near the two spots only
+    np.testing.assert_array_equal(local.nodes[:coarse.n_nodes], coarse.nodes)
+    new = local.nodes[coarse.n_nodes:]
+    to_spot = np.minimum(np.hypot(new[:, 0] + 0.5, new[:, 1]), np.hypot(new[:, 0] - 0.5, new[:, 1]))
+    assert len(new) > 0 and to_spot.max() < 0.2
+    assert (to_spot < 0.1).sum() > 0 and (np.hypot(new[:, 0] + 0.5, new[:, 1]) < 0.1).any()
+    assert "not set beside it" in report  # not the seed's geometry: no seed column
+
+
+def test_default_spots_of_a_circle_and_of_a_mix():
+    from airfoilmesh.config import default_spots
+    from airfoilmesh.geometry import AirfoilElement, three_element
+
+    circle = AirfoilElement.circle("Cyl", (2.0, 1.0), 0.25)
+    spots = default_spots([circle])
+    assert [(s.name, s.x, s.y, s.r) for s in spots] == [("Cyl front", 1.75, 1.0, pytest.approx(0.02)),
+                                                        ("Cyl back", 2.25, 1.0, pytest.approx(0.02))]
+    main_element = three_element()[1]  # chord 1, leading edge (0, 0), trailing edge (1, 0)
+    spots = default_spots([main_element, AirfoilElement.circle("Cyl", (1.5, 0.0), 0.2)])
+    assert [s.name for s in spots] == ["Main leading edge", "Main-Cyl gap", "Cyl back"]
+    assert (spots[1].x, spots[1].y, spots[1].r) == (pytest.approx(1.15), pytest.approx(0.0), pytest.approx(0.06))
+    assert (spots[2].x, spots[2].y) == (pytest.approx(1.7), pytest.approx(0.0))

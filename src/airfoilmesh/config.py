@@ -38,7 +38,7 @@ import numpy as np
 
 from .errors import ConfigError, InputError
 from .generate import MeshSpec
-from .geometry import AirfoilElement, three_element
+from .geometry import AirfoilElement, CircleCurve, three_element
 from .geometry.presets import THREE_ELEMENT
 
 __all__ = ["Config", "Spot", "StudySpec", "load_config", "preset_config", "config_toml", "default_spots"]
@@ -338,15 +338,27 @@ def preset_config() -> Config:
 def default_spots(elements: Sequence[AirfoilElement]) -> tuple[Spot, ...]:
     """The seed's spots for any geometry: the first element's leading edge (r = 0.04 c), the gap between each
     pair of consecutive elements (r = 0.06 c, centred midway between one trailing edge and the next
-    leading edge) and the last element's trailing edge (r = 0.04 c); c is the largest element's extent."""
-    airfoils = [e for e in elements if e.curve.__class__.__name__ != "CircleCurve"]
-    if not airfoils:
+    leading edge) and the last element's trailing edge (r = 0.04 c); c is the largest element's extent in
+    x. A circle has no edges: its upstream (-x) and downstream (+x) points, ``front`` and ``back``, stand
+    in for them (the flow runs along +x), so a single circle gets two spots."""
+    if not elements:
         return ()
-    c = max(float(np.ptp(e.points[:, 0])) for e in airfoils)
-    first, last = airfoils[0], airfoils[-1]
-    spots = [Spot(f"{first.name} leading edge", *map(float, first.leading_edge), 0.04 * c)]
-    for a, b in zip(airfoils, airfoils[1:]):
-        mid = 0.5 * (a.trailing_edge + b.leading_edge)
+    c = max(float(np.ptp(e.points[:, 0])) for e in elements)
+    ends = [_ends(e) for e in elements]
+    (le_name, le), _ = ends[0]
+    spots = [Spot(f"{elements[0].name} {le_name}", float(le[0]), float(le[1]), 0.04 * c)]
+    for a, b, (_, (_, te)), ((_, le), _) in zip(elements, elements[1:], ends, ends[1:]):
+        mid = 0.5 * (te + le)
         spots.append(Spot(f"{a.name}-{b.name} gap", float(mid[0]), float(mid[1]), 0.06 * c))
-    spots.append(Spot(f"{last.name} trailing edge", *map(float, last.trailing_edge), 0.04 * c))
+    _, (te_name, te) = ends[-1]
+    spots.append(Spot(f"{elements[-1].name} {te_name}", float(te[0]), float(te[1]), 0.04 * c))
     return tuple(spots)
+
+
+def _ends(element: AirfoilElement) -> tuple[tuple[str, np.ndarray], tuple[str, np.ndarray]]:
+    """((name, point) of the leading edge, (name, point) of the trailing edge); for a circle, its upstream
+    and downstream points, named ``front`` and ``back``."""
+    if isinstance(element.curve, CircleCurve):
+        centre, r = element.curve.center, element.curve.radius
+        return ("front", centre - (r, 0.0)), ("back", centre + (r, 0.0))
+    return ("leading edge", element.leading_edge), ("trailing edge", element.trailing_edge)

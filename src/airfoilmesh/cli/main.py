@@ -111,7 +111,9 @@ def _cmd_generate(args) -> int:
     result = generate(cfg.elements, spec)
     for path in write_generated(result, args.output):
         print(path)
-    log.info("%d nodes, %d elements", result.mesh.n_nodes, result.mesh.n_elements)
+    asked = f"asked for {spec.elements:,} ± {spec.tolerance:.0%}" if spec.elements else "sizes as given"
+    print(f"airfoilmesh: coarse mesh with Gmsh: {result.mesh.n_elements:,} elements, {result.mesh.n_nodes:,} "
+          f"nodes ({asked})", file=sys.stderr)
     return 0
 
 

@@ -85,8 +85,9 @@ class MeshSpec:
         Radius of each automatic gap ball (``Ball`` field ``Radius``).
     gaps : sequence of (x, y, radius) or None
         Refined gap balls. None = automatic: one ball at the midpoint of the closest approach of every pair
-        of elements that come closer than ``2 * gap_radius`` (for the preset: slat trailing edge to main
-        leading edge, and main trailing edge to flap leading edge). An empty sequence turns them off.
+        of elements that come closer than ``2 * gap_radius``, i.e. where the ball reaches both walls (for
+        the preset: the slat trailing edge to main leading edge gap, 0.029 chord wide; the main-flap gap,
+        0.045 wide, is resolved by the flap's leading edge). An empty sequence turns them off.
     wall_angle : float
         Largest turn of the wall across one span, in degrees: the spacing is at most ``wall_angle`` (in
         radians) times the local radius of curvature, so leading edges get finer spans. 0 turns it off.
@@ -114,14 +115,19 @@ class MeshSpec:
     farfield_half_width: float = 100.0
     elements: int | None = PRESET_ELEMENTS
     tolerance: float = 0.03
+    # The preset's sizes are those of the seed's mesh as its Table 1 tells them: 1,554 triangles of which
+    # about 1 in 10 lie in the four refinement spots (local refinement adds 530). Most of the count is in
+    # an even box around the airfoil; the leading edges (28 degrees of turn per span) and the narrow
+    # slat gap (a ball just wider than the gap, ~3 cells across it) are finer, but not so fine that the
+    # spots hold twice the seed's share.
     wall_size: float = 0.04
     box: tuple[float, float, float, float] | None = None
     box_margin: float = 0.25
-    box_size: float = 0.16
-    gap_size: float = 0.016
-    gap_radius: float = 0.06
+    box_size: float = 0.065
+    gap_size: float = 0.010
+    gap_radius: float = 0.02
     gaps: tuple[tuple[float, float, float], ...] | None = None
-    wall_angle: float = 20.0
+    wall_angle: float = 28.0
     farfield_size: float = 50.0
     growth: float = 0.5
     algorithm: int | str = 5

@@ -19,22 +19,67 @@ import numpy as np
 
 from ..config import Config, Spot, default_spots, preset_config
 from ..errors import InputError
-from ..generate import generate, write_generated
+from ..generate import PRESET_ELEMENTS, generate, write_generated
 from ..formats.gri import read_gri, write_gri
+from ..geometry import three_element
 from ..mesh import Mesh
-from ..quality import QualityReport, quality
+from ..quality import QualityReport, aspect_ratios, quality, triangle_angles
 from ..refine import elements_in_circles, refine_local, refine_uniform
 from ..formats.sidecar import write_sidecar
 from ..formats.textio import atomic_write
 from ..topology import connectivity, write_connectivity_tables
 from ..verify import VerifyReport, verify
 
-__all__ = ["run_study", "StudyResult", "MESH_FILES"]
+__all__ = ["run_study", "StudyResult", "SpotQuality", "spot_quality", "MESH_FILES", "SEED_TABLE_1"]
 
 log = logging.getLogger(__name__)
 
 #: The meshes the study writes, in order (uniform levels beyond 3 follow the same pattern).
 MESH_FILES = ("coarse.gri", "local.gri", "uniform1.gri", "uniform2.gri", "uniform3.gri")
+
+#: The seed's Table 1 (and its coarse count): elements of each mesh of its study, for its three-element
+#: airfoil at 1,554 coarse elements. The report sets our counts beside these.
+SEED_TABLE_1 = {"coarse": 1554, "local": 2084, "uniform1": 8336, "uniform2": 33344, "uniform3": 133376}
+
+
+@dataclass(frozen=True)
+class SpotQuality:
+    """Quality of the elements of one mesh whose centroid lies in a refinement spot.
+
+    Attributes
+    ----------
+    label : str
+        Which mesh (``"coarse"``, ``"omega = 0.1"``, ...).
+    elements : int
+        Elements whose centroid lies in the spot.
+    max_aspect_ratio, mean_aspect_ratio : float
+        Largest and mean R / (2 r) of those elements (1 = equilateral).
+    min_angle : float
+        Smallest angle of those elements, degrees.
+    """
+
+    label: str
+    elements: int
+    max_aspect_ratio: float
+    mean_aspect_ratio: float
+    min_angle: float
+
+
+def spot_quality(mesh: Mesh, spot: Spot, label: str) -> SpotQuality:
+    """Aspect ratios and angles of the elements of ``mesh`` whose centroid lies within ``spot``.
+
+    Raises
+    ------
+    InputError
+        If no element centroid lies in the spot.
+    """
+    inside, (n,) = elements_in_circles(mesh, [(spot.x, spot.y, spot.r)])
+    if n == 0:
+        raise InputError(f"spot {spot.name!r} contains no element centroid of the {label} mesh")
+    corners = mesh.corners[inside]
+    aspect = aspect_ratios(mesh.nodes, corners)
+    return SpotQuality(label, n, float(aspect.max()), float(aspect.mean()),
+                       float(triangle_angles(mesh.nodes, corners).min()))
 
 
 @dataclass
@@ -49,6 +94,9 @@ class StudyResult:
     figures: list[tuple[Path, str]] = field(default_factory=list)
     timings: list[tuple[str, float]] = field(default_factory=list)
     report: Path | None = None
+    smoothing: list[SpotQuality] = field(default_factory=list)
+    """At the first spot: the coarse mesh, then local refinement smoothed with ``omega_compare`` and with
+    ``omega`` (empty when ``omega_compare`` is None)."""
 
 
 # ------------------------------------------------------------------------------------------ progress
@@ -79,19 +127,28 @@ class _Progress:
             self._rich.stop()
 
     @contextlib.contextmanager
-    def step(self, name: str) -> Iterator[None]:
+    def step(self, name: str) -> Iterator[_Step]:
+        """Time one step; the line printed at its end (and its timing) is the step's ``name`` as it is
+        then, so a step can report what it reached (``step.name = f"... {count:,} elements"``)."""
         if self._rich:
             self._rich.update(self._task, description=name)
         t0 = time.perf_counter()
-        yield
+        current = _Step(name)
+        yield current
         dt = time.perf_counter() - t0
+        name = current.name
         self.timings.append((name, dt))
         self.done += 1
         if self._rich:
             self._rich.update(self._task, advance=1)
-            self._rich.console.print(f"  {name:<44} {dt:7.2f} s")
+            self._rich.console.print(f"  {name:<56} {dt:7.2f} s")
         elif not self.quiet:
-            print(f"airfoilmesh: [{self.done}/{self.total}] {name:<44} {dt:7.2f} s", file=sys.stderr)
+            print(f"airfoilmesh: [{self.done}/{self.total}] {name:<56} {dt:7.2f} s", file=sys.stderr)
+
+
+@dataclass
+class _Step:
+    name: str
 
 
 # -------------------------------------------------------------------------------------------- windows
@@ -158,29 +215,34 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
     result = StudyResult(folder)
 
     with _Progress(n_steps, quiet) as progress:
-        with progress.step(f"coarse mesh with Gmsh ({cfg.spec.elements or 'sizes as given'} elements)"):
+        with progress.step("coarse mesh with Gmsh") as step:
             gen = generate(cfg.elements, cfg.spec)
             coarse = gen.mesh
             curves = dict(gen.curves)
             _check_spots(coarse, spots)
+            step.name += f": {coarse.n_elements:,} elements"
         circles = [(s.x, s.y, s.r) for s in spots]
-        with progress.step(f"local refinement at {len(spots)} spots, omega = {study.omega:g}"):
+        with progress.step(f"local refinement at {len(spots)} spots, omega = {study.omega:g}") as step:
             local = refine_local(coarse, circles, omega=study.omega, curves=curves).mesh
             compare = None
             if study.omega_compare is not None:
                 compare = refine_local(coarse, circles, omega=study.omega_compare, curves=curves).mesh
+            step.name += f": {local.n_elements:,} elements"
         meshes = {"coarse": coarse, "local": local}
         current = local
         for k in range(1, levels + 1):
-            with progress.step(f"uniform refinement {k} ({4 * current.n_elements} elements)"):
+            with progress.step(f"uniform refinement {k}") as step:
                 current = refine_uniform(current, curves)
                 meshes[f"uniform{k}"] = current
+                step.name += f": {current.n_elements:,} elements"
         with progress.step("verification and quality of every mesh"):
             for name, mesh in meshes.items():
                 result.checks[name] = verify(mesh)
                 result.qualities[name] = quality(mesh)
                 if not result.checks[name].ok:
                     log.warning("%s fails verification:\n%s", name, result.checks[name].format())
+            if compare is not None:
+                result.smoothing = _smoothing_rows(coarse, local, compare, circles, curves, spots[0], study)
 
         with progress.step("write meshes, sidecars, .geo and coarse tables"):
             folder.mkdir(parents=True, exist_ok=True)
@@ -203,6 +265,18 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
             result.report = atomic_write(folder / "report.md", _report(cfg, result, spots, names, levels))
     result.timings = list(progress.timings)
     return result
+
+
+def _smoothing_rows(coarse: Mesh, local: Mesh, compare: Mesh, circles, curves, spot: Spot,
+                    study) -> list[SpotQuality]:
+    """The first spot's quality: coarse, unsmoothed (unless an omega is 0), omega_compare, omega."""
+    rows = [spot_quality(coarse, spot, "coarse")]
+    if 0 not in (study.omega, study.omega_compare):
+        unsmoothed = refine_local(coarse, circles, omega=0.0, curves=curves).mesh
+        rows.append(spot_quality(unsmoothed, spot, "ω = 0 (not smoothed)"))
+    rows.append(spot_quality(compare, spot, f"ω = {study.omega_compare:g}"))
+    rows.append(spot_quality(local, spot, f"ω = {study.omega:g}"))
+    return rows
 
 
 def _figures(plot, cfg, gen, meshes, compare, spots, study, folder: Path, levels: int) -> list[tuple[Path, str]]:
@@ -283,14 +357,7 @@ def _report(cfg: Config, result: StudyResult, spots, names, levels) -> str:
              "Refinement spots (elements whose centroid lies within r of the centre):", "",
              "| spot | x | y | r |", "|---|---|---|---|"]
     lines += [f"| {s.name} | {s.x:.5g} | {s.y:.5g} | {s.r:g} |" for s in spots]
-    lines += ["", "## Table 1: element counts", "", "| mesh | file | elements | ratio to previous |",
-              "|---|---|---|---|"]
-    prev = None
-    for name in names:
-        n = result.counts[name]
-        ratio = f"{n / prev:.4f}" if prev else ""
-        lines.append(f"| {name} | [{name}.gri]({name}.gri) | {n} | {ratio} |")
-        prev = n
+    lines += ["", "## Table 1: element counts", ""] + _table_1(cfg, result, names)
     lines += ["", "## Verification", "",
               "| mesh | max closure | max closure / perimeter | conforming | oriented | min angle | max angle |",
               "|---|---|---|---|---|---|---|"]
@@ -302,6 +369,8 @@ def _report(cfg: Config, result: StudyResult, spots, names, levels) -> str:
     lines += ["", "Connectivity tables of the coarse mesh (the seed's I2E, B2E, In, Bn, Area): "
               + ", ".join(f"[{t}](coarse/{t})" for t in ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt"))
               + ". The Gmsh model: [coarse.geo](coarse.geo).", ""]
+    if result.smoothing:
+        lines += _smoothing_section(result, spots[0], cfg.study)
     if result.figures:
         lines += ["## Figures", ""]
         for path, caption in result.figures:
@@ -313,3 +382,89 @@ def _report(cfg: Config, result: StudyResult, spots, names, levels) -> str:
     lines += [f"| total (before this report) | {total:.2f} |", "", "## Config used", "", "```toml",
               cfg.source.rstrip(), "```", ""]
     return "\n".join(lines)
+
+
+def _is_seed_run(cfg: Config) -> bool:
+    """Whether the run is the seed's: its three-element airfoil, meshed at its coarse count."""
+    seed = three_element()
+    return (cfg.spec.elements == PRESET_ELEMENTS and len(cfg.elements) == len(seed)
+            and all(a.points.shape == b.points.shape and np.array_equal(a.points, b.points)
+                    for a, b in zip(cfg.elements, seed)))
+
+
+def _table_1(cfg: Config, result: StudyResult, names) -> list[str]:
+    """Table 1 from the counts read back from the files, beside the seed's when the run is the seed's."""
+    coarse = result.counts["coarse"]
+    target = cfg.spec.elements
+    lines = [f"Counts read back from the files as written. The coarse mesh has {coarse:,} elements"
+             + (f" (asked for {target:,} ± {cfg.spec.tolerance:.0%})." if target else " (sizes as given).")]
+    seed = _is_seed_run(cfg)
+    if seed:
+        lines += ["", "| mesh | file | elements | seed | ours / seed | ratio to previous |",
+                  "|---|---|---|---|---|---|"]
+    else:
+        lines += ["", "| mesh | file | elements | ratio to previous |", "|---|---|---|---|"]
+    prev = None
+    for name in names:
+        n = result.counts[name]
+        ratio = f"{n / prev:.4f}" if prev else ""
+        row = f"| {name} | [{name}.gri]({name}.gri) | {n} |"
+        if seed:
+            theirs = SEED_TABLE_1.get(name)
+            row += f" {theirs} | {n / theirs:.3f} ({n / theirs - 1:+.1%}) |" if theirs else " — | — |"
+        lines.append(f"{row} {ratio} |")
+        prev = n
+    if not seed:
+        lines += ["", "The seed's Table 1 (" + ", ".join(f"{v:,}" for v in SEED_TABLE_1.values())
+                  + f") is for its three-element airfoil meshed at {PRESET_ELEMENTS:,} elements; this run is "
+                  "not that, so it is not set beside it."]
+    return lines
+
+
+#: When the larger omega is "markedly" more anisotropic than the smaller: its largest aspect ratio is this
+#: many times larger, or its smallest angle this many degrees smaller.
+_MARKED_ASPECT, _MARKED_ANGLE = 1.25, 5.0
+
+
+def _smoothing_section(result: StudyResult, spot: Spot, study) -> list[str]:
+    """ω = omega_compare against ω = omega at the first spot, with the numbers and what they show."""
+    rows = result.smoothing
+    big, small = rows[-2], rows[-1]
+    shown = any(path.name == "fig04_omega.png" for path, _ in result.figures)
+    lines = [f"## Smoothing at {spot.name}: {big.label} against {small.label}", "",
+             "The seed smoothed with ω = 0.1 after local refinement and also showed ω = 0.25 at its first spot, "
+             "the slat leading edge (its Fig. 4), where it found \"highly anisotropic elements in the region "
+             "of refinement for higher values of ω\". Here are the elements whose centroid lies in the spot "
+             f"(r = {spot.r:g}) after the same refinement smoothed with each ω"
+             + (" ([fig04_omega.png](fig04_omega.png))" if shown else "") + ":", "",
+             "| mesh | elements in the spot | max aspect ratio | mean aspect ratio | smallest angle |",
+             "|---|---|---|---|---|"]
+    lines += [f"| {r.label} | {r.elements} | {r.max_aspect_ratio:.3f} | {r.mean_aspect_ratio:.3f} | "
+              f"{r.min_angle:.2f}° |" for r in rows]
+    numbers = (f"the largest aspect ratio (R / 2r, 1 = equilateral) is {big.max_aspect_ratio:.3f} against "
+               f"{small.max_aspect_ratio:.3f} ({big.max_aspect_ratio / small.max_aspect_ratio - 1:+.1%}), the "
+               f"smallest angle {big.min_angle:.2f}° against {small.min_angle:.2f}°, and the mean aspect ratio "
+               f"{big.mean_aspect_ratio:.3f} against {small.mean_aspect_ratio:.3f}")
+    marked = (big.max_aspect_ratio > _MARKED_ASPECT * small.max_aspect_ratio
+              or big.min_angle < small.min_angle - _MARKED_ANGLE)
+    if marked:
+        verdict = (f"Here too {big.label} is markedly more anisotropic than {small.label}, as the seed found: "
+                   f"{numbers}.")
+    else:
+        average = "more" if big.mean_aspect_ratio < small.mean_aspect_ratio else "less"
+        verdict = (f"Here {big.label} is not markedly more anisotropic than {small.label}: {numbers}; the "
+                   f"average element is {average} isotropic with the larger ω. This differs from the seed's "
+                   "\"highly anisotropic\" elements. Our smoothing moves only the nodes the refinement made, "
+                   "and reduces any move that would turn an element over.")
+    unsmoothed = [r for r in rows if r.label.startswith("ω = 0 ")]
+    if unsmoothed:
+        u, coarse = unsmoothed[0], rows[0]
+        verdict += (f" Without smoothing the smallest angle is {u.min_angle:.2f}° (coarse mesh "
+                    f"{coarse.min_angle:.2f}°) and the largest aspect ratio {u.max_aspect_ratio:.3f}")
+        if abs(u.min_angle - small.min_angle) < _MARKED_ANGLE:
+            already = abs(coarse.min_angle - u.min_angle) < 1.0
+            maker = "the coarse mesh already has" if already else "the refinement makes"
+            verdict += f": smoothing hardly changes the worst element, which {maker}."
+        else:
+            verdict += "."
+    return lines + ["", verdict, ""]
