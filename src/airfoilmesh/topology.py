@@ -291,22 +291,38 @@ def match_faces(topo: EdgeTopology, faces: np.ndarray, n_nodes: int) -> np.ndarr
     return np.where(ukeys[pos] == keys, pos, -1).astype(np.int64)
 
 
+def _coordinate_scale(nodes: np.ndarray) -> float:
+    """A power of two near the largest |coordinate| (1 if there is none): coordinates divided by it are below 2
+    in magnitude, exactly (no rounding), so products of their differences neither overflow nor underflow."""
+    if nodes.size == 0:
+        return 1.0
+    m = float(max(-nodes.min(), nodes.max()))
+    if not np.isfinite(m) or m == 0:
+        return 1.0
+    return float(np.ldexp(1.0, int(np.frexp(m)[1]) - 1))
+
+
 def element_areas(nodes: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """Signed areas (M,) of the corner triangles: positive for counter-clockwise elements.
+
+    Computed on the coordinates scaled by a power of two near their extent, so no product overflows (no NaN
+    from ``inf - inf``, no zero for a proper triangle); bit for bit the unscaled result where that one is exact.
 
     Parameters
     ----------
     nodes : (N, 2) float array
     corners : (M, 3) int array of 0-based corner nodes
     """
-    x = np.ascontiguousarray(nodes[:, 0])
-    y = np.ascontiguousarray(nodes[:, 1])
+    s = _coordinate_scale(nodes)
+    x = nodes[:, 0] / s
+    y = nodes[:, 1] / s
     i0, i1, i2 = corners[:, 0], corners[:, 1], corners[:, 2]
     x0 = x[i0]
     y0 = y[i0]
     area = (x[i1] - x0) * (y[i2] - y0)
     area -= (y[i1] - y0) * (x[i2] - x0)
-    area *= 0.5
+    area *= 0.5 * s
+    area *= s
     return area
 
 
@@ -401,10 +417,12 @@ def _face_geometry(nodes: np.ndarray, corners: np.ndarray, hL: np.ndarray, hb: n
     """Signed element areas, and the outward normals and lengths of the half-edges ``hL`` and ``hb``
     (each sorted), in one pass over the elements, block by block.
 
-    Bit for bit the same areas as :func:`element_areas` (``y2 - y0`` is exactly ``-(y0 - y2)``).
+    Bit for bit the same areas as :func:`element_areas` (``y2 - y0`` is exactly ``-(y0 - y2)``), from the
+    same scaled coordinates; lengths scale back exactly (hypot commutes with a power of two).
     """
-    x = np.ascontiguousarray(nodes[:, 0], dtype=np.float64)
-    y = np.ascontiguousarray(nodes[:, 1], dtype=np.float64)
+    s = _coordinate_scale(nodes)
+    x = np.asarray(nodes[:, 0], dtype=np.float64) / s
+    y = np.asarray(nodes[:, 1], dtype=np.float64) / s
     m = corners.shape[0]
     area = np.empty(m)
     out = [(h, np.empty((h.size, 2)), np.empty(h.size)) for h in (hL, hb)]
@@ -427,6 +445,11 @@ def _face_geometry(nodes: np.ndarray, corners: np.ndarray, hL: np.ndarray, hb: n
             r0, r1 = r[k], r[k + 1]
             _face_block(h[r0:r1], i, dx, dy, normal[r0:r1], length[r0:r1])
     (_, In, Il), (_, Bn, Bl) = out
+    if s != 1:
+        area *= s  # twice, as s * s may overflow
+        area *= s
+        Il *= s
+        Bl *= s
     return area, In, Il, Bn, Bl
 
 
