@@ -1,7 +1,10 @@
 """Reading and writing ``.gri`` mesh files (see the format notes in the README).
 
-Reading is fast on large files: line boundaries are found with numpy, each numeric block is parsed in one
-call, and only a block that fails is re-read line by line to say exactly which line is wrong and why.
+Reading checks the structure the format defines before it goes fast: one vectorised pass over the bytes finds
+the lines and counts the tokens on each, a numeric block must have the announced number of lines with the
+announced number of values on every one, and is then parsed in one numpy call. Only a block that fails is looked
+at closely (by bisection) to say which line is wrong and why. Every count is bounded before anything is
+allocated, and messages quote at most 80 characters of what was found, escaped.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ import logging
 import os
 import re
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -18,14 +21,23 @@ import numpy as np
 from ..errors import GriError
 from ..mesh import Mesh, corner_columns
 from .textio import atomic_write, float_table, int_table
-from ..topology import _blocks, edge_topology, match_faces
+from ..topology import _blocks, _coordinate_scale, edge_topology, match_faces
 
-__all__ = ["read_gri", "write_gri", "gri_bytes", "reflect_permutation"]
+__all__ = ["read_gri", "write_gri", "gri_bytes", "reflect_permutation", "MAX_ORDER", "MAX_COORDINATE"]
 
 log = logging.getLogger(__name__)
 
 BASES = ("TriLagrange",)
-_BLANK_LINE = re.compile(rb"\n[ \t\r\f\v]*\n")
+MAX_ORDER = 32
+"""Highest element order read (561 nodes per element); a boundary face lists at most MAX_ORDER + 1 nodes."""
+MAX_COORDINATE = 1e150
+"""Largest |x| or |y| read: beyond it, areas (products of coordinate differences) overflow float64."""
+
+_QUOTE_LIMIT = 80  # characters of what was found that a message quotes
+_INT = re.compile(rb"[+-]?[0-9]+")
+_FLOAT = re.compile(rb"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:e[+-]?[0-9]+)?|[+-]?(?:inf|infinity|nan)", re.IGNORECASE)
+_BOM = b"\xef\xbb\xbf"
+_CHUNK = 1 << 17  # bytes scanned at a time: the scan's scratch arrays stay in the cache
 
 
 def reflect_permutation(q: int) -> np.ndarray:
@@ -42,44 +54,129 @@ def reflect_permutation(q: int) -> np.ndarray:
     return np.array([index[(j, i)] for j in range(q + 1) for i in range(q + 1 - j)], dtype=np.int64)
 
 
+def _quote(raw: bytes | str) -> str:
+    """``raw`` as a message shows it: stripped, non-printable characters escaped, cut to ~80 characters."""
+    text = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else raw
+    body = repr(text.strip())[1:-1]
+    if len(body) > _QUOTE_LIMIT:
+        body = body[: _QUOTE_LIMIT - 3] + "..."
+    return f"'{body}'"
+
+
+def _a(what: str) -> str:
+    return f"an {what}" if what[0] in "aeiou" else f"a {what}"
+
+
+def _n(count: int, noun: str) -> str:
+    return f"{count} {noun}" if count == 1 else f"{count} {noun}s"
+
+
+def _int_token(tok: bytes) -> int | None:
+    """The integer a token writes (decimal digits, an optional sign), or None; None too beyond 18 digits, which
+    no count or index of a real file has (and which int64 cannot always hold)."""
+    if _INT.fullmatch(tok) is None or len(tok.lstrip(b"+-").lstrip(b"0")) > 18:
+        return None
+    return int(tok)
+
+
+def _float_token(tok: bytes) -> float | None:
+    return float(tok) if _FLOAT.fullmatch(tok) else None
+
+
+def _parse(text: bytes, dtype) -> np.ndarray | None:
+    """All the numbers of ``text`` in one call, or None where numpy finds something that is not one."""
+    try:
+        return np.fromstring(text, dtype=dtype, sep=" ")
+    except (ValueError, DeprecationWarning):  # numpy < 2 warns (made an error by read_gri) where 2 raises
+        return None
+
+
+def _scan(path: str, data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """End offset and number of tokens of every line (the last may end without a newline).
+
+    Tokens are split on ASCII whitespace, as ``bytes.split`` does. One pass, chunk by chunk: a token starts
+    where a byte above the space follows one that is not; the token starts between two newlines are counted
+    from the positions of both in one ``flatnonzero``. A control character other than whitespace is not text:
+    an error naming its line.
+    """
+    buf = np.frombuffer(data, dtype=np.uint8)
+    word = np.zeros(_CHUNK + 1, dtype=bool)  # word[1 + i]: byte i is not whitespace; word[0]: the byte before
+    event = np.empty(_CHUNK, dtype=bool)  # a token starts or a line ends
+    newline = np.empty(_CHUNK, dtype=bool)
+    low = np.empty(_CHUNK, dtype=bool)
+    count_type = np.int32 if buf.size < 2**31 else np.int64
+    ends, counts = [], []
+    pending = 0  # tokens since the last newline
+    n_lines = 0
+    for i in range(0, buf.size, _CHUNK):
+        b = buf[i : i + _CHUNK]
+        m = b.size
+        np.greater(b, 32, out=word[1 : m + 1])
+        np.greater(word[1 : m + 1], word[:m], out=event[:m])
+        np.equal(b, 10, out=newline[:m])
+        np.logical_or(event[:m], newline[:m], out=event[:m])
+        ev = np.flatnonzero(event[:m])
+        at = np.flatnonzero(newline[:m][ev])
+        np.less(b, 32, out=low[:m])
+        if np.count_nonzero(low[:m]) != at.size:  # tabs or CRs, or bytes that are not text
+            _reject_control(path, b, n_lines)
+        c = np.empty(at.size, dtype=count_type)
+        if at.size:
+            c[0] = at[0] + pending
+            np.subtract(at[1:], at[:-1], out=c[1:], casting="unsafe")
+            c[1:] -= 1
+            pending = ev.size - 1 - int(at[-1])
+        else:
+            pending += ev.size
+        ends.append(ev[at] + i)
+        counts.append(c)
+        n_lines += at.size
+        word[0] = word[m]
+    if buf.size and data[-1:] != b"\n":
+        ends.append(np.array([buf.size]))
+        counts.append(np.array([pending], dtype=count_type))
+    if not ends:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=count_type)
+    return np.concatenate(ends), np.concatenate(counts)
+
+
+def _reject_control(path: str, b: np.ndarray, lines_before: int) -> None:
+    control = (b < 9) | ((b > 13) & (b < 32))
+    if control.any():
+        p = _first(control)
+        line = lines_before + int(np.count_nonzero(b[:p] == 10)) + 1
+        raise GriError(path, line, f"found the byte 0x{int(b[p]):02x}, a control character; expected text "
+                                   "(a .gri file is text)")
+
+
 class _Lines:
-    """The non-blank lines of a file as byte offsets, with their 1-based line numbers."""
+    """The non-blank lines of a file: their byte offsets, how many tokens each has, their 1-based numbers."""
 
-    _CHUNK = 1 << 24  # bytes scanned for newlines at a time (no file-sized temporary)
-
-    def __init__(self, data: bytes):
+    def __init__(self, path: str, data: bytes):
         self.data = data
-        buf = np.frombuffer(data, dtype=np.uint8)
-        nl = np.concatenate([np.flatnonzero(buf[i : i + self._CHUNK] == 10) + i
-                             for i in range(0, max(buf.size, 1), self._CHUNK)])
-        self.last_line = int(nl.size + 1)
-        n = nl.size if data.endswith(b"\n") else nl.size + 1  # a final newline ends the last line
-        starts = np.empty(n, dtype=np.int64)
-        ends = np.empty(n, dtype=np.int64)
-        if n:
+        ends, counts = _scan(path, data)
+        unterminated = 1 if data and not data.endswith(b"\n") else 0
+        self.last_line = ends.size - unterminated + 1  # the line after the last newline
+        starts = np.empty_like(ends)
+        if ends.size:
             starts[0] = 0
-            starts[1:] = nl[: n - 1] + 1
-            ends[: nl.size] = nl[:n]
-            ends[nl.size :] = len(data)
-        numbers = None  # line k is line k + 1 while no blank line is dropped
-        first = data[: ends[0]] if n else b""
-        last = data[starts[-1] : ends[-1]] if n else b""
-        if not first.strip() or not last.strip() or _BLANK_LINE.search(data) is not None:
-            space = np.isin(buf, np.frombuffer(b" \t\r\n\f\v", dtype=np.uint8))
-            line_of_byte = np.searchsorted(nl, np.arange(buf.size), side="left")
-            keep = np.zeros(n + 1, dtype=bool)
-            keep[line_of_byte[~space]] = True
-            keep = keep[:n]
-            numbers = np.flatnonzero(keep) + 1
-            starts, ends = starts[keep], ends[keep]
-        self.starts, self.ends, self.numbers = starts, ends, numbers
+            np.add(ends[:-1], 1, out=starts[1:])
+        self._kept = None  # line k is line k + 1 while no blank line is dropped
+        self._numbers = None
+        if counts.size and not counts.all():
+            keep = counts > 0
+            starts, ends, counts = starts[keep], ends[keep], counts[keep]
+            self._kept = keep
+        self.starts, self.ends, self.counts = starts, ends, counts
         self.n = starts.size
 
     def tokens(self, k: int) -> list[bytes]:
         return self.data[self.starts[k] : self.ends[k]].split()
 
-    def text(self, k: int) -> str:
-        return self.data[self.starts[k] : self.ends[k]].decode(errors="replace").strip()
+    def text(self, k: int) -> bytes:
+        """The start of line k, enough to quote."""
+        start = int(self.starts[k])
+        return self.data[start : min(int(self.ends[k]), start + 4 * _QUOTE_LIMIT)]
 
     def span(self, k: int, n: int) -> bytes:
         return self.data[self.starts[k] : self.ends[k + n - 1]]
@@ -87,7 +184,24 @@ class _Lines:
     def number(self, k: int) -> int:
         if k >= self.n:
             return self.last_line
-        return k + 1 if self.numbers is None else int(self.numbers[k])
+        if self._kept is None:
+            return k + 1
+        if self._numbers is None:  # only for messages: a few per file
+            self._numbers = np.flatnonzero(self._kept)
+        return int(self._numbers[k]) + 1
+
+
+@dataclass(frozen=True)
+class _Block:
+    """The last numeric block read: where it ends and what its header announced, so that a line after it that
+    looks like one of its lines can be blamed on the header's count."""
+
+    end: int
+    width: int
+    header: int
+    what: str
+    count: str
+    n: int
 
 
 @dataclass
@@ -95,70 +209,122 @@ class _Reader:
     path: str
     lines: _Lines
     pos: int = 0
+    last: _Block | None = None
+    notes: list[str] = field(default_factory=list)  # warnings, issued once the whole file has been read
 
     def fail(self, k: int | None, message: str):
         line = self.lines.number(k) if k is not None else None
         raise GriError(self.path, line, message)
 
-    def header(self, what: str, expected: str, minimum: int) -> tuple[int, list[bytes]]:
+    def quote(self, k: int) -> str:
+        return _quote(self.lines.text(k))
+
+    def fail_at(self, k: int, message: str, wanted: str):
+        """Fail at line k, where ``wanted`` was expected; blame the header of the block just read when line k
+        has the shape of that block's lines (its count is too small)."""
+        b = self.last
+        if (b is not None and k == b.end and k < self.lines.n and int(self.lines.counts[k]) == b.width
+                and all(_FLOAT.fullmatch(t) for t in self.lines.tokens(k))):
+            self.fail(b.header, f"found {self.quote(b.header)}, announcing {_n(b.n, b.what + ' line')}, but line "
+                                f"{self.lines.number(k)} after them ({self.quote(k)}) is one more by its shape, where "
+                                f"{wanted} belongs; expected {b.count} to count all the {b.what} lines")
+        self.fail(k, message)
+
+    def header(self, what: str, expected: str, least: int, most: int) -> tuple[int, list[bytes]]:
         k = self.pos
         if k >= self.lines.n:
             self.fail(k, f"file ends where the {what} was expected ({expected})")
-        toks = self.lines.tokens(k)
-        if len(toks) < minimum:
-            self.fail(k, f"found {self.lines.text(k)!r}, expected the {what} ({expected})")
+        c = int(self.lines.counts[k])
+        if c < least or c > most:
+            extra = f" ({c} tokens, at most {most})" if c > most else ""
+            self.fail_at(k, f"found {self.quote(k)}{extra}; expected the {what} ({expected})", f"the {what}")
         self.pos += 1
-        return k, toks
+        return k, self.lines.tokens(k)
 
-    def integer(self, k: int, tok: bytes, what: str, expected: str, low: int = 0) -> int:
-        try:
-            value = int(tok)
-        except ValueError:
-            self.fail(k, f"found {tok.decode(errors='replace')!r} where {what} belongs; expected {expected}")
-        if value < low:
+    def integer(self, k: int, tok: bytes, what: str, expected: str, low: int = 0, high: int | None = None) -> int:
+        value = _int_token(tok)
+        if value is None:
+            if _INT.fullmatch(tok):
+                self.fail(k, f"found {what} = {_quote(tok)}, too large; expected {expected}")
+            self.fail(k, f"found {_quote(tok)} where {what} belongs; expected {expected}")
+        if value < low or (high is not None and value > high):
             self.fail(k, f"found {what} = {value}; expected {expected}")
         return value
 
-    def block(self, n: int, width: int, dtype, what: str, at_least: bool = False) -> np.ndarray:
-        """Parse the next n lines of ``width`` numbers each (extra tokens allowed when ``at_least``)."""
+    def block(self, n: int, width: int, dtype, what: str, header: int, count: str,
+              extra_ok: bool = False) -> np.ndarray:
+        """The next n lines of ``width`` numbers each, announced by the header on line index ``header``.
+
+        Every line must have exactly ``width`` tokens (with ``extra_ok``, the same number >= width on every
+        line: the extra columns are dropped). ``count`` names the header's fields that set n and width.
+        """
         k0 = self.pos
+        lines = self.lines
+        if k0 + n > lines.n:
+            self.fail(lines.n, f"file ends after {lines.n - k0} of the {n} {what} lines")
         if n == 0:
-            return np.zeros((0, width), dtype=dtype)
-        if k0 + n > self.lines.n:
-            self.fail(self.lines.n, f"file ends after {self.lines.n - k0} of the {n} {what} lines")
-        text = self.lines.span(k0, n)
-        values = None
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            try:
-                values = np.fromstring(text, dtype=dtype, sep=" ")
-            except (ValueError, DeprecationWarning):
-                values = None
-        if values is None or values.size != n * width:
-            values = self._slow_block(k0, n, width, dtype, what, at_least)
+            values = np.zeros((0, width), dtype=dtype)
+        else:
+            c = lines.counts[k0 : k0 + n]
+            cols = width
+            if not (c == width).all():
+                if extra_ok and c.min() > width and (c == c[0]).all():
+                    cols = int(c[0])
+                else:
+                    self._misfit(k0, n, width, c, what, header, count)
+            values = _parse(lines.span(k0, n), dtype)
+            if values is None or values.size != n * cols:
+                values = self._strict_block(k0, n, cols, dtype, what)
+            values = values.reshape(n, cols)
+            if cols != width:
+                values = np.ascontiguousarray(values[:, :width])
         self.pos += n
-        return values.reshape(n, width)
+        self.last = _Block(k0 + n, width, header, what, count, n)
+        return values
 
-    def _slow_block(self, k0, n, width, dtype, what, at_least) -> np.ndarray:
-        kind = "an integer" if dtype is np.int64 else "a number"
-        rows = []
-        for k in range(k0, k0 + n):
-            toks = self.lines.tokens(k)
-            if len(toks) < width or (len(toks) > width and not at_least):
-                self.fail(k, f"found {len(toks)} values ({self.lines.text(k)!r}) on a {what} line; "
-                             f"expected {width} (this is line {k - k0 + 1} of the {n} {what} lines "
-                             "the header announces)")
-            row = []
-            for t in toks[:width]:
-                try:
-                    row.append(int(t) if dtype is np.int64 else float(t))
-                except ValueError:
-                    self.fail(k, f"found {t.decode(errors='replace')!r} on a {what} line; expected {kind}")
-            rows.append(row)
-        return np.array(rows, dtype=dtype)
+    def _misfit(self, k0: int, n: int, width: int, c: np.ndarray, what: str, header: int, count: str):
+        """A line of the block with the wrong number of tokens: tokens shifted between two lines, one bad line
+        amid good ones, or (otherwise) a header whose counts disagree with the lines that follow."""
+        bad = np.flatnonzero(c != width)
+        j = int(bad[0])
+        found = f"{_n(int(c[j]), 'value')} ({self.quote(k0 + j)})"
+        if bad.size == 2 and bad[1] == j + 1 and int(c[j]) + int(c[j + 1]) == 2 * width:
+            self.fail(k0 + j, f"found {found} on {_a(what)} line and {int(c[j + 1])} on the next; expected "
+                              f"{width} on each (tokens shifted between lines)")
+        if bad.size == 1 and j < n - 1:
+            self.fail(k0 + j, f"found {found} on {_a(what)} line; expected {width} (line {j + 1} of the {n} "
+                              f"{what} lines that line {self.lines.number(header)} announces)")
+        self.fail(header, f"found {self.quote(header)}, announcing {_n(n, what + ' line')} of {width} values, but line "
+                          f"{self.lines.number(k0 + j)} has {found}; expected {count} to match the lines that follow")
 
-    def line_of_row(self, k0: int, row: int) -> int:
-        return self.lines.number(k0 + row)
+    def _strict_block(self, k0: int, n: int, cols: int, dtype, what: str) -> np.ndarray:
+        """A block numpy would not parse: find its first bad line by bisection and say what is wrong with it.
+        Should no line be wrong token by token, the block is parsed token by token."""
+        lo, hi = 0, n
+        while hi - lo > 8:
+            mid = (lo + hi) // 2
+            v = _parse(self.lines.span(k0 + lo, mid - lo), dtype)
+            if v is not None and v.size == (mid - lo) * cols:
+                lo = mid
+            else:
+                hi = mid
+        for j in range(lo, hi):
+            self.strict_line(k0 + j, dtype, what)
+        return np.array([self.strict_line(k, dtype, what) for k in range(k0, k0 + n)], dtype=dtype)
+
+    def strict_line(self, k: int, dtype, what: str) -> list:
+        """The numbers of line k, token by token, failing at the first token that is not one."""
+        integer = dtype is np.int64
+        row = []
+        for tok in self.lines.tokens(k):
+            v = _int_token(tok) if integer else _float_token(tok)
+            if v is None:
+                if integer and _INT.fullmatch(tok):
+                    self.fail(k, f"found {_quote(tok)} on {_a(what)} line, too large; expected a node index")
+                self.fail(k, f"found {_quote(tok)} on {_a(what)} line; expected "
+                             f"{'an integer' if integer else 'a number'}")
+            row.append(v)
+        return row
 
 
 def _first(mask: np.ndarray) -> int:
@@ -175,110 +341,129 @@ def read_gri(path: str | os.PathLike) -> Mesh:
     Returns
     -------
     Mesh
-        0-based indices, counter-clockwise elements (clockwise ones are reoriented with one warning).
+        0-based indices, counter-clockwise elements (clockwise ones are reoriented with one warning, and
+        counted in ``Mesh.reoriented_elements``).
 
     Raises
     ------
     GriError
-        Naming the file, the line, what was found and what was expected, for any malformed input.
+        Naming the file, the line, what was found and what was expected, for any malformed input. Warnings
+        (reoriented elements, unused nodes, repeated titles) are issued only for a file that is read.
     """
     path = os.fspath(path)
     try:
         data = Path(path).read_bytes()
     except OSError as exc:
         raise GriError(path, None, f"cannot read the file: {exc.strerror or exc}") from None
-    lines = _Lines(data)
+    if data.startswith(_BOM):
+        data = b"   " + data[3:]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        r = _Reader(path, _Lines(path, data))
+        sections = _read_sections(r)
+    mesh = _build_mesh(r, *sections)
+    for note in r.notes:
+        warnings.warn(note, stacklevel=2)
+    return mesh
+
+
+def _read_sections(r: _Reader):
+    lines = r.lines
     if lines.n == 0:
-        raise GriError(path, 1, "the file is empty; expected the header 'nNode nElemTot Dim'")
-    r = _Reader(path, lines)
+        raise GriError(r.path, 1, "the file is empty; expected the header 'nNode nElemTot Dim'")
 
     # Header
-    k, toks = r.header("header", "'nNode nElemTot Dim'", 2)
+    k, toks = r.header("header", "'nNode nElemTot Dim'", 2, 3)
     n_node = r.integer(k, toks[0], "nNode", "a positive integer", 1)
     n_elem_tot = r.integer(k, toks[1], "nElemTot", "a positive integer", 1)
-    if len(toks) >= 3:
+    if len(toks) == 3:
         dim = r.integer(k, toks[2], "Dim", "2")
         if dim != 2:
             r.fail(k, f"found Dim = {dim}; expected 2 (this reader handles 2D meshes)")
-    if len(toks) > 3:
-        r.fail(k, f"found {lines.text(k)!r}; expected the header 'nNode nElemTot Dim'")
 
     # Nodes
     node_line0 = r.pos
-    nodes = r.block(n_node, 2, np.float64, "node coordinate", at_least=True)
-    bad = ~np.isfinite(nodes).all(axis=1)
-    if bad.any():
-        i = _first(bad)
-        r.fail(node_line0 + i, f"node {i + 1} has coordinates {nodes[i].tolist()}; expected finite numbers")
+    nodes = r.block(n_node, 2, np.float64, "node coordinate", k, "nNode", extra_ok=True)
+    lo, hi = nodes.min(), nodes.max()
+    if not (-MAX_COORDINATE <= lo and hi <= MAX_COORDINATE):  # also False for NaN
+        bad = ~np.isfinite(nodes).all(axis=1)
+        i = _first(bad) if bad.any() else _first((np.abs(nodes) > MAX_COORDINATE).any(axis=1))
+        xy = f"({nodes[i, 0]:.17g}, {nodes[i, 1]:.17g})"
+        if bad.any():
+            r.fail(node_line0 + i, f"node {i + 1} has coordinates {xy}; expected finite numbers")
+        r.fail(node_line0 + i, f"node {i + 1} has coordinates {xy}; expected |x|, |y| <= {MAX_COORDINATE:.0e} "
+                               "(beyond, areas overflow float64)")
 
     # Boundary groups
-    k, toks = r.header("number of boundary groups", "'nBGroup'", 1)
+    k, toks = r.header("number of boundary groups", "'nBGroup'", 1, 1)
     n_bgroup = r.integer(k, toks[0], "nBGroup", "a non-negative integer")
-    if len(toks) > 1:
-        r.fail(k, f"found {lines.text(k)!r}; expected the number of boundary groups 'nBGroup' "
-                  f"(does nNode = {n_node} match the node lines?)")
-    groups: list[tuple[str, np.ndarray, int, int]] = []  # name, faces, first line index, nf
+    groups: list[tuple[str, np.ndarray, int, int]] = []  # title, faces, first line index, nodes per face
     for g in range(n_bgroup):
-        k, toks = r.header(f"header of boundary group {g + 1}", "'nBFace nf Title'", 1)
+        k, toks = r.header(f"header of boundary group {g + 1}", "'nBFace nf Title', a one-word title", 1, 3)
         n_face = r.integer(k, toks[0], "nBFace", "a non-negative integer")
-        if len(toks) == 2 and not toks[1].lstrip(b"+-").isdigit():
+        if len(toks) == 2 and _INT.fullmatch(toks[1]) is None:
             toks = [toks[0], b"2", toks[1]]  # 'nBFace Title': nf left out, the title given
-        nf = r.integer(k, toks[1], "nf", "the number of nodes per face (2)", 1) if len(toks) >= 2 else 2
-        title = toks[2].decode(errors="replace") if len(toks) >= 3 else f"BoundaryGroup{g + 1}"
-        if len(toks) > 3:
-            r.fail(k, f"found {lines.text(k)!r}; expected 'nBFace nf Title' with a one-word title")
+        nf = 2
+        if len(toks) >= 2:
+            nf = r.integer(k, toks[1], "nf", f"the number of nodes per face, 2 (at most {MAX_ORDER + 1})", 1,
+                           MAX_ORDER + 1)
+        title = toks[2].decode("utf-8", "replace") if len(toks) == 3 else f"BoundaryGroup{g + 1}"
         k0 = r.pos
         width = nf
-        if nf == 1 and k0 < lines.n and len(lines.tokens(k0)) == 2:
+        if nf == 1:
+            if n_face and k0 < lines.n and lines.counts[k0] != 2:
+                r.fail(k, "found nf = 1; expected 2 nodes per boundary face")
             width = 2  # real files write nf = 1 on two-node faces; the intent is unambiguous
-        faces = r.block(n_face, width, np.int64, f"boundary face of group {title!r}")
-        if width < 2:
-            r.fail(k, f"found nf = {nf}; expected 2 nodes per boundary face")
+        faces = r.block(n_face, width, np.int64, "boundary face", k, "nBFace and nf")
         groups.append((title, faces, k0, width))
 
     # Element groups, until nElemTot elements are read
     elem_groups: list[tuple[np.ndarray, int, int]] = []  # elements, order, first line index
     n_read = 0
     while n_read < n_elem_tot:
-        k, toks = r.header(
-            f"header of an element group ({n_read} of nElemTot = {n_elem_tot} elements read)",
-            "'nElem Order Basis'", 1)
+        k, toks = r.header(f"header of an element group ({n_read} of nElemTot = {n_elem_tot} elements read)",
+                           "'nElem Order Basis'", 1, 3)
         n_elem = r.integer(k, toks[0], "nElem", "a positive integer", 1)
         if len(toks) == 2 and toks[1].decode(errors="replace") in BASES + ("QuadLagrange",):
             toks = [toks[0], b"1", toks[1]]  # 'nElem Basis': the order left out
-        order = r.integer(k, toks[1], "Order", "a positive integer", 1) if len(toks) >= 2 else 1
-        basis = toks[2].decode(errors="replace") if len(toks) >= 3 else "TriLagrange"
+        order = 1
+        if len(toks) >= 2:
+            order = r.integer(k, toks[1], "Order", f"a positive integer (at most {MAX_ORDER})", 1, MAX_ORDER)
+        basis = toks[2].decode("utf-8", "replace") if len(toks) == 3 else "TriLagrange"
         if basis not in BASES:
             hint = " (quadrilateral meshes are not supported)" if basis == "QuadLagrange" else ""
-            r.fail(k, f"found basis {basis!r}{hint}; expected one of {', '.join(BASES)}")
+            r.fail(k, f"found basis {_quote(basis)}{hint}; expected one of {', '.join(BASES)}")
         if n_read + n_elem > n_elem_tot:
             r.fail(k, f"element group of {n_elem} elements would exceed nElemTot = {n_elem_tot} "
                       f"({n_read} already read)")
         nper = (order + 1) * (order + 2) // 2
         k0 = r.pos
-        elems = r.block(n_elem, nper, np.int64, f"order-{order} element ({nper} nodes)")
+        elems = r.block(n_elem, nper, np.int64, f"order-{order} element", k, "nElem and Order")
         elem_groups.append((elems, order, k0))
         n_read += n_elem
 
     # Optional periodic tail
-    periodic: list[tuple[str, np.ndarray, int]] = []
+    periodic: list[tuple[str, np.ndarray, int]] = []  # type, pairs, first line index
     if r.pos < lines.n:
-        k, toks = r.header("periodic section", "'N PeriodicGroup'", 1)
-        if len(toks) < 2 or toks[1].lower() != b"periodicgroup":
-            r.fail(k, f"found {lines.text(k)!r} after the last of nElemTot = {n_elem_tot} elements; expected "
-                      f"the end of the file or 'N PeriodicGroup' (does nElemTot match the element lines?)")
+        k = r.pos
+        toks = lines.tokens(k) if lines.counts[k] == 2 else []
+        if len(toks) != 2 or toks[1].lower() != b"periodicgroup":
+            r.fail_at(k, f"found {r.quote(k)} after the last of nElemTot = {n_elem_tot} elements; expected the end "
+                         "of the file or 'N PeriodicGroup' (does nElemTot match the element lines?)",
+                      "the end of the file")
+        r.pos += 1
         n_pgroup = r.integer(k, toks[0], "the number of periodic groups", "a non-negative integer")
         for _ in range(n_pgroup):
-            k, toks = r.header("header of a periodic group", "'nPair Type'", 1)
+            k, toks = r.header("header of a periodic group", "'nPair Type'", 1, 2)
             n_pair = r.integer(k, toks[0], "nPair", "a non-negative integer")
-            kind = toks[1].decode(errors="replace") if len(toks) >= 2 else "Translational"
+            kind = toks[1].decode("utf-8", "replace") if len(toks) == 2 else "Translational"
             k0 = r.pos
-            pairs = r.block(n_pair, 2, np.int64, "periodic node pair")
+            pairs = r.block(n_pair, 2, np.int64, "periodic node pair", k, "nPair")
             periodic.append((kind, pairs, k0))
         if r.pos < lines.n:
-            r.fail(r.pos, f"found {lines.text(r.pos)!r} after the periodic section; expected the end of the file")
-
-    return _build_mesh(r, nodes, groups, elem_groups, periodic)
+            r.fail_at(r.pos, f"found {r.quote(r.pos)} after the periodic section; expected the end of the file",
+                      "the end of the file")
+    return nodes, groups, elem_groups, periodic
 
 
 def _check_range(r: _Reader, arr: np.ndarray, k0: int, n_node: int, what: str) -> None:
@@ -286,13 +471,14 @@ def _check_range(r: _Reader, arr: np.ndarray, k0: int, n_node: int, what: str) -
         return
     bad = (arr < 1) | (arr > n_node)
     row = _first(bad.any(axis=1))
+    r.strict_line(k0 + row, np.int64, what)  # a lone sign or a number too large is named as such
     value = int(arr[row][bad[row]][0])
     r.fail(k0 + row, f"{what} refers to node {value}; expected 1..nNode = {n_node}")
 
 
-def _orientation(x: np.ndarray, y: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Which corner triangles ``c`` are clockwise, and which degenerate (area tiny against the size), block by
-    block (no mesh-sized float temporaries)."""
+def _orientation(x: np.ndarray, y: np.ndarray, c: np.ndarray, tiny2: float) -> tuple[np.ndarray, np.ndarray]:
+    """Which corner triangles ``c`` are clockwise, and which are degenerate (area tiny against the size, or
+    twice the area below ``tiny2``), block by block (no mesh-sized float temporaries)."""
     cw = np.empty(c.shape[0], dtype=bool)
     degenerate = np.empty(c.shape[0], dtype=bool)
     for i, j in _blocks(c.shape[0]):
@@ -303,27 +489,67 @@ def _orientation(x: np.ndarray, y: np.ndarray, c: np.ndarray) -> tuple[np.ndarra
         dx2, dy2 = xc[2] - xc[0], yc[2] - yc[0]
         area2 = dx1 * dy2 - dy1 * dx2
         size2 = np.maximum(dx1 * dx1 + dy1 * dy1, dx2 * dx2 + dy2 * dy2)
-        np.less_equal(np.abs(area2), 1e-13 * size2, out=degenerate[i:j])
+        size = np.abs(area2, out=dx1)  # dx1 is done with: |area2| into it
+        np.less_equal(size, 1e-13 * size2, out=degenerate[i:j])
+        degenerate[i:j] |= size < tiny2
         np.less(area2, 0, out=cw[i:j])
     return cw, degenerate
 
 
+def _group_names(titles: list[str]) -> tuple[list[str], list[tuple[str, str]]]:
+    """Unique names for the boundary groups' titles, in order: a title met again becomes TITLE_2, TITLE_3, ...
+    (the first name not taken). Linear: each title remembers where its search for a free suffix stopped.
+
+    Returns the names and the (title, new name) of every renamed group.
+    """
+    taken: set[str] = set()
+    next_suffix: dict[str, int] = {}
+    names, renamed = [], []
+    for title in titles:
+        name = title
+        if title in taken:
+            n = next_suffix.get(title, 2)
+            while f"{title}_{n}" in taken:
+                n += 1
+            next_suffix[title] = n + 1
+            name = f"{title}_{n}"
+            renamed.append((title, name))
+        taken.add(name)
+        names.append(name)
+    return names, renamed
+
+
+def _renamed_note(path: str, renamed: list[tuple[str, str]]) -> str:
+    """One line for all the renamed groups."""
+    title = renamed[0][0]
+    mine = [name for t, name in renamed if t == title]
+    if len(renamed) == 1:
+        return f"{path}: boundary group title {_quote(title)} repeats; kept as {_quote(mine[0])}"
+    names = _quote(mine[0]) if len(mine) == 1 else f"{_quote(mine[0])} ... {_quote(mine[-1])}"
+    others = len({t for t, _ in renamed}) - 1
+    more = f"; {others} other title(s) repeat too" if others else ""
+    return (f"{path}: {len(renamed)} boundary groups repeat an earlier title and were renamed: {_quote(title)} "
+            f"repeats {len(mine)} time(s), kept as {names}{more}")
+
+
 def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
     n_node = nodes.shape[0]
-    for elems, order, k0 in elem_groups:
-        _check_range(r, elems, k0, n_node, "element")
     for title, faces, k0, _ in groups:
-        _check_range(r, faces, k0, n_node, f"boundary face of group {title!r}")
+        _check_range(r, faces, k0, n_node, f"boundary face of group {_quote(title)}")
+    for elems, order, k0 in elem_groups:
+        _check_range(r, elems, k0, n_node, f"order-{order} element")
     for kind, pairs, k0 in periodic:
-        _check_range(r, pairs, k0, n_node, "periodic pair")
+        _check_range(r, pairs, k0, n_node, "periodic node pair")
 
     # 0-based from here on (the parsed arrays are ours to change)
     for e, _, _ in elem_groups:
         e -= 1
     n_flipped = 0
     fixed = []
-    x = np.ascontiguousarray(nodes[:, 0])
-    y = np.ascontiguousarray(nodes[:, 1])
+    scale = _coordinate_scale(nodes)
+    x = nodes[:, 0] / scale  # exact: a power of two
+    y = nodes[:, 1] / scale
+    tiny2 = 2 * np.finfo(np.float64).tiny / scale / scale  # twice the smallest normal area, in scaled units
     for e, q, k0 in elem_groups:
         if q == 1:
             rep = (e[:, 0] == e[:, 1]) | (e[:, 1] == e[:, 2]) | (e[:, 0] == e[:, 2])
@@ -336,74 +562,53 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
             r.fail(k0 + i, f"element lists node {int(vals[counts > 1][0]) + 1} twice; expected distinct nodes")
         c = e if q == 1 else np.ascontiguousarray(e[:, list(corner_columns(q))])
         # Orientation: reorient clockwise elements, reject degenerate ones.
-        cw, degenerate = _orientation(x, y, c)
+        cw, degenerate = _orientation(x, y, c, tiny2)
         if degenerate.any():
             i = _first(degenerate)
-            r.fail(k0 + i, f"element has zero area (corners {(c[i] + 1).tolist()}); expected a proper triangle")
+            _, deg_alone = _orientation(x, y, c[i : i + 1], 0.0)
+            if deg_alone[0]:
+                r.fail(k0 + i, f"element has zero area (corners {(c[i] + 1).tolist()}); expected a proper triangle")
+            r.fail(k0 + i, f"element (corners {(c[i] + 1).tolist()}) has an area below the smallest float64 "
+                           f"(coordinates of magnitude {scale:.1e}); expected an area float64 can represent")
         if cw.any():
             n_flipped += int(cw.sum())
             e[cw] = e[cw][:, reflect_permutation(q)]
             if q > 1:
                 c[cw] = c[cw][:, [0, 2, 1]]
-        fixed.append((e, q, k0, c))
+        fixed.append((e, q, k0, c, cw))
+    del x, y
     if n_flipped:
-        warnings.warn(f"{r.path}: {n_flipped} clockwise element(s) reoriented counter-clockwise", stacklevel=3)
+        r.notes.append(f"{r.path}: {n_flipped} clockwise element(s) reoriented counter-clockwise")
 
-    corners = fixed[0][3] if len(fixed) == 1 else np.concatenate([c for *_, c in fixed])
-    group_start = np.cumsum([0] + [len(e) for e, *_ in fixed])
+    corners = fixed[0][3] if len(fixed) == 1 else np.concatenate([f[3] for f in fixed])
+    group_start = np.cumsum([0] + [len(f[0]) for f in fixed])
 
-    def line_of_elem(elem: int) -> int:
+    def where(elem: int) -> tuple[int, bool]:
+        """Line index of an element, and whether the reader reoriented it."""
         g = int(np.searchsorted(group_start, elem, side="right") - 1)
-        return fixed[g][2] + elem - int(group_start[g])
+        i = elem - int(group_start[g])
+        return fixed[g][2] + i, bool(fixed[g][4][i])
 
     topo = edge_topology(corners, n_node)
 
     over = topo.edge_count > 2
     if over.any():
         edge = _first(over)
-        h = topo.he_edge
-        elems = np.flatnonzero(h == edge) // 3
+        elems = np.flatnonzero(topo.he_edge == edge) // 3
         a, b = divmod(int(topo.keys[edge]), n_node)
-        r.fail(line_of_elem(int(elems[-1])), f"edge ({a + 1}, {b + 1}) is shared by {elems.size} elements "
-                                        f"({', '.join(str(x + 1) for x in elems)}); expected at most 2")
+        listed = ", ".join(str(x + 1) for x in elems[:6]) + (", ..." if elems.size > 6 else "")
+        r.fail(where(int(elems[-1]))[0], f"edge ({a + 1}, {b + 1}) is shared by {elems.size} elements ({listed}); "
+                                         "expected at most 2")
+    _check_folds(r, topo, corners, where)
 
-    boundaries: dict[str, np.ndarray] = {}
-    seen_edge = np.full(topo.n_edges, -1, dtype=np.int64)  # line index of the face that claimed the edge
-    one_sided = topo.second < 0
-    for title, faces, k0, width in groups:
-        faces = faces - 1
-        if width > 2:
-            faces = _corner_pair(faces, topo, n_node)
-        ids = match_faces(topo, faces, n_node)
-        if (ids < 0).any():
-            i = _first(ids < 0)
-            r.fail(k0 + i, f"boundary face ({faces[i, 0] + 1}, {faces[i, 1] + 1}) of group {title!r} is not an "
-                           "edge of any element; expected an element edge")
-        inner = ~one_sided[ids]
-        if inner.any():
-            i = _first(inner)
-            r.fail(k0 + i, f"boundary face ({faces[i, 0] + 1}, {faces[i, 1] + 1}) of group {title!r} is an "
-                           "interior edge (it has elements on both sides); expected a mesh boundary edge")
-        dup = seen_edge[ids] >= 0
-        dup[_duplicates(ids)] = True
-        if dup.any():
-            i = _first(dup)
-            r.fail(k0 + i, f"boundary face ({faces[i, 0] + 1}, {faces[i, 1] + 1}) is listed twice; "
-                           "expected each boundary face once")
-        seen_edge[ids] = k0 + np.arange(ids.size)
-        name = title
-        if name in boundaries:
-            n = 2
-            while f"{title}_{n}" in boundaries:
-                n += 1
-            name = f"{title}_{n}"
-            warnings.warn(f"{r.path}: boundary group title {title!r} repeats; kept as {name!r}", stacklevel=3)
-        boundaries[name] = faces
+    boundaries, ids = _boundary_groups(r, groups, topo, n_node)
+    claimed = np.zeros(topo.n_edges, dtype=bool)
+    claimed[ids] = True
 
     periodic_nodes = np.zeros(n_node, dtype=bool)
     for _, pairs, _ in periodic:
         periodic_nodes[(pairs - 1).ravel()] = True
-    missing = one_sided & (seen_edge < 0)
+    missing = (topo.second < 0) & ~claimed
     if missing.any():
         a, b = np.divmod(topo.keys[missing], n_node)
         missing_idx = np.flatnonzero(missing)[~(periodic_nodes[a] & periodic_nodes[b])]
@@ -411,28 +616,111 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
             edge = int(missing_idx[0])
             a, b = divmod(int(topo.keys[edge]), n_node)
             elem = int(topo.first[edge] // 3)
-            r.fail(line_of_elem(elem), f"edge ({a + 1}, {b + 1}) of element {elem + 1} is on the mesh boundary "
-                                       f"but in no boundary group; expected every boundary edge in a group "
-                                       f"({missing_idx.size} such edge(s))")
+            r.fail(where(elem)[0], f"edge ({a + 1}, {b + 1}) of element {elem + 1} is on the mesh boundary "
+                                   f"but in no boundary group; expected every boundary edge in a group "
+                                   f"({missing_idx.size} such edge(s))")
+    _check_periodic(r, nodes, periodic)
 
     used = np.zeros(n_node, dtype=bool)
     for e, *_ in fixed:
         used[e.ravel()] = True
     n_unused = int((~used).sum())
     if n_unused:
-        warnings.warn(f"{r.path}: {n_unused} node(s) are used by no element (kept)", stacklevel=3)
+        r.notes.append(f"{r.path}: {n_unused} node(s) are used by no element (kept)")
 
-    elements = [e for e, *_ in fixed]
+    elements = [f[0] for f in fixed]
     for a in [nodes, *elements]:
         a.flags.writeable = False  # handed over to the Mesh without another copy
     mesh = Mesh(nodes, elements[0] if len(elements) == 1 else elements, boundaries,
                 [(kind, pairs - 1) for kind, pairs, _ in periodic])
     mesh._cache["edges"] = topo  # the same corners, so the edges found here serve connectivity() too
+    mesh._cache["reoriented_elements"] = n_flipped
     return mesh
 
 
+def _check_folds(r: _Reader, topo, corners: np.ndarray, where) -> None:
+    """After reorientation the two elements of an interior edge must run along it in opposite directions;
+    the same direction puts both on one side of it: the mesh is folded over itself (a node moved across an
+    edge), though each element on its own is a proper counter-clockwise triangle."""
+    up = np.empty(corners.size, dtype=bool)  # half-edge 3e+j runs to a higher node (a gather from it is cheap)
+    for i, j in _blocks(corners.shape[0]):
+        c = corners[i:j]
+        np.less(c, np.roll(c, -1, axis=1), out=up[3 * i : 3 * j].reshape(-1, 3))
+    for i, j in _blocks(topo.n_edges, 4):
+        second = topo.second[i:j]
+        same = np.take(up, topo.first[i:j]) == np.take(up, second, mode="wrap")
+        same &= second >= 0
+        if same.any():
+            edge = i + _first(same)
+            a, b = divmod(int(topo.keys[edge]), topo.n_nodes)
+            e1, e2 = int(topo.first[edge] // 3), int(topo.second[edge] // 3)
+            (k1, flip1), (k2, flip2) = where(e1), where(e2)
+            blamed = k1 if flip1 and not flip2 else k2
+            r.fail(blamed, f"elements {e1 + 1} (line {r.lines.number(k1)}) and {e2 + 1} (line "
+                           f"{r.lines.number(k2)}) lie on the same side of their common edge ({a + 1}, {b + 1}), "
+                           "so the mesh folds over itself; expected the two elements of an edge on its two sides")
+
+
+def _boundary_groups(r: _Reader, groups, topo, n_node: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The groups' faces as corner pairs, checked all at once (each a boundary edge of the mesh, listed once),
+    and the edge of every face."""
+    if not groups:
+        return {}, np.zeros(0, dtype=np.int64)
+    names, renamed = _group_names([title for title, *_ in groups])
+    if renamed:
+        r.notes.append(_renamed_note(r.path, renamed))
+    faces = []
+    for _, f, _, width in groups:
+        f = f - 1
+        faces.append(_corner_pair(f, topo, n_node) if width > 2 else f)
+    start = np.cumsum([0] + [len(f) for f in faces])
+    every = np.concatenate(faces)
+    ids = match_faces(topo, every, n_node)
+
+    def fail(p: int, problem: str):
+        g = int(np.searchsorted(start, p, side="right") - 1)
+        title, _, k0, _ = groups[g]
+        r.fail(k0 + p - int(start[g]), f"boundary face ({every[p, 0] + 1}, {every[p, 1] + 1}) of group "
+                                       f"{_quote(title)} {problem}")
+
+    if (ids < 0).any():
+        fail(_first(ids < 0), "is not an edge of any element; expected an element edge")
+    inner = topo.second[ids] >= 0
+    if inner.any():
+        fail(_first(inner), "is an interior edge (it has elements on both sides); expected a mesh boundary edge")
+    dup = _duplicates(ids)
+    if dup.size:
+        fail(int(dup[0]), "is listed twice; expected each boundary face once")
+    return dict(zip(names, faces)), ids
+
+
+def _check_periodic(r: _Reader, nodes: np.ndarray, periodic) -> None:
+    """A node is not its own image, and the pairs of a ``Translational`` group are one translation (to 1e-6 of
+    the domain size)."""
+    size = float(max(np.ptp(nodes[:, 0]), np.ptp(nodes[:, 1])))
+    for kind, pairs, k0 in periodic:
+        if pairs.size == 0:
+            continue
+        p = pairs - 1
+        same = p[:, 0] == p[:, 1]
+        if same.any():
+            i = _first(same)
+            r.fail(k0 + i, f"periodic pair pairs node {p[i, 0] + 1} with itself; expected two different nodes")
+        if kind.lower() != "translational":
+            continue
+        d = nodes[p[:, 0]] - nodes[p[:, 1]]
+        ref = np.median(d, axis=0)
+        off = np.abs(d - ref).max(axis=1)
+        bad = off > 1e-6 * size
+        if bad.any():
+            i = _first(bad)
+            r.fail(k0 + i, f"periodic pair ({p[i, 0] + 1}, {p[i, 1] + 1}) is offset by ({d[i, 0]:.6g}, "
+                           f"{d[i, 1]:.6g}), the group's pairs mostly by ({ref[0]:.6g}, {ref[1]:.6g}); expected one "
+                           "translation for all the pairs of a Translational group (to 1e-6 of the domain size)")
+
+
 def _duplicates(ids: np.ndarray) -> np.ndarray:
-    """Positions of entries of ``ids`` that repeat an earlier entry."""
+    """Positions of entries of ``ids`` that repeat an earlier entry, in order."""
     order = np.argsort(ids, kind="stable")
     s = ids[order]
     rep = np.zeros(ids.size, dtype=bool)
