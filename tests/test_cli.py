@@ -51,9 +51,10 @@ def test_verify_and_info_in_process(test_gri, capsys):
 
 
 def test_verify_exit_1_on_failing_mesh(tmp_path, capsys):
-    # a file the reader accepts (its open sides are periodic) but whose periodic pairs match no faces
+    # a file the reader accepts (its open sides are periodic, each group one translation) but whose periodic
+    # pairs match no faces: no group maps the left side onto the right
     text = ("4 2 2\n0 0\n1 0\n0 1\n1 1\n2\n1 2 Bottom\n1 2\n1 2 Top\n4 3\n2 1 TriLagrange\n1 2 3\n2 4 3\n"
-            "1 PeriodicGroup\n3 Translational\n1 2\n3 3\n4 4\n")
+            "2 PeriodicGroup\n1 Translational\n1 4\n1 Translational\n3 2\n")
     p = tmp_path / "bad_periodic.gri"
     p.write_text(text)
     assert main(["verify", str(p)]) == 1
