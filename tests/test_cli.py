@@ -177,3 +177,145 @@ def test_lazy_package_keeps_the_public_api():
         getattr(am, name)
     with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
         am.nonexistent  # noqa: B018
+
+
+def _listing(folder) -> dict:
+    return {p.relative_to(folder): (p.is_dir(), p.stat().st_size, p.stat().st_mtime_ns) for p in folder.rglob("*")}
+
+
+def _fails_cleanly(argv, folder, capsys) -> str:
+    """Run ``argv`` in-process: exit 2, one stderr line, nothing on stdout, nothing written in ``folder``."""
+    before = _listing(folder)
+    status = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    assert status == 2, err
+    assert len(err.splitlines()) == 1 and err.startswith("airfoilmesh: error: "), err
+    assert out == "", out
+    assert _listing(folder) == before
+    return err
+
+
+@pytest.mark.parametrize("command", [
+    ["refine", "uniform", "{mesh}", "-o", "{dir}"],
+    ["refine", "local", "{mesh}", "-o", "{dir}", "--at", "0.5", "0.5", "1"],
+    ["smooth", "{mesh}", "-o", "{dir}", "--omega", "0.1"],
+    ["quality", "{mesh}", "--plot", "{dir}"],
+    ["generate", "-o", "{dir}"],
+    ["bench", "--sizes", "100", "--no-peers", "--json", "{dir}"],
+    ["connectivity", "{mesh}", "-o", "{tables}"],
+])
+def test_output_path_that_is_a_folder_is_named(command, tmp_path, capsys):
+    mesh = tmp_path / "m.gri"
+    write_gri(random_mesh(30), mesh)
+    folder = tmp_path / "out.png"  # a folder with a file's name: .png satisfies quality's and plot's suffix check
+    folder.mkdir()
+    (tmp_path / "tables" / "Bn.txt").mkdir(parents=True)  # connectivity would write the other four first
+    argv = [a.format(mesh=mesh, dir=folder, tables=tmp_path / "tables") for a in command]
+    err = _fails_cleanly(argv, tmp_path, capsys)
+    target = tmp_path / "tables" / "Bn.txt" if command[0] == "connectivity" else folder
+    assert f"{target}: is a folder" in err and ".tmp" not in err
+
+
+def test_atomic_write_onto_a_folder_names_it(tmp_path):
+    from airfoilmesh.formats.textio import atomic_write
+
+    (tmp_path / "x.txt").mkdir()
+    with pytest.raises(IsADirectoryError) as info:
+        atomic_write(tmp_path / "x.txt", "data")
+    assert info.value.filename == str(tmp_path / "x.txt")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.txt"]  # no temporary file left
+
+
+def test_run_into_a_file_fails_before_computing(tmp_path):
+    target = tmp_path / "study"
+    target.write_text("not a folder\n")
+    r = run("run", "-o", target, "--no-figures", cwd=tmp_path)  # a subprocess: progress would show on stdout
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.splitlines() == [f"airfoilmesh: error: {target}: is a file; expected a folder to write into"]
+    assert target.read_text() == "not a folder\n" and sorted(p.name for p in tmp_path.iterdir()) == ["study"]
+
+
+@pytest.mark.parametrize("command", [
+    ["quality", "{mesh}", "--plot", "{tmp}/BAD/q.png"],
+    ["refine", "uniform", "{mesh}", "-o", "{tmp}/BAD/o.gri"],
+    ["generate", "-o", "{tmp}/BAD/coarse.gri"],
+    ["generate", "-o", "{mesh}/coarse.gri"],  # the "folder" is a file
+])
+def test_output_in_a_missing_folder_fails_before_printing(command, tmp_path, capsys):
+    mesh = tmp_path / "m.gri"
+    write_gri(random_mesh(30), mesh)
+    err = _fails_cleanly([a.format(mesh=mesh, tmp=tmp_path) for a in command], tmp_path, capsys)
+    assert command[-1].format(mesh=mesh, tmp=tmp_path) in err
+
+
+JUNK = bytes(range(256)) + b"\x1b[31mred\x1b[0m\x1b]0;title\x07" + bytes(range(255, -1, -1)) * 20
+
+
+@pytest.mark.parametrize("case", ["config", "config key", "coordinates", "marked", "marked text", "sidecar",
+                                  "naca", "gri"])
+def test_binary_junk_is_never_echoed_raw(case, tmp_path, capsys):
+    mesh = tmp_path / "m.gri"
+    write_gri(random_mesh(30), mesh)
+    junk = tmp_path / "junk.bin"
+    junk.write_bytes(JUNK)
+    cfg = tmp_path / "c.toml"
+    text_junk = JUNK.decode("latin-1").replace("\n", "").replace("\r", "")
+    out = tmp_path / "o.gri"
+    if case == "config":
+        argv = ["generate", "--config", junk, "-o", out]
+    elif case == "config key":
+        cfg.write_text('[mesh]\n"\\u001b[2J\\u0007' + "k" * 500 + '" = 1\n')
+        argv = ["generate", "--config", cfg, "-o", out]
+    elif case == "coordinates":
+        (tmp_path / "wing.dat").write_text("1 0\n0.5 " + text_junk + "\n0 0\n", encoding="latin-1")
+        cfg.write_text('[[element]]\nname = "Wing"\nfile = "wing.dat"\n')
+        argv = ["generate", "--config", cfg, "-o", out]
+    elif case == "marked":
+        argv = ["refine", "local", mesh, "-o", out, "--marked", junk]
+    elif case == "marked text":
+        (tmp_path / "marks.txt").write_text("1\n\x1b[2J\x07" + "9" * 5000 + "x\n")
+        argv = ["refine", "local", mesh, "-o", out, "--marked", tmp_path / "marks.txt"]
+    elif case == "sidecar":
+        argv = ["refine", "uniform", mesh, "-o", out, "--geometry", junk]
+    elif case == "naca":
+        cfg.write_text('[[element]]\nname = "Wing"\nnaca = "\\u001b[2J' + "2" * 500 + '"\n')
+        argv = ["generate", "--config", cfg, "-o", out]
+    else:
+        (tmp_path / "junk.gri").write_bytes(b"4 2 2\n0 0\n" + JUNK)
+        argv = ["info", tmp_path / "junk.gri"]
+    err = _fails_cleanly(argv, tmp_path, capsys).rstrip("\n")
+    assert err.isprintable(), repr(err)
+    assert len(err) < 300 + len(str(tmp_path)) * 2, err
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["generate", "--elements", "10"], "ask for more elements"),
+    (["generate", "--config", "{cfg}"], "mesh.elements must be a whole number of triangles, got 'many'"),
+    (["smooth", "{mesh}", "-o", "{tmp}/o.gri", "--omega", "0.1", "--slide"], "--slide needs the curves"),
+    (["bench", "--cap", "0"], "--cap 0: expected a number of seconds > 0"),
+])
+def test_errors_speak_the_users_language(argv, expected, tmp_path, capsys):
+    mesh = tmp_path / "m.gri"
+    write_gri(random_mesh(30), mesh)
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[mesh]\nelements = "many"\n')
+    err = _fails_cleanly([a.format(mesh=mesh, cfg=cfg, tmp=tmp_path) for a in argv], tmp_path, capsys)
+    assert expected in err
+    assert "None" not in err and "=None" not in err and "Error(" not in err
+
+
+def test_refine_levels_beyond_any_memory_are_refused(tmp_path):
+    import resource
+
+    mesh = tmp_path / "m.gri"
+    write_gri(random_mesh(30), mesh)
+
+    def limit_memory():  # should the check go, the test fails with a MemoryError instead of filling the machine
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+
+    r = subprocess.run([sys.executable, "-m", "airfoilmesh", "refine", "uniform", str(mesh), "-o",
+                        str(tmp_path / "o.gri"), "--levels", "20"], capture_output=True, text=True, timeout=120,
+                       preexec_fn=limit_memory)
+    assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
+    assert "--levels 20: would make" in r.stderr and "expected at most 100,000,000" in r.stderr
+    assert not (tmp_path / "o.gri").exists()

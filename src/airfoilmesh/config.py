@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError, InputError
+from .errors import QUOTE_LIMIT, ConfigError, InputError, quote
 from .generate import MeshSpec
 from .geometry import AirfoilElement, CircleCurve, three_element
 from .geometry.presets import THREE_ELEMENT
@@ -102,17 +102,22 @@ def _type_name(t) -> str:
     return names.get(t, t.__name__)
 
 
+def _name(key: str) -> str:
+    """A key as a message shows it: as written when printable and short, else quoted with escapes."""
+    return key if key.isprintable() and len(key) <= QUOTE_LIMIT else quote(key)
+
+
 def _get(table: Mapping, key: str, where: str, types, default=None, required=False):
     if key not in table:
         if required:
-            raise ConfigError(f"{where}{key} is missing; expected {_type_name(types)}")
+            raise ConfigError(f"{where}{_name(key)} is missing; expected {_type_name(types)}")
         return default
     value = table[key]
     ok = isinstance(value, types) and not (isinstance(value, bool) and bool not in _as_tuple(types))
     if not ok:
-        raise ConfigError(f"{where}{key} = {value!r}; expected {_type_name(types)}")
+        raise ConfigError(f"{where}{_name(key)} = {quote(value)}; expected {_type_name(types)}")
     if isinstance(value, float) and not math.isfinite(value):
-        raise ConfigError(f"{where}{key} = {value!r}; expected a finite number")
+        raise ConfigError(f"{where}{_name(key)} = {quote(value)}; expected a finite number")
     return value
 
 
@@ -125,14 +130,14 @@ def _pair(table: Mapping, key: str, where: str, default=None, n: int = 2):
     if value is default:
         return default
     if len(value) != n or not all(isinstance(v, _NUMBER) and not isinstance(v, bool) for v in value):
-        raise ConfigError(f"{where}{key} = {value!r}; expected a list of {n} numbers")
+        raise ConfigError(f"{where}{_name(key)} = {quote(value)}; expected a list of {n} numbers")
     return tuple(float(v) for v in value)
 
 
 def _unknown(table: Mapping, known: Sequence[str], where: str) -> None:
     extra = [k for k in table if k not in known]
     if extra:
-        raise ConfigError(f"unknown key {where}{extra[0]}; expected one of: {', '.join(known)}")
+        raise ConfigError(f"unknown key {where}{_name(extra[0])}; expected one of: {', '.join(known)}")
 
 
 # -------------------------------------------------------------------------------------------- loading
@@ -143,11 +148,12 @@ _ELEMENT_KEYS = ("name", "naca", "file", "circle", "chord", "leading_edge", "ang
 def _element(t: Mapping, i: int, base: Path) -> AirfoilElement:
     where = f"element[{i + 1}]."
     if not isinstance(t, Mapping):
-        raise ConfigError(f"element[{i + 1}] = {t!r}; expected a table")
+        raise ConfigError(f"element[{i + 1}] = {quote(t)}; expected a table")
     _unknown(t, _ELEMENT_KEYS, where)
     name = _get(t, "name", where, str, required=True)
-    if not name or any(c.isspace() for c in name):
-        raise ConfigError(f"{where}name = {name!r}; expected one word (it becomes a boundary group name)")
+    if not name or not name.isprintable() or any(c.isspace() for c in name):
+        raise ConfigError(f"{where}name = {quote(name)}; expected one word of printable characters (it becomes a "
+                          "boundary group name)")
     kinds = [k for k in ("naca", "file", "circle") if k in t]
     if len(kinds) != 1:
         raise ConfigError(f"element[{i + 1}] ({name}) needs exactly one of naca, file, circle; got "
@@ -184,13 +190,13 @@ def _mesh_spec(doc: Mapping) -> MeshSpec:
     kwargs: dict[str, Any] = {}
     far = doc.get("farfield", {})
     if not isinstance(far, Mapping):
-        raise ConfigError(f"farfield = {far!r}; expected a table")
+        raise ConfigError(f"farfield = {quote(far)}; expected a table")
     _unknown(far, ("half_width",), "farfield.")
     if "half_width" in far:
         kwargs["farfield_half_width"] = float(_get(far, "half_width", "farfield.", _NUMBER))
     mesh = doc.get("mesh", {})
     if not isinstance(mesh, Mapping):
-        raise ConfigError(f"mesh = {mesh!r}; expected a table")
+        raise ConfigError(f"mesh = {quote(mesh)}; expected a table")
     known = [k for k in fields if k != "farfield_half_width"]
     _unknown(mesh, known, "mesh.")
     for key, value in mesh.items():
@@ -206,7 +212,7 @@ def _mesh_spec(doc: Mapping) -> MeshSpec:
 def _study(doc: Mapping) -> StudySpec:
     s = doc.get("study", {})
     if not isinstance(s, Mapping):
-        raise ConfigError(f"study = {s!r}; expected a table")
+        raise ConfigError(f"study = {quote(s)}; expected a table")
     where = "study."
     _unknown(s, ("spots", "omega", "omega_compare", "uniform_levels", "windows"), where)
     spots = None
@@ -217,10 +223,10 @@ def _study(doc: Mapping) -> StudySpec:
             w = f"study.spots[{i + 1}]."
             if isinstance(sp, list):  # [x, y, r]
                 if len(sp) != 3 or not all(isinstance(v, _NUMBER) and not isinstance(v, bool) for v in sp):
-                    raise ConfigError(f"study.spots[{i + 1}] = {sp!r}; expected [x, y, r] or a table")
+                    raise ConfigError(f"study.spots[{i + 1}] = {quote(sp)}; expected [x, y, r] or a table")
                 sp = {"x": sp[0], "y": sp[1], "r": sp[2]}
             if not isinstance(sp, Mapping):
-                raise ConfigError(f"study.spots[{i + 1}] = {sp!r}; expected [x, y, r] or a table")
+                raise ConfigError(f"study.spots[{i + 1}] = {quote(sp)}; expected [x, y, r] or a table")
             _unknown(sp, ("name", "x", "y", "r"), w)
             r = float(_get(sp, "r", w, _NUMBER, required=True))
             if r <= 0:
@@ -246,7 +252,8 @@ def _study(doc: Mapping) -> StudySpec:
     for name, win in raw_windows.items():
         box = _pair(raw_windows, name, "study.windows.", n=4)
         if not (box[0] < box[1] and box[2] < box[3]):
-            raise ConfigError(f"study.windows.{name} = {win!r}; expected [x0, x1, y0, y1] with x0 < x1, y0 < y1")
+            raise ConfigError(f"study.windows.{_name(name)} = {quote(win)}; expected [x0, x1, y0, y1] with x0 < x1, "
+                              "y0 < y1")
         windows[name] = box
     return StudySpec(spots, omega, None if omega_compare is None else float(omega_compare), levels, windows)
 
@@ -271,7 +278,7 @@ def parse_config(text: str, path: Path | None = None) -> Config:
             names = [e.name for e in elements]
             dup = {n for n in names if names.count(n) > 1}
             if dup:
-                raise ConfigError(f"element name {sorted(dup)[0]!r} is used twice; names must be unique")
+                raise ConfigError(f"element name {quote(sorted(dup)[0])} is used twice; names must be unique")
         spec = _mesh_spec(doc)
         study = _study(doc)
     except InputError as exc:

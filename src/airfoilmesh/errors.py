@@ -9,6 +9,19 @@ from __future__ import annotations
 import os
 
 
+QUOTE_LIMIT = 80
+
+
+def quote(value: object, limit: int = QUOTE_LIMIT) -> str:
+    """``repr(value)`` for an error message: non-printable characters escaped, at most ``limit`` characters.
+
+    Whatever a user's file holds (binary junk, terminal escapes, a megabyte on one line), the message stays
+    one readable line.
+    """
+    text = repr(value[: limit + 1] if isinstance(value, (str, bytes)) else value)  # never the whole of a huge value
+    return text if len(text) <= limit else f"{text[: limit - 3]}..."
+
+
 class InputError(ValueError):
     """Bad input given by the user (a file, a config, an argument)."""
 

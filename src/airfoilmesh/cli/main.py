@@ -70,10 +70,17 @@ def _args_connectivity(p: argparse.ArgumentParser) -> None:
                    help="folder for I2E.txt, B2E.txt, In.txt, Bn.txt, Area.txt (created if needed)")
 
 
+TABLES = ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt")
+
+
 def _cmd_connectivity(args) -> int:
     from ..formats.gri import read_gri
+    from ..formats.textio import check_output_folder, check_output_path
     from ..topology import connectivity, write_connectivity_tables
 
+    if check_output_folder(args.output).is_dir():
+        for name in TABLES:
+            check_output_path(args.output / name)
     c = connectivity(read_gri(args.mesh))
     written = write_connectivity_tables(c, args.output)
     log.info("%d interior and %d boundary faces", len(c.I2E), len(c.B2E))
@@ -94,11 +101,15 @@ def _args_generate(p: argparse.ArgumentParser) -> None:
 
 def _cmd_generate(args) -> int:
     from ..config import config_toml, load_config, preset_config
+    from ..formats.sidecar import sidecar_path
+    from ..formats.textio import check_output_path
     from ..generate import generate, write_generated
 
     if args.print_config:
         sys.stdout.write(config_toml())
         return 0
+    for path in (args.output, args.output.with_suffix(".geo"), sidecar_path(args.output)):
+        check_output_path(path)
     cfg = load_config(args.config) if args.config else preset_config()
     changes = {}
     if args.elements is not None:
@@ -128,8 +139,10 @@ def _args_run(p: argparse.ArgumentParser) -> None:
 
 def _cmd_run(args) -> int:
     from ..config import load_config, preset_config
+    from ..formats.textio import check_output_folder
     from ..study import run_study
 
+    check_output_folder(args.output)
     cfg = load_config(args.config) if args.config else preset_config()
     result = run_study(cfg, args.output, quiet=args.quiet, figures=not args.no_figures)
     if not args.quiet:
@@ -157,11 +170,15 @@ def _args_bench(p: argparse.ArgumentParser) -> None:
 
 def _cmd_bench(args) -> int:
     from ..bench import DEFAULT_SIZES, QUICK_SIZES, format_table, run_bench, to_json
-    from ..formats.textio import atomic_write
+    from ..formats.textio import atomic_write, check_output_path
 
     sizes = args.sizes or (QUICK_SIZES if args.quick else DEFAULT_SIZES)
     if any(n < 100 for n in sizes) or args.repeat < 1:
         raise InputError("bench sizes must be >= 100 elements and --repeat >= 1")
+    if not args.cap > 0:
+        raise InputError(f"--cap {args.cap:g}: expected a number of seconds > 0")
+    if args.json:
+        check_output_path(args.json)
     result = run_bench(sizes, repeat=1 if args.quick else args.repeat, cap=args.cap,
                        memory=not args.no_memory, peers=not args.no_peers, log=log.info,
                        keep_memory=not args.system_malloc)
@@ -241,8 +258,40 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None):
-    print(f"airfoilmesh: warning: {message}", file=sys.stderr)
+class _Held:
+    """The warnings of one command (``warnings`` and warning-level log lines), held until it ends: printed
+    after it succeeds, left out of an error, which is then exactly one line of stderr (with their count)."""
+
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def warning(self, message, category, filename, lineno, file=None, line=None):
+        self.lines.append(f"airfoilmesh: warning: {message}")
+
+    def flush(self) -> None:
+        for text in self.lines:
+            print(text, file=sys.stderr)
+        self.lines.clear()
+
+    def error(self, message: str) -> None:
+        n = len(self.lines)
+        note = f" ({n} earlier warning{'s' if n > 1 else ''} not shown)" if n else ""
+        print(f"airfoilmesh: error: {' '.join(message.splitlines())}{note}", file=sys.stderr)
+        self.lines.clear()
+
+
+class _LogHandler(logging.StreamHandler):
+    """Progress (INFO and below) to stderr as it comes; warnings held with the others."""
+
+    def __init__(self, stream, held: _Held):
+        super().__init__(stream)
+        self.held = held
+
+    def emit(self, record):
+        if record.levelno >= logging.WARNING:
+            self.held.lines.append(self.format(record))
+        else:
+            super().emit(record)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -254,7 +303,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     # Log to stderr for this call only, so that main() can run in-process (tests, notebooks) and leave
     # logging as it found it.
-    handler = logging.StreamHandler(sys.stderr)
+    held = _Held()
+    handler = _LogHandler(sys.stderr, held)
     handler.setFormatter(logging.Formatter("airfoilmesh: %(message)s"))
     package_log = logging.getLogger("airfoilmesh")
     gmsh_log = logging.getLogger("airfoilmesh.generate")
@@ -265,22 +315,26 @@ def main(argv: list[str] | None = None) -> int:
     if args.verbose:
         gmsh_log.setLevel(logging.DEBUG)  # Gmsh's own log
     previous = warnings.showwarning
-    warnings.showwarning = _show_warning
+    warnings.showwarning = held.warning
     try:
-        return int(args.handler(args))
+        status = int(args.handler(args))
+        held.flush()
+        return status
     except InputError as exc:
         if args.debug:
+            held.flush()
             raise
-        print(f"airfoilmesh: error: {exc}", file=sys.stderr)
+        held.error(str(exc))
         return 2
     except BrokenPipeError:  # e.g. piped into head: not an error of ours
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - keeps the interpreter's final flush quiet
         return 0
     except OSError as exc:
         if args.debug:
+            held.flush()
             raise
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-        print(f"airfoilmesh: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        held.error(f"{where}{exc.strerror or exc}")
         return 2
     except KeyboardInterrupt:
         print("airfoilmesh: interrupted", file=sys.stderr)

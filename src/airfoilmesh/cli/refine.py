@@ -13,9 +13,11 @@ import logging
 import warnings
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, quote
 
 log = logging.getLogger("airfoilmesh")
+
+MAX_ELEMENTS = 100_000_000  # refine uniform refuses to make more (about 8 GB); --levels 20 is a typo, not a job
 
 
 # -------------------------------------------------------------------------------------------- helpers
@@ -34,8 +36,8 @@ def _load_geometry(path: Path) -> dict:
     return read_sidecar(path)
 
 
-def _curves(mesh_path: Path, geometry: Path | None, mesh) -> dict | None:
-    """The curves for ``mesh``: from ``--geometry``, else the sidecar beside the mesh, else None (warned once)."""
+def _curves(mesh_path: Path, geometry: Path | None, mesh, warn: bool = True) -> dict | None:
+    """Curves for ``mesh``: from ``--geometry``, else the sidecar beside the mesh, else None (warned if ``warn``)."""
     from ..refine import check_curves
     from ..formats.sidecar import find_sidecar, sidecar_path
 
@@ -48,13 +50,23 @@ def _curves(mesh_path: Path, geometry: Path | None, mesh) -> dict | None:
             raise InputError(f"{geometry}: {exc}") from None
     curves = find_sidecar(mesh_path)
     if curves is None:
-        warnings.warn(f"{mesh_path}: no geometry (no {sidecar_path(mesh_path).name} beside it, no --geometry): "
-                      "new boundary nodes stay at the straight midpoints of their faces")
+        if warn:
+            warnings.warn(f"{mesh_path}: no geometry (no {sidecar_path(mesh_path).name} beside it, no --geometry): "
+                          "new boundary nodes stay at the straight midpoints of their faces")
         return None
     try:
         return check_curves(mesh, curves)
     except InputError as exc:
         raise InputError(f"{sidecar_path(mesh_path)}: {exc}") from None
+
+
+def _check_output(out: Path) -> None:
+    """Fail now, before anything is read or computed, if ``out`` or its sidecar cannot be written."""
+    from ..formats.sidecar import sidecar_path
+    from ..formats.textio import check_output_path
+
+    check_output_path(out)
+    check_output_path(sidecar_path(out))
 
 
 def _write(mesh, out: Path, curves: dict | None) -> list[Path]:
@@ -85,7 +97,7 @@ def _read_marked(path: Path, n_elements: int):
         try:
             value = int(token)
         except ValueError:
-            raise InputError(f"{path}:{lineno}: {token!r} is not an element index; expected one whole number "
+            raise InputError(f"{path}:{lineno}: {quote(token)} is not an element index; expected one whole number "
                              "(1-based) per line") from None
         if not 1 <= value <= n_elements:
             raise InputError(f"{path}:{lineno}: element {value} is outside 1..{n_elements} (1-based; the mesh has "
@@ -145,7 +157,11 @@ def _cmd_uniform(args) -> int:
 
     if args.levels < 1:
         raise InputError(f"--levels {args.levels}: expected a whole number >= 1")
+    _check_output(args.output)
     mesh = read_gri(args.mesh)
+    if mesh.n_elements * 4**args.levels > MAX_ELEMENTS:
+        raise InputError(f"--levels {args.levels}: would make {mesh.n_elements * 4**args.levels:,} elements from "
+                         f"{mesh.n_elements:,}; expected at most {MAX_ELEMENTS:,}")
     curves = _curves(args.mesh, args.geometry, mesh)
     out = refine_uniform(mesh, curves, levels=args.levels)
     _summary(mesh, out, _write(out, args.output, curves))
@@ -160,6 +176,7 @@ def _cmd_local(args) -> int:
     omega = check_omega(args.omega)
     if not args.at and args.marked is None:
         raise InputError("refine local needs --at X Y R (repeatable) or --marked FILE")
+    _check_output(args.output)
     mesh = read_gri(args.mesh)
     marked, counts = elements_in_circles(mesh, args.at)
     for (x, y, r), n in zip(args.at, counts):
@@ -194,9 +211,10 @@ def _cmd_smooth(args) -> int:
     omega = check_omega(args.omega)
     if args.iterations < 0:
         raise InputError(f"--iterations {args.iterations}: expected a whole number >= 0")
+    _check_output(args.output)
     mesh = read_gri(args.mesh)
     if args.slide:
-        curves = _curves(args.mesh, args.geometry, mesh)
+        curves = _curves(args.mesh, args.geometry, mesh, warn=False)
         if not curves:
             raise InputError("--slide needs the curves of the boundary groups: a sidecar beside the mesh or "
                              "--geometry FILE")
@@ -222,10 +240,13 @@ def _args_quality(p: argparse.ArgumentParser) -> None:
 
 def _cmd_quality(args) -> int:
     from ..formats.gri import read_gri
+    from ..formats.textio import check_output_path
     from ..quality import quality
 
     if args.plot is not None and args.plot.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise InputError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
+    if args.plot is not None:
+        check_output_path(args.plot)
     report = quality(read_gri(args.mesh))
     if args.json:
         print(json.dumps(report.summary(), indent=2))

@@ -55,6 +55,8 @@ def read_sidecar(path: str | os.PathLike) -> dict[str, object]:
         raise GeometryError(f"{path}: cannot read the geometry sidecar: {exc.strerror or exc}") from None
     except json.JSONDecodeError as exc:
         raise GeometryError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg}); expected a geometry sidecar") from None
+    except UnicodeDecodeError:
+        raise GeometryError(f"{path}: not a text file; expected a geometry sidecar (JSON)") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT or not isinstance(doc.get("groups"), dict):
         raise GeometryError(f"{path}: not an airfoilmesh geometry sidecar (expected \"format\": \"{FORMAT}\")")
     try:

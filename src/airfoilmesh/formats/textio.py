@@ -15,34 +15,68 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "format_floats", "format_ints", "float_table", "int_table"]
+__all__ = ["atomic_write", "check_output_path", "check_output_folder", "format_floats", "format_ints", "float_table",
+           "int_table"]
 
 _DIGITS = 17
 _LONG_OK = np.finfo(np.longdouble).nmant >= 63  # 80-bit x87 or binary128: enough guard digits
 
 
+def check_output_path(path: str | os.PathLike) -> Path:
+    """Raise the error :func:`atomic_write` would raise for ``path`` because of where it points.
+
+    Commands call it for each output before they compute anything, so that a wrong output path fails at once.
+
+    Raises
+    ------
+    IsADirectoryError
+        ``path`` is an existing folder.
+    FileNotFoundError, NotADirectoryError
+        Its folder does not exist, or is a file.
+    """
+    path = Path(path)
+    folder = path.parent
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "is a folder; expected the name of a file to write", str(path))
+    if not folder.is_dir():
+        if folder.exists():
+            raise NotADirectoryError(errno.ENOTDIR, f"{folder} is not a folder", str(path))
+        raise FileNotFoundError(errno.ENOENT, f"the folder {folder} does not exist", str(path))
+    return path
+
+
+def check_output_folder(path: str | os.PathLike) -> Path:
+    """Raise NotADirectoryError if ``path``, a folder to write into (created if needed), is an existing file."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "is a file; expected a folder to write into", str(path))
+    return path
+
+
 def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
     """Write ``data`` to ``path`` through a temporary file in the same folder, then rename it into place.
 
-    A failure (or an interruption) never leaves a half-written or clobbered file at ``path``.
+    A failure (or an interruption) never leaves a half-written or clobbered file at ``path``. Errors name
+    ``path``, never the temporary file.
     """
-    path = Path(path)
+    path = check_output_path(path)
     if isinstance(data, str):
         data = data.encode()
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FileNotFoundError(errno.ENOENT, f"the folder {folder} does not exist", str(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "wb") as f:
             f.write(data)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file private; give it the usual permissions
         os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+    except BaseException as exc:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.errno is not None:
+            raise type(exc)(exc.errno, exc.strerror, str(path)) from None
         raise
     return path
 

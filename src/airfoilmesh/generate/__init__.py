@@ -112,7 +112,7 @@ def _validate(elements: Sequence[Any], spec: MeshSpec) -> None:
             raise InputError(
                 f"a target of {spec.elements} elements is impossible for {len(elements)} airfoil element(s): "
                 f"any mesh has at least {low} triangles ({MIN_WALL_POINTS} nodes per airfoil, 4 far-field "
-                "corners); ask for more elements or use elements=None"
+                "corners); ask for more elements"
             )
 
 
@@ -221,7 +221,7 @@ def generate(elements: Sequence[Any], spec: MeshSpec = MeshSpec()) -> GenerateRe
                 raise InputError(
                     f"could not make {spec.elements} elements to within {spec.tolerance:.0%}: the closest "
                     f"was {best[1] * 4**splits} (size factor {best[0]:.4g}) after {len(history)} meshes; "
-                    "ask for a different count, change the sizes, or use elements=None"
+                    "ask for a different count or change the sizes"
                 )
         for _ in range(splits):
             gmsh.model.mesh.refine()  # each triangle into 4, each boundary span into 2
@@ -284,7 +284,7 @@ def _snapped(nodes: np.ndarray, tri: np.ndarray, faces: Mapping[str, np.ndarray]
     if not (area2 > 0).all():
         bad = int((area2 <= 0).sum())
         raise GeometryError(f"moving the split boundary nodes onto the curves turned {bad} triangles over; "
-                            "use a finer wall_size or split_above=None")
+                            "use a finer wall_size or a larger split_above")
     return nodes
 
 

@@ -13,7 +13,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import GeometryError
+from ..errors import GeometryError, quote
 from .checks import self_intersections
 
 __all__ = ["read_coordinates"]
@@ -49,14 +49,14 @@ def _is_pair(tokens: list[str]) -> bool:
 
 def _parse_point(path: str, line: int, tokens: list[str]) -> tuple[float, float]:
     if len(tokens) != 2:
-        raise _fail(path, line, f"found {len(tokens)} values {' '.join(tokens)!r}; expected two numbers x y")
+        raise _fail(path, line, f"found {len(tokens)} values {quote(' '.join(tokens))}; expected two numbers x y")
     values = []
     for tok in tokens:
         v = _as_float(tok)
         if v is None:
-            raise _fail(path, line, f"found {tok!r}; expected a number (two numbers x y per line)")
+            raise _fail(path, line, f"found {quote(tok)}; expected a number (two numbers x y per line)")
         if not np.isfinite(v):
-            raise _fail(path, line, f"found {tok!r}; expected a finite number")
+            raise _fail(path, line, f"found {quote(tok)}; expected a finite number")
         values.append(v)
     return values[0], values[1]
 

@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 
-from ..errors import GeometryError
+from ..errors import GeometryError, quote
 
 __all__ = ["naca4", "parse_naca4"]
 
@@ -33,14 +33,14 @@ def parse_naca4(code: str) -> tuple[float, float, float]:
     """
     match = _CODE.match(code) if isinstance(code, str) else None
     if match is None:
-        raise GeometryError(f"NACA code {code!r}: expected four digits such as '2412' or 'NACA 2412'")
+        raise GeometryError(f"NACA code {quote(code)}: expected four digits such as '2412' or 'NACA 2412'")
     digits = match.group(1)
     m, p, t = int(digits[0]) / 100, int(digits[1]) / 10, int(digits[2:]) / 100
     if t == 0:
-        raise GeometryError(f"NACA code {code!r}: thickness digits '00' give no section; expected 01..99")
+        raise GeometryError(f"NACA code {quote(code)}: thickness digits '00' give no section; expected 01..99")
     if m > 0 and p == 0:
         raise GeometryError(
-            f"NACA code {code!r}: camber {digits[0]} with camber position 0; expected a position digit 1..9"
+            f"NACA code {quote(code)}: camber {digits[0]} with camber position 0; expected a position digit 1..9"
         )
     return m, p, t
 
