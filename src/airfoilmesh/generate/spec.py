@@ -11,7 +11,7 @@ from types import MappingProxyType
 from typing import Any
 
 
-from ..errors import ConfigError
+from ..errors import ConfigError, quote
 from ..mesh import Mesh
 
 __all__ = ["MeshSpec", "GenerateResult", "FARFIELD_GROUPS", "ALGORITHMS", "PRESET_ELEMENTS", "MIN_WALL_POINTS",
@@ -46,10 +46,10 @@ _MAX_STEPS = 14  # meshes tried by the element-count search before giving up
 # ------------------------------------------------------------------------------------------------ spec
 def _number(name: str, value: Any, *, positive: bool = True, allow_zero: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise ConfigError(f"{name} must be a finite number, got {value!r}")
+        raise ConfigError(f"{name} must be a finite number, got {quote(value)}")
     value = float(value)
     if positive and (value < 0 or (value == 0 and not allow_zero)):
-        raise ConfigError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+        raise ConfigError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {quote(value)}")
     return value
 
 
@@ -151,7 +151,7 @@ class MeshSpec:
         n = self.elements
         if n is not None:
             if isinstance(n, bool) or not isinstance(n, numbers.Integral):
-                raise ConfigError(f"elements must be a whole number of triangles or None, got {n!r}")
+                raise ConfigError(f"elements must be a whole number of triangles, got {quote(n)}")
             if not 1 <= n <= MAX_ELEMENTS:
                 raise ConfigError(f"elements must be between 1 and {MAX_ELEMENTS:,}, got {n}")
             put("elements", int(n))
@@ -164,7 +164,7 @@ class MeshSpec:
         if self.box is not None:
             box = self.box
             if isinstance(box, (str, bytes)) or not isinstance(box, Sequence) or len(box) != 4:
-                raise ConfigError(f"box must be (xmin, xmax, ymin, ymax), got {box!r}")
+                raise ConfigError(f"box must be (xmin, xmax, ymin, ymax), got {quote(box)}")
             box = tuple(_number(f"box[{i}]", v, positive=False) for i, v in enumerate(box))
             if not (box[0] < box[1] and box[2] < box[3]):
                 raise ConfigError(f"box must have xmin < xmax and ymin < ymax, got {box}")
@@ -172,11 +172,11 @@ class MeshSpec:
 
         if self.gaps is not None:
             if isinstance(self.gaps, (str, bytes)) or not isinstance(self.gaps, Sequence):
-                raise ConfigError(f"gaps must be a sequence of (x, y, radius) or None, got {self.gaps!r}")
+                raise ConfigError(f"gaps must be a list of (x, y, radius), got {quote(self.gaps)}")
             gaps = []
             for i, g in enumerate(self.gaps):
                 if isinstance(g, (str, bytes)) or not isinstance(g, Sequence) or len(g) != 3:
-                    raise ConfigError(f"gaps[{i}] must be (x, y, radius), got {g!r}")
+                    raise ConfigError(f"gaps[{i}] must be (x, y, radius), got {quote(g)}")
                 gaps.append((_number(f"gaps[{i}].x", g[0], positive=False),
                              _number(f"gaps[{i}].y", g[1], positive=False),
                              _number(f"gaps[{i}].radius", g[2])))
@@ -185,26 +185,26 @@ class MeshSpec:
         alg = self.algorithm
         if isinstance(alg, str):
             if alg.lower() not in ALGORITHMS:
-                raise ConfigError(f"unknown algorithm {alg!r}; choose one of {', '.join(ALGORITHMS)}")
+                raise ConfigError(f"unknown algorithm {quote(alg)}; choose one of {', '.join(ALGORITHMS)}")
             alg = ALGORITHMS[alg.lower()]
         if isinstance(alg, bool) or not isinstance(alg, numbers.Integral) or alg not in ALGORITHMS.values():
             choices = ", ".join(f"{v} ({k})" for k, v in ALGORITHMS.items())
-            raise ConfigError(f"algorithm must be one of {choices}, got {self.algorithm!r}")
+            raise ConfigError(f"algorithm must be one of {choices}, got {quote(self.algorithm)}")
         put("algorithm", int(alg))
 
         sm = self.smoothing
         if isinstance(sm, bool) or not isinstance(sm, numbers.Integral) or not 0 <= sm <= 100:
-            raise ConfigError(f"smoothing must be a whole number of Gmsh smoothing steps, 0..100; got {sm!r}")
+            raise ConfigError(f"smoothing must be a whole number of Gmsh smoothing steps, 0..100; got {quote(sm)}")
         put("smoothing", int(sm))
 
         if self.split_above is not None:
             sa = self.split_above
             if isinstance(sa, bool) or not isinstance(sa, numbers.Integral) or sa < 1000:
-                raise ConfigError(f"split_above must be a whole number >= 1000 or None, got {sa!r}")
+                raise ConfigError(f"split_above must be a whole number >= 1000, got {quote(sa)}")
             put("split_above", int(sa))
 
         if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral) or self.seed < 0:
-            raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
+            raise ConfigError(f"seed must be a non-negative integer, got {quote(self.seed)}")
         put("seed", int(self.seed))
 
     def replace(self, **changes) -> MeshSpec:
