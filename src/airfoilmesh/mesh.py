@@ -209,6 +209,12 @@ class Mesh:
         return max(self.orders)
 
     @property
+    def reoriented_elements(self) -> int:
+        """How many elements were clockwise in the ``.gri`` file this mesh was read from (the reader turned
+        them counter-clockwise); 0 for a mesh made otherwise, derived from another, or unpickled."""
+        return self._cache.get("reoriented_elements", 0)
+
+    @property
     def n_nodes(self) -> int:
         return self._nodes.shape[0]
 

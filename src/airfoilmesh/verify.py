@@ -71,6 +71,7 @@ class VerifyReport:
     faces_in_several_groups: int
     hanging_nodes: int
     unused_nodes: int
+    reoriented_elements: int = 0  # clockwise in the file the mesh was read from (Mesh.reoriented_elements)
     tolerance: float = CLOSURE_TOLERANCE
 
     @property
@@ -100,6 +101,9 @@ class VerifyReport:
         def mark(flag):
             return "ok" if flag else "FAILED"
 
+        n = self.reoriented_elements
+        reoriented = f" (reoriented {n} clockwise element{'s' if n != 1 else ''} when read)" if n else ""
+
         return "\n".join([
             f"nodes                {self.n_nodes}",
             f"elements             {self.n_elements}",
@@ -112,8 +116,8 @@ class VerifyReport:
             f"{self.faces_not_edges} faces not mesh edges, {self.faces_on_interior_edges} faces on interior "
             f"edges, {self.faces_in_several_groups} faces in several groups, {self.hanging_nodes} hanging nodes"
             f"   {mark(self.conforming)}",
-            f"orientation          {self.clockwise_elements} clockwise, smallest area {self.min_area:.3e}"
-            f"   {mark(self.oriented)}",
+            f"orientation          {self.clockwise_elements} clockwise{reoriented}, smallest area "
+            f"{self.min_area:.3e}   {mark(self.oriented)}",
             f"unused nodes         {self.unused_nodes}",
             f"verdict              {'PASS' if self.ok else 'FAIL'}",
         ])
@@ -199,4 +203,5 @@ def verify(mesh: Mesh) -> VerifyReport:
         faces_in_several_groups=int((claimed > 1).sum()),
         hanging_nodes=_hanging_nodes(mesh.nodes, topo.nodes_of(unmatched)),
         unused_nodes=int((~used).sum()),
+        reoriented_elements=mesh.reoriented_elements,
     )
