@@ -319,3 +319,52 @@ def test_refine_levels_beyond_any_memory_are_refused(tmp_path):
     assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
     assert "--levels 20: would make" in r.stderr and "expected at most 100,000,000" in r.stderr
     assert not (tmp_path / "o.gri").exists()
+
+
+BLOCK_PEERS = '''
+import sys
+
+
+class _WithoutBenchExtra:
+    """Makes scikit-fem and meshio unimportable, as in an installation without the bench extra."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("skfem", "meshio"):
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+        return None
+
+
+sys.meta_path.insert(0, _WithoutBenchExtra())
+'''
+
+
+def test_bench_without_the_bench_extra_says_how_to_install_the_peers(tmp_path):
+    # a sitecustomize on PYTHONPATH blocks the peers in this process and in the bench's worker processes
+    (tmp_path / "sitecustomize.py").write_text(BLOCK_PEERS)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])}
+    probe = subprocess.run([sys.executable, "-c", "import skfem"], env=env, capture_output=True, text=True,
+                           timeout=60)
+    assert probe.returncode == 1 and "No module named 'skfem'" in probe.stderr  # the block is real
+    out = tmp_path / "bench.json"
+    r = subprocess.run([sys.executable, "-m", "airfoilmesh", "bench", "--sizes", "300", "--repeat", "1",
+                        "--no-memory", "--json", str(out)], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    install = "pip install 'airfoilmesh[bench]' (from a source checkout: pip install '.[bench]')"
+    assert r.stderr.splitlines() == [f"airfoilmesh: warning: peers not installed, left out of the comparison: "
+                                     f"scikit-fem, meshio; install them with {install}"]
+    assert f"Note: peers not installed, left out of the comparison: scikit-fem, meshio; install them with " \
+           f"{install}." in r.stdout
+    assert "| gmsh |" in r.stdout and "scikit-fem |" not in r.stdout and "meshio ." not in r.stdout
+    assert "- none: a slope needs two or more sizes >= 50,000" in r.stdout  # the slope section says why it is empty
+    data = json.loads(out.read_text())
+    assert data["missing_peers"] == ["scikit-fem", "meshio"]
+    assert {row["library"] for row in data["rows"]} >= {"gmsh", "airfoilmesh .gri"}
+
+
+def test_bench_with_the_bench_extra_misses_no_peer():
+    pytest.importorskip("skfem")
+    pytest.importorskip("meshio")
+    from airfoilmesh.bench import BenchResult, format_table, missing_peers
+
+    assert missing_peers() == []
+    assert "not installed" not in format_table(BenchResult(slopes={"connectivity / airfoilmesh": 1.0}))

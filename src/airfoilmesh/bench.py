@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import gc
+import importlib
 import io
 import json
 import math
@@ -32,6 +33,7 @@ import platform
 import tempfile
 import time
 import tracemalloc
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -249,6 +251,29 @@ class BenchResult:
     machine: str = ""
     date: str = ""
     slope_from: int = 50_000
+    missing_peers: list[str] = field(default_factory=list)
+
+
+# peer library -> the module it is imported as; all come with the bench extra
+PEERS = {"scikit-fem": "skfem", "meshio": "meshio"}
+INSTALL_PEERS = "pip install 'airfoilmesh[bench]' (from a source checkout: pip install '.[bench]')"
+
+
+def missing_peers() -> list[str]:
+    """The peer libraries that cannot be imported here: the ``bench`` extra is not (fully) installed."""
+    missing = []
+    for name, module in PEERS.items():
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            missing.append(name)
+    return missing
+
+
+def missing_peers_note(missing: list[str]) -> str:
+    """One line saying which peers are left out and how to install them."""
+    return (f"peers not installed, left out of the comparison: {', '.join(missing)}; "
+            f"install them with {INSTALL_PEERS}")
 
 
 # glibc malloc settings of the child processes when freed memory is kept (see the module docstring)
@@ -315,7 +340,8 @@ def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: b
     memory : bool
         Also measure the tracemalloc peak of each operation (one extra run).
     peers : bool
-        Include the peer libraries.
+        Include the peer libraries; the ones that are not installed are listed in ``missing_peers`` of the
+        result and warned about (:func:`missing_peers_note`).
     slope_from : int
         Smallest size that enters the log-log slopes (the issue's: from 64k up).
     keep_memory : bool
@@ -328,6 +354,10 @@ def run_bench(sizes=DEFAULT_SIZES, repeat: int = 3, cap: float = 60.0, memory: b
                                  f"{platform.python_version()}, numpy {np.__version__}, "
                                  f"{'freed memory kept' if keep_memory else 'system malloc'}",
                          date=time.strftime("%Y-%m-%d"))
+    if peers:
+        result.missing_peers = missing_peers()
+        if result.missing_peers:
+            warnings.warn(missing_peers_note(result.missing_peers), stacklevel=2)
     skipped: dict[tuple[str, str], int] = {}
     # Each size, and ours apart from the peers, runs in a fresh process: one library's memory churn (GBs at
     # 4M elements) must not slow the next one down.
@@ -399,15 +429,20 @@ def format_table(result: BenchResult) -> str:
         lines.append(f"| {r.operation} | {r.elements:,} | {r.library}{note} | {t} | {mem} | {ratio} |")
     lines += ["", f"Log-log slope of our time against N (least squares over the sizes >= {result.slope_from:,}):", ""]
     lines += [f"- {k}: {v:.2f}" for k, v in result.slopes.items()]
+    if not result.slopes:
+        lines.append(f"- none: a slope needs two or more sizes >= {result.slope_from:,}")
     per_elem = [r for r in result.rows if r.operation == "uniform refinement" and r.library == "airfoilmesh (snapped)"
                 and r.peak_bytes]
     if per_elem:
         biggest = max(per_elem, key=lambda r: r.elements)
         lines += ["", f"Peak memory of uniform refinement at {biggest.elements:,} elements: "
                       f"{biggest.peak_bytes / (4 * biggest.elements):.0f} bytes per output element."]
+    if result.missing_peers:
+        lines += ["", f"Note: {missing_peers_note(result.missing_peers)}."]
     return "\n".join(lines)
 
 
 def to_json(result: BenchResult) -> str:
     return json.dumps({"machine": result.machine, "date": result.date, "slopes": result.slopes,
+                       "missing_peers": result.missing_peers,
                        "rows": [dataclasses.asdict(r) for r in result.rows]}, indent=1)
