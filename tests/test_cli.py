@@ -51,15 +51,15 @@ def test_verify_and_info_in_process(test_gri, capsys):
 
 
 def test_verify_exit_1_on_failing_mesh(tmp_path, capsys):
-    # a file the reader accepts (its open sides are periodic, each group one translation) but whose periodic
-    # pairs match no faces: no group maps the left side onto the right
-    text = ("4 2 2\n0 0\n1 0\n0 1\n1 1\n2\n1 2 Bottom\n1 2\n1 2 Top\n4 3\n2 1 TriLagrange\n1 2 3\n2 4 3\n"
-            "2 PeriodicGroup\n1 Translational\n1 4\n1 Translational\n3 2\n")
+    # a file the reader accepts (a periodic square whose node 4 is 1e-9 off the translation, within the
+    # reader's 1e-6 of the domain size) but whose periodic faces do not close to 1e-14
+    text = ("4 2 2\n0 0\n1 0\n0 1\n1.000000001 1\n2\n1 2 Bottom\n1 2\n1 2 Top\n4 3\n2 1 TriLagrange\n1 2 3\n"
+            "2 4 3\n1 PeriodicGroup\n2 Translational\n2 1\n4 3\n")
     p = tmp_path / "bad_periodic.gri"
     p.write_text(text)
     assert main(["verify", str(p)]) == 1
     out = capsys.readouterr().out
-    assert "FAIL" in out and "2 boundary edges in no group" in out
+    assert "FAIL" in out and "(bar 1e-14)   FAILED" in out and "0 boundary edges in no group" in out
 
 
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path):

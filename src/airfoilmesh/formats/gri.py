@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import GriError
 from ..mesh import Mesh, corner_columns
 from .textio import atomic_write, float_table, int_table
-from ..topology import _blocks, _coordinate_scale, edge_topology, match_faces
+from ..topology import _blocks, _coordinate_scale, _periodic_face_pairs, edge_topology, match_faces
 
 __all__ = ["read_gri", "write_gri", "gri_bytes", "reflect_permutation", "MAX_ORDER", "MAX_COORDINATE"]
 
@@ -608,18 +608,14 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
     periodic_nodes = np.zeros(n_node, dtype=bool)
     for _, pairs, _ in periodic:
         periodic_nodes[(pairs - 1).ravel()] = True
-    missing = (topo.second < 0) & ~claimed
-    if missing.any():
-        a, b = np.divmod(topo.keys[missing], n_node)
-        missing_idx = np.flatnonzero(missing)[~(periodic_nodes[a] & periodic_nodes[b])]
-        if missing_idx.size:
-            edge = int(missing_idx[0])
-            a, b = divmod(int(topo.keys[edge]), n_node)
-            elem = int(topo.first[edge] // 3)
-            r.fail(where(elem)[0], f"edge ({a + 1}, {b + 1}) of element {elem + 1} is on the mesh boundary "
-                                   f"but in no boundary group; expected every boundary edge in a group "
-                                   f"({missing_idx.size} such edge(s))")
+    missing = np.flatnonzero((topo.second < 0) & ~claimed)
+    a, b = np.divmod(topo.keys[missing], n_node)
+    on_periodic = periodic_nodes[a] & periodic_nodes[b]
+    loose = missing[~on_periodic]
+    if loose.size:
+        _no_group(r, topo, where, loose, "in no boundary group; expected every boundary edge in a group")
     _check_periodic(r, nodes, periodic)
+    periodic_edges = missing[on_periodic]  # to be paired as interior faces
 
     used = np.zeros(n_node, dtype=bool)
     for e, *_ in fixed:
@@ -633,9 +629,22 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
         a.flags.writeable = False  # handed over to the Mesh without another copy
     mesh = Mesh(nodes, elements[0] if len(elements) == 1 else elements, boundaries,
                 [(kind, pairs - 1) for kind, pairs, _ in periodic])
+    if periodic_edges.size:
+        _, _, alone = _periodic_face_pairs(mesh, topo, periodic_edges)
+        if alone.size:
+            _no_group(r, topo, where, alone, "in no boundary group, and no periodic group pairs it with one other "
+                                             "such edge; expected every boundary edge in a group or paired")
     mesh._cache["edges"] = topo  # the same corners, so the edges found here serve connectivity() too
     mesh._cache["reoriented_elements"] = n_flipped
     return mesh
+
+
+def _no_group(r: _Reader, topo, where, edges: np.ndarray, problem: str):
+    edge = int(edges[0])
+    a, b = divmod(int(topo.keys[edge]), topo.n_nodes)
+    elem = int(topo.first[edge] // 3)
+    r.fail(where(elem)[0], f"edge ({a + 1}, {b + 1}) of element {elem + 1} is on the mesh boundary, {problem} "
+                           f"({_n(edges.size, 'such edge')})")
 
 
 def _check_folds(r: _Reader, topo, corners: np.ndarray, where) -> None:
@@ -715,7 +724,7 @@ def _check_periodic(r: _Reader, nodes: np.ndarray, periodic) -> None:
         if bad.any():
             i = _first(bad)
             r.fail(k0 + i, f"periodic pair ({p[i, 0] + 1}, {p[i, 1] + 1}) is offset by ({d[i, 0]:.6g}, "
-                           f"{d[i, 1]:.6g}), the group's pairs mostly by ({ref[0]:.6g}, {ref[1]:.6g}); expected one "
+                           f"{d[i, 1]:.6g}), the group's median offset is ({ref[0]:.6g}, {ref[1]:.6g}); expected one "
                            "translation for all the pairs of a Translational group (to 1e-6 of the domain size)")
 
 
