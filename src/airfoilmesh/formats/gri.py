@@ -718,14 +718,16 @@ def _check_periodic(r: _Reader, nodes: np.ndarray, periodic) -> None:
         if kind.lower() != "translational":
             continue
         d = nodes[p[:, 0]] - nodes[p[:, 1]]
-        ref = np.median(d, axis=0)
-        off = np.abs(d - ref).max(axis=1)
-        bad = off > 1e-6 * size
+        many = len(d) > 2  # the median names the odd pair out; of two pairs, the second is named
+        ref = np.median(d, axis=0) if many else d[0]
+        bad = np.abs(d - ref).max(axis=1) > 1e-6 * size
         if bad.any():
             i = _first(bad)
+            against = ("the group's median offset is" if many else
+                       f"the first pair's (line {r.lines.number(k0)}) is")
             r.fail(k0 + i, f"periodic pair ({p[i, 0] + 1}, {p[i, 1] + 1}) is offset by ({d[i, 0]:.6g}, "
-                           f"{d[i, 1]:.6g}), the group's median offset is ({ref[0]:.6g}, {ref[1]:.6g}); expected one "
-                           "translation for all the pairs of a Translational group (to 1e-6 of the domain size)")
+                           f"{d[i, 1]:.6g}), {against} ({ref[0]:.6g}, {ref[1]:.6g}); expected one translation for "
+                           "all the pairs of a Translational group (to 1e-6 of the domain size)")
 
 
 def _duplicates(ids: np.ndarray) -> np.ndarray:
