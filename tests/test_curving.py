@@ -351,3 +351,109 @@ def test_periodic_pairs_extend_to_the_edge_nodes():
     (kind, p), = out.periodic
     assert kind == "Translational" and len(p) == len(pairs) + 2 * ny
     assert np.allclose(out.nodes[p[:, 0]] + [1.0, 0.0], out.nodes[p[:, 1]], atol=1e-14)
+
+
+# ---------------------------------------------------------------------------------------- the command line
+@pytest.fixture
+def preset_files(tmp_path, preset):
+    from airfoilmesh import write_gri
+    from airfoilmesh.formats.sidecar import write_sidecar
+
+    mesh, curves = preset
+    path = tmp_path / "coarse.gri"
+    write_gri(mesh, path)
+    write_sidecar(path, curves)
+    return path
+
+
+def cli(*args) -> int:
+    from airfoilmesh.cli.main import main
+
+    return main([str(a) for a in args])
+
+
+def test_cli_curves_with_the_sidecar_beside_the_mesh(preset_files, capsys):
+    from airfoilmesh import read_gri
+    from airfoilmesh.formats.sidecar import read_sidecar, sidecar_path
+
+    out = preset_files.with_name("q3.gri")
+    assert cli("curve", preset_files, "-o", out, "-q", "3") == 0
+    printed = capsys.readouterr()
+    assert "of order 3" in printed.out and "certified" in printed.out and printed.err == ""
+    mesh = read_gri(out)
+    assert mesh.orders == (3, 1) and ho.jacobian_bounds(mesh).valid
+    assert set(read_sidecar(sidecar_path(out))) == {"Slat", "Main", "Flap"}
+    assert cli("curve", preset_files, "-o", out, "-q", "2", "--all") == 0
+    assert read_gri(out).orders == (2,)
+
+
+@pytest.mark.parametrize("q", ["0", "5", "x", "2.5", "-1"])
+def test_cli_order_outside_1_to_4_exits_2_writing_nothing(preset_files, capsys, q):
+    out = preset_files.with_name("bad.gri")
+    assert cli("curve", preset_files, "-o", out, "-q", q) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "-q" in err and "1, 2, 3 or 4" in err
+    assert not out.exists()
+
+
+def test_cli_a_curved_group_without_a_curve_is_named(preset_files, preset, capsys):
+    from airfoilmesh.formats.sidecar import sidecar_path, write_sidecar
+
+    sidecar_path(preset_files).unlink()
+    out = preset_files.with_name("q2.gri")
+    assert cli("curve", preset_files, "-o", out, "-q", "2") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'Slat'" in err and "--geometry" in err and "--fit" in err
+    assert not out.exists()
+    # --fit: one warning that the curves are not the true geometry, and a valid curved mesh
+    assert cli("curve", preset_files, "-o", out, "-q", "2", "--fit") == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "warning" in err and "not the true geometry" in err
+    # --geometry FILE: the sidecar kept elsewhere
+    elsewhere = write_sidecar(preset_files.with_name("elsewhere.gri"), preset[1])
+    assert cli("curve", preset_files, "-o", out, "-q", "3", "--geometry", elsewhere) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_cli_a_config_missing_a_curved_group_is_an_error(preset_files, tmp_path, capsys):
+    from airfoilmesh.config import config_toml
+
+    toml = config_toml()
+    assert "Flap" in toml
+    # keep the config's first two elements only
+    head, sep, rest = toml.partition("[[element]]")
+    blocks = rest.split("[[element]]")
+    cfg = tmp_path / "two.toml"
+    cfg.write_text(head + sep + "[[element]]".join(blocks[:2]))
+    out = tmp_path / "q2.gri"
+    code = cli("curve", preset_files, "-o", out, "-q", "2", "--geometry", cfg)
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "'Flap'" in err and not out.exists()
+
+
+def test_cli_recurving_a_curved_mesh_says_so_once(preset_files, capsys):
+    q3 = preset_files.with_name("q3.gri")
+    assert cli("curve", preset_files, "-o", q3, "-q", "3") == 0
+    capsys.readouterr()
+    from airfoilmesh.formats.sidecar import sidecar_path
+
+    assert sidecar_path(q3).exists()
+    assert cli("curve", q3, "-o", preset_files.with_name("q2.gri"), "-q", "2") == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "q3.gri" in err and "order 3/1: curved again from its corners" in err
+
+
+def test_cli_an_element_that_cannot_be_made_valid_exits_2_writing_nothing(tmp_path, capsys):
+    from airfoilmesh import write_gri
+    from airfoilmesh.formats.sidecar import write_sidecar
+
+    a = 2 * pi / 24
+    mesh, circle = annulus(move=(12, 0.99 * np.array([np.cos(a), np.sin(a)])))
+    path = tmp_path / "thin.gri"
+    write_gri(mesh, path)
+    write_sidecar(path, {"Wall": circle})
+    out = tmp_path / "thin_q2.gri"
+    assert cli("curve", path, "-o", out, "-q", "2") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "thin.gri" in err and "element 1 (1-based" in err and "'Wall'" in err
+    assert not out.exists() and not out.with_name("thin_q2.geom.json").exists()

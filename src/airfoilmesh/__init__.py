@@ -43,9 +43,19 @@ _EXPORTS = {
     "naca4": ".geometry",
     "read_coordinates": ".geometry",
     "three_element": ".geometry",
+    "curve": ".curving",
+    "curve_result": ".curving",
+    "CurveResult": ".curving",
+    "fit_curves": ".curving",
+    "curved_areas": ".highorder",
+    "curved_closure": ".highorder",
+    "face_quadrature": ".highorder",
+    "FaceQuadrature": ".highorder",
+    "jacobian_bounds": ".highorder",
+    "JacobianBounds": ".highorder",
 }
 _SUBPACKAGES = ("cli", "config", "errors", "formats", "generate", "geometry", "mesh", "refine", "study",
-                "topology", "bench")
+                "topology", "bench", "highorder", "curving")
 
 __all__ = ["__version__", *_EXPORTS, "InputError", "MeshError", "GriError", "GeometryError", "ConfigError"]
 
