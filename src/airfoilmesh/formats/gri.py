@@ -476,13 +476,17 @@ def _check_range(r: _Reader, arr: np.ndarray, k0: int, n_node: int, what: str) -
     r.fail(k0 + row, f"{what} refers to node {value}; expected 1..nNode = {n_node}")
 
 
-def _orientation(x: np.ndarray, y: np.ndarray, c: np.ndarray, tiny2: float) -> tuple[np.ndarray, np.ndarray]:
-    """Which corner triangles ``c`` are clockwise, and which are degenerate (area tiny against the size, or
-    twice the area below ``tiny2``), block by block (no mesh-sized float temporaries)."""
+def _orientation(x: np.ndarray, y: np.ndarray, c: np.ndarray, tiny2: float):
+    """Which corner triangles ``c`` are clockwise, which are degenerate (area tiny against the size, or twice
+    the area below ``tiny2``), and which of their half-edges run to a higher node (``up``, (M, 3)), block by
+    block (no mesh-sized float temporaries)."""
     cw = np.empty(c.shape[0], dtype=bool)
     degenerate = np.empty(c.shape[0], dtype=bool)
+    up = np.empty(c.shape, dtype=bool)
     for i, j in _blocks(c.shape[0]):
         ct = c[i:j].T
+        for k in range(3):
+            np.less(ct[k], ct[(k + 1) % 3], out=up[i:j, k])
         xc = np.take(x, ct)
         yc = np.take(y, ct)
         dx1, dy1 = xc[1] - xc[0], yc[1] - yc[0]
@@ -493,7 +497,7 @@ def _orientation(x: np.ndarray, y: np.ndarray, c: np.ndarray, tiny2: float) -> t
         np.less_equal(size, 1e-13 * size2, out=degenerate[i:j])
         degenerate[i:j] |= size < tiny2
         np.less(area2, 0, out=cw[i:j])
-    return cw, degenerate
+    return cw, degenerate, up
 
 
 def _group_names(titles: list[str]) -> tuple[list[str], list[tuple[str, str]]]:
@@ -534,8 +538,11 @@ def _renamed_note(path: str, renamed: list[tuple[str, str]]) -> str:
 
 def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
     n_node = nodes.shape[0]
-    for title, faces, k0, _ in groups:
-        _check_range(r, faces, k0, n_node, f"boundary face of group {_quote(title)}")
+    every = np.concatenate([faces.ravel() for _, faces, _, _ in groups]) if groups else np.zeros(0, np.int64)
+    if every.size and (every.min() < 1 or every.max() > n_node):  # one check for all the groups
+        for title, faces, k0, _ in groups:
+            _check_range(r, faces, k0, n_node, f"boundary face of group {_quote(title)}")
+    del every
     for elems, order, k0 in elem_groups:
         _check_range(r, elems, k0, n_node, f"order-{order} element")
     for kind, pairs, k0 in periodic:
@@ -562,10 +569,10 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
             r.fail(k0 + i, f"element lists node {int(vals[counts > 1][0]) + 1} twice; expected distinct nodes")
         c = e if q == 1 else np.ascontiguousarray(e[:, list(corner_columns(q))])
         # Orientation: reorient clockwise elements, reject degenerate ones.
-        cw, degenerate = _orientation(x, y, c, tiny2)
+        cw, degenerate, up = _orientation(x, y, c, tiny2)
         if degenerate.any():
             i = _first(degenerate)
-            _, deg_alone = _orientation(x, y, c[i : i + 1], 0.0)
+            _, deg_alone, _ = _orientation(x, y, c[i : i + 1], 0.0)
             if deg_alone[0]:
                 r.fail(k0 + i, f"element has zero area (corners {(c[i] + 1).tolist()}); expected a proper triangle")
             r.fail(k0 + i, f"element (corners {(c[i] + 1).tolist()}) has an area below the smallest float64 "
@@ -575,7 +582,8 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
             e[cw] = e[cw][:, reflect_permutation(q)]
             if q > 1:
                 c[cw] = c[cw][:, [0, 2, 1]]
-        fixed.append((e, q, k0, c, cw))
+            up[cw] = ~up[cw][:, ::-1]  # corners (0, 2, 1): half-edges 2->1, 1->0, 0->2 reversed
+        fixed.append((e, q, k0, c, cw, up))
     del x, y
     if n_flipped:
         r.notes.append(f"{r.path}: {n_flipped} clockwise element(s) reoriented counter-clockwise")
@@ -599,7 +607,7 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
         listed = ", ".join(str(x + 1) for x in elems[:6]) + (", ..." if elems.size > 6 else "")
         r.fail(where(int(elems[-1]))[0], f"edge ({a + 1}, {b + 1}) is shared by {elems.size} elements ({listed}); "
                                          "expected at most 2")
-    _check_folds(r, topo, corners, where)
+    _check_folds(r, topo, fixed[0][5] if len(fixed) == 1 else np.concatenate([f[5] for f in fixed]), where)
 
     boundaries, ids = _boundary_groups(r, groups, topo, n_node)
     claimed = np.zeros(topo.n_edges, dtype=bool)
@@ -647,14 +655,12 @@ def _no_group(r: _Reader, topo, where, edges: np.ndarray, problem: str):
                            f"({_n(edges.size, 'such edge')})")
 
 
-def _check_folds(r: _Reader, topo, corners: np.ndarray, where) -> None:
-    """After reorientation the two elements of an interior edge must run along it in opposite directions;
-    the same direction puts both on one side of it: the mesh is folded over itself (a node moved across an
-    edge), though each element on its own is a proper counter-clockwise triangle."""
-    up = np.empty(corners.size, dtype=bool)  # half-edge 3e+j runs to a higher node (a gather from it is cheap)
-    for i, j in _blocks(corners.shape[0]):
-        c = corners[i:j]
-        np.less(c, np.roll(c, -1, axis=1), out=up[3 * i : 3 * j].reshape(-1, 3))
+def _check_folds(r: _Reader, topo, up: np.ndarray, where) -> None:
+    """After reorientation the two elements of an interior edge must run along it in opposite directions
+    (``up`` (M, 3): half-edge 3e+j runs to a higher node; a small array to gather from); the same direction
+    puts both on one side of it: the mesh folds over itself (a node moved across an edge), though each element
+    on its own is a proper counter-clockwise triangle."""
+    up = up.ravel()
     for i, j in _blocks(topo.n_edges, 4):
         second = topo.second[i:j]
         same = np.take(up, topo.first[i:j]) == np.take(up, second, mode="wrap")
