@@ -1,4 +1,5 @@
-"""Figures: valid, non-blank images; window clipping draws the right edges; the ``plot`` command."""
+"""Figures: what they draw (unique edges, the window, the groups in view, texts that neither collide nor
+leave the figure), valid images of it, and the ``plot`` command."""
 
 from __future__ import annotations
 
@@ -8,9 +9,13 @@ import sys
 import numpy as np
 import pytest
 from conftest import random_mesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.image import imread
+from matplotlib.path import Path as MplPath
 
 from airfoilmesh import InputError, Mesh, write_gri
 from airfoilmesh.study import plot
@@ -49,6 +54,61 @@ def edge_collection(ax):
 def seg_key(seg):
     a, b = (tuple(np.round(p, 12)) for p in np.asarray(seg))
     return (a, b) if a <= b else (b, a)
+
+
+def grid_mesh(n: int = 8, shift=(0.0, 0.0)) -> Mesh:
+    """The unit square (moved by ``shift``) in n x n squares cut in two; groups Bottom, Right, Top, Left."""
+    i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+    nodes = np.stack([i.ravel(), j.ravel()], axis=1) / n + np.asarray(shift)
+    k = lambda a, b: a * (n + 1) + b  # noqa: E731
+    a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    a, b = a.ravel(), b.ravel()
+    tri = np.concatenate([np.stack([k(a, b), k(a + 1, b), k(a + 1, b + 1)], 1),
+                          np.stack([k(a, b), k(a + 1, b + 1), k(a, b + 1)], 1)])
+    s = np.arange(n)
+    sides = {"Bottom": np.stack([k(s, 0), k(s + 1, 0)], 1), "Right": np.stack([k(n, s), k(n, s + 1)], 1),
+             "Top": np.stack([k(s + 1, n), k(s, n)], 1), "Left": np.stack([k(0, s + 1), k(0, s)], 1)}
+    return Mesh(nodes, tri, sides)
+
+
+def text_boxes(fig):
+    """(name, window extent) of every text drawn: titles, axis and tick labels, offset texts, and each legend."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    boxes = [(f"suptitle {t.get_text()!r}", t.get_window_extent(renderer)) for t in fig.texts if t.get_text()]
+    for k, ax in enumerate(fig.axes):
+        if not ax.get_visible():
+            continue
+        texts = [ax.title, ax.xaxis.label, ax.yaxis.label, ax.xaxis.get_offset_text(), ax.yaxis.get_offset_text()]
+        for axis in (ax.xaxis, ax.yaxis):
+            lo, hi = sorted(axis.get_view_interval())
+            texts += [t.label1 for t in axis.get_major_ticks() if lo <= t.get_loc() <= hi]
+        boxes += [(f"axes {k} {t.get_text()!r}", t.get_window_extent(renderer)) for t in texts
+                  if t.get_visible() and t.get_text()]
+    legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    boxes += [(f"legend {i}", leg.get_window_extent(renderer)) for i, leg in enumerate(legends)]
+    return boxes
+
+
+def assert_laid_out(fig):
+    """No two texts (or legends) overlap, none leaves the figure, and the figure legends cover no panel."""
+    boxes = text_boxes(fig)
+    assert len(boxes) > 5
+    whole = fig.bbox
+    for name, b in boxes:
+        assert b.x0 >= whole.x0 - 1 and b.x1 <= whole.x1 + 1 and b.y0 >= whole.y0 - 1 and b.y1 <= whole.y1 + 1, \
+            (name, b.bounds, whole.bounds)
+    for i, (name_a, a) in enumerate(boxes):
+        for name_b, b in boxes[i + 1:]:
+            assert not a.overlaps(b), (name_a, a.bounds, name_b, b.bounds)
+    panels = [ax.bbox for ax in fig.axes if ax.get_visible()]
+    for leg in fig.legends:
+        box = leg.get_window_extent(fig.canvas.get_renderer())
+        assert not any(box.overlaps(p) for p in panels)
+
+
+def legend_texts(legend):
+    return [t.get_text() for t in legend.get_texts()]
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +166,11 @@ def test_window_keeps_the_right_edges(mesh):
 
 def test_whole_mesh_draws_every_edge_once_with_groups(mesh):
     ax = plot.draw_mesh(new_axes(), mesh)
-    assert len(edge_collection(ax).get_segments()) == mesh_edges(mesh).n_edges
+    segments = edge_collection(ax).get_segments()
+    assert len(segments) == mesh_edges(mesh).n_edges
+    drawn = {seg_key(s) for s in segments}
+    assert len(drawn) == len(segments)  # unique: no edge twice (a triangle outline draws each interior edge twice)
+    assert drawn == {seg_key(mesh.nodes[e]) for e in mesh_edges(mesh).edges}
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
     assert legend == list(mesh.boundaries)
     group_colls = [c for c in ax.collections if c.get_label() in mesh.boundaries]
@@ -130,6 +194,39 @@ def test_group_selection_and_linewidth(mesh, fine):
     assert lw_fine < lw_coarse and lw_zoom > lw_fine
 
 
+def test_edges_are_one_compound_path(mesh, monkeypatch):
+    lc = edge_collection(plot.draw_mesh(new_axes(), mesh))
+    (path,) = lc.get_paths()  # one path object for all the edges, not one per edge
+    n = mesh_edges(mesh).n_edges
+    assert len(path.vertices) == 2 * n
+    np.testing.assert_array_equal(path.codes, np.tile([MplPath.MOVETO, MplPath.LINETO], n))
+    np.testing.assert_array_equal(path.vertices.reshape(-1, 2, 2), np.asarray(lc.get_segments()))
+    monkeypatch.setattr(plot, "_PATH_CHUNK", 100)  # large meshes: a few paths, each small enough for Agg
+    lc = edge_collection(plot.draw_mesh(new_axes(), mesh))
+    assert [len(p.vertices) for p in lc.get_paths()] == [200] * (n // 100) + [2 * (n % 100)]
+    assert {seg_key(s) for s in lc.get_segments()} == {seg_key(mesh.nodes[e]) for e in mesh_edges(mesh).edges}
+
+
+def test_compound_path_draws_the_pixels_of_separate_segments(mesh):
+    """Where edges do not overlap inside a pixel (a coarse mesh, a fine image), the compound path gives
+    the picture a LineCollection of one path per edge gives."""
+    def render(kind):
+        fig = Figure(figsize=(6, 6), dpi=150)
+        FigureCanvasAgg(fig)
+        ax = fig.add_axes((0, 0, 1, 1))
+        segments = mesh.nodes[mesh_edges(mesh).edges]
+        cls = LineCollection if kind == "separate" else plot._EdgeCollection
+        ax.add_collection(cls(segments, linewidths=0.8, colors="k"))
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1)
+        fig.canvas.draw()
+        return np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(int)
+
+    a, b = render("separate"), render("compound")
+    assert (a < 128).mean() > 0.02  # lines were drawn
+    assert (np.abs(a - b).max(axis=2) > 64).mean() < 0.002
+
+
 def test_high_order_mesh_draws_its_corner_edges(mesh):
     topo = mesh_edges(mesh)
     n = mesh.n_nodes
@@ -140,6 +237,44 @@ def test_high_order_mesh_draws_its_corner_edges(mesh):
     m2 = Mesh(np.vstack([mesh.nodes, mids]), q2, dict(mesh.boundaries))
     ax = plot.draw_mesh(new_axes(), m2)
     assert len(edge_collection(ax).get_segments()) == topo.n_edges
+
+
+def test_legend_lists_only_the_groups_in_view():
+    square = grid_mesh(8)
+    ax = plot.draw_mesh(new_axes(), square, window=(0.3, 0.6, -0.1, 0.2))  # across the bottom side only
+    assert legend_texts(ax.get_legend()) == ["Bottom"]
+    assert [c.get_label() for c in ax.collections if c.get_gid() != "mesh-edges"] == ["Bottom"]
+    ax = plot.draw_mesh(new_axes(), square, window=(0.3, 0.6, 0.3, 0.6))  # inside: no group in view
+    assert ax.get_legend() is None and len(ax.collections) == 1
+    ax = plot.draw_mesh(new_axes(), square, window=(0.9, 1.2, 0.9, 1.2))  # the top right corner
+    assert legend_texts(ax.get_legend()) == ["Right", "Top"]
+    # a face whose bounding box overlaps the window without the face meeting it is not "in view"
+    diagonal = Mesh([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]], {"Hyp": [[1, 2]], "Legs": [[2, 0], [0, 1]]})
+    assert plot.groups_in_view(diagonal, (0.7, 1.0, 0.7, 1.0)) == []
+    assert plot.groups_in_view(diagonal, (0.4, 1.0, 0.4, 1.0)) == ["Hyp"]
+    assert plot.groups_in_view(square) == ["Bottom", "Right", "Top", "Left"]
+
+    fig = plot.compare_figure([square, grid_mesh(16)], ["a", "b"], None, window=(0.3, 0.6, -0.1, 0.2))
+    (legend,) = fig.legends
+    assert legend_texts(legend) == ["Bottom"]
+    fig = plot.grid_figure([square, square], ["a", "b"], None, window=[(0.9, 1.2, 0.4, 0.6), (0.4, 0.6, 0.3, 0.6)])
+    assert legend_texts(fig.legends[0]) == ["Right"]
+    fig = plot.grid_figure([square], ["a"], None, window=(0.3, 0.6, 0.3, 0.6))
+    assert fig.legends == []
+    fig = plot.mesh_figure(square, None, window=(0.9, 1.2, -0.2, 0.1))
+    assert legend_texts(fig.axes[0].get_legend()) == ["Bottom", "Right"]
+
+
+@given(st.lists(st.integers(-64, 96), min_size=4, max_size=4))
+@settings(max_examples=300, deadline=None)
+def test_faces_meeting_a_window_are_those_clipping_finds(k):
+    # Ends on a grid of odd multiples of 1/64 (exact in binary), so both tests see the same arithmetic.
+    window = (0.0, 1.0, 0.25, 0.75)
+    xy = [(2 * v + 1) / 64 for v in k]
+    nodes = np.array([[xy[0], xy[1]], [xy[2], xy[3]], [0.5, 0.5]])
+    faces = np.array([[0, 1]])
+    expected = _crosses(nodes[0], nodes[1], window)
+    assert (len(plot._meeting(nodes, faces, window)) == 1) == expected
 
 
 def test_bad_windows():
@@ -177,13 +312,52 @@ def test_mesh_figure(mesh, tmp_path):
     out = plot.mesh_figure(mesh, tmp_path / "whole.png")
     assert out == tmp_path / "whole.png"
     h, w = check_png(out, width=1200)
-    assert h == 900  # 8 x 6 in at 150 dpi for a square mesh
+    fig = plot.mesh_figure(mesh, None)
+    assert (h, w) == tuple(fig.canvas.get_width_height()[::-1])  # the file is this figure
+    (ax,) = fig.axes
+    assert fig.texts[0].get_text() == "Whole mesh"
+    assert ax.get_title() == f"{mesh.n_elements:,} elements, {mesh.n_nodes:,} nodes"
+    assert len(edge_collection(ax).get_segments()) == mesh_edges(mesh).n_edges
+    x0, x1, y0, y1 = ax.get_xlim() + ax.get_ylim()
+    lo, hi = mesh.nodes.min(axis=0), mesh.nodes.max(axis=0)
+    assert x0 < lo[0] < hi[0] < x1 and y0 < lo[1] < hi[1] < y1
+    assert_laid_out(fig)
     zoom = plot.mesh_figure(mesh, tmp_path / "zoom.png", window=(0.2, 0.8, 0.4, 0.6), title="A strip", dpi=100)
-    h, w = check_png(zoom, width=800)
-    assert h < 500  # a wide window gets a shorter figure
-    assert [p.name for p in tmp_path.iterdir()] != [] and not list(tmp_path.glob(".*tmp"))
+    h2, w2 = check_png(zoom, width=800)
+    assert h2 < 500  # a wide window gets a shorter figure
+    fig = plot.mesh_figure(mesh, None, window=(0.2, 0.8, 0.4, 0.6), title="A strip", dpi=100)
+    assert fig.axes[0].get_xlim() == (0.2, 0.8) and fig.axes[0].get_ylim() == (0.4, 0.6)
+    assert fig.texts[0].get_text() == "A strip"
+    assert_laid_out(fig)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["whole.png", "zoom.png"]  # no temporary left
     for fmt in ("pdf", "svg"):
         assert plot.mesh_figure(mesh, tmp_path / f"m.{fmt}").stat().st_size > 1000
+
+
+def test_png_holds_the_pixels_drawn(mesh, tmp_path):
+    out = plot.mesh_figure(mesh, tmp_path / "m.png", window=(0.2, 0.6, 0.2, 0.6), dpi=60)
+    fig = plot.mesh_figure(mesh, None, window=(0.2, 0.6, 0.2, 0.6), dpi=60)
+    fig.canvas.draw()
+    drawn = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+    stored = np.round(imread(out)[..., :3] * 255).astype(np.uint8)
+    np.testing.assert_array_equal(stored, drawn)
+
+
+def test_tick_labels_do_not_collide():
+    """The seed's spot windows (x/c -0.29 to -0.09) gave labels "-0.275-0.250" run together."""
+    moved = grid_mesh(16, shift=(-0.5, -0.3))
+    spot = (-0.29, -0.09, -0.175, -0.025)
+    for fig in (plot.grid_figure([moved, moved], ["level 1", "level 2"], None, window=spot),
+                plot.grid_figure([moved] * 4, list("abcd"), None, window=[spot, spot, (0.1, 0.5, -0.2, 0.1),
+                                                                          (-0.5, 0.5, -0.3, 0.7)], ncols=2),
+                plot.compare_figure([moved, moved], ["a", "b"], None, window=spot),
+                plot.compare_figure([moved] * 3, list("abc"), None, window=(0.0123, 0.0125, 0.1, 0.10015)),
+                plot.mesh_figure(moved, None, window=(-0.4, 0.4, -0.01, 0.01))):
+        assert_laid_out(fig)
+        for ax in fig.axes:
+            assert ax.get_xlim() in [(w[0], w[1]) for w in (spot, (0.1, 0.5, -0.2, 0.1), (-0.5, 0.5, -0.3, 0.7),
+                                                            (0.0123, 0.0125, 0, 0), (-0.4, 0.4, 0, 0))]
+            assert 3 <= len([t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]) <= 12
 
 
 def test_figure_errors_write_nothing(mesh, tmp_path):
@@ -214,6 +388,15 @@ def test_compare_figure_shares_the_window(mesh, fine, tmp_path):
                               window=(0.2, 0.6, 0.2, 0.6), title="Before and after")
     h, w = check_png(out)
     assert w == 1800 and h < w
+    fig = plot.compare_figure([mesh, fine], ["before", "after"], None, window=(0.2, 0.6, 0.2, 0.6),
+                              title="Before and after")
+    assert [ax.get_xlim() + ax.get_ylim() for ax in fig.axes] == [(0.2, 0.6, 0.2, 0.6)] * 2
+    assert fig.texts[0].get_text() == "Before and after\nx/c [0.2, 0.6], y/c [0.2, 0.6]"
+    assert [ax.get_title().split("\n")[0] for ax in fig.axes] == ["before", "after"]
+    assert [len(edge_collection(ax).get_segments()) for ax in fig.axes] == \
+        [len(plot.visible_edges(m, (0.2, 0.6, 0.2, 0.6))) for m in (mesh, fine)]
+    assert fig.axes[0].get_ylabel() == "y/c" and fig.axes[1].get_ylabel() == ""
+    assert_laid_out(fig)
     out = plot.compare_figure([mesh, fine], ["coarse", "fine"], tmp_path / "cmp_whole.png")
     check_png(out)
 
@@ -228,6 +411,20 @@ def test_grid_figure(mesh, fine, tmp_path):
                            tmp_path / "spots.png", window=[spots[0], spots[0], spots[1], spots[1]], ncols=2)
     h2, w2 = check_png(out)
     assert h2 > 0.6 * w2  # two rows
+    fig = plot.grid_figure([mesh, fine, mesh], ["level 1", "level 2", "level 3"], None, title="Whole")
+    assert [len(edge_collection(ax).get_segments()) for ax in fig.axes] == \
+        [mesh_edges(m).n_edges for m in (mesh, fine, mesh)]
+    assert fig.texts[0].get_text() == "Whole"
+    assert_laid_out(fig)
+    fig = plot.grid_figure([mesh, fine, mesh, fine], list("abcd"), None, window=[spots[0], spots[0], spots[1],
+                                                                                 spots[1]], ncols=2)
+    assert [ax.get_xlim() + ax.get_ylim() for ax in fig.axes] == [spots[0]] * 2 + [spots[1]] * 2
+    x = sorted({round(ax.get_position().x0, 6) for ax in fig.axes})
+    y = sorted({round(ax.get_position().y0, 6) for ax in fig.axes})
+    assert len(x) == 2 and len(y) == 2  # a 2 x 2 grid
+    assert_laid_out(fig)
+    fig = plot.grid_figure([mesh] * 5, list("abcde"), None, ncols=3)
+    assert [ax.get_visible() for ax in fig.axes] == [True] * 5 + [False]
 
 
 def test_sampling_and_histogram_figures(mesh, fine, tmp_path):
@@ -236,6 +433,8 @@ def test_sampling_and_histogram_figures(mesh, fine, tmp_path):
     elements = three_element(n=61)
     out = plot.sampling_figure(elements, [e.curve.sample(0.05) for e in elements], tmp_path / "sampling.png")
     check_png(out, width=1200)
+    fig = plot.sampling_figure(elements, [e.curve.sample(0.05) for e in elements], None)
+    assert_laid_out(fig)
 
     def min_angle(m):
         p = m.nodes[m.corners]
@@ -251,6 +450,40 @@ def test_sampling_and_histogram_figures(mesh, fine, tmp_path):
                                 "minimum angle (degrees)")
     check_png(out, width=1200)
     check_png(plot.histogram_figure({"one value": [30.0]}, tmp_path / "one.png", "t", "x", normalized=False))
+    assert_laid_out(plot.histogram_figure(data, None, "Minimum angle per element", "minimum angle (degrees)"))
+
+
+def test_quality_figure_is_laid_out(fine):
+    from airfoilmesh.quality import quality
+
+    fig = plot.quality_figure(quality(fine), None, title="Quality of the fine mesh")
+    assert fig.texts[0].get_text() == "Quality of the fine mesh" and len(fig.axes) == 3
+    assert_laid_out(fig)
+
+
+def test_sampled_outline_is_not_hidden_by_the_dots():
+    """Seed Fig. 1: 200 full-resolution points per element must not cover the sampled polygon drawn with them."""
+    from airfoilmesh.geometry import three_element
+
+    elements = three_element(n=201)
+    sampled = [e.curve.sample(0.05) for e in elements]
+    colour = np.array([int(plot._GROUP_COLORS[0][k:k + 2], 16) for k in (1, 3, 5)])  # the first element's
+
+    def outline_pixels(with_dots: bool) -> int:
+        fig = Figure(figsize=(8, 4), dpi=100)
+        FigureCanvasAgg(fig)
+        ax = plot.draw_airfoil_sampling(fig.add_subplot(), elements, sampled, legend=False)
+        if not with_dots:
+            ax.lines[-1].remove()  # the full-resolution points
+        ax.set_xlim(-0.25, 0.05)  # the slat
+        ax.set_ylim(-0.15, 0.05)
+        fig.canvas.draw()
+        img = np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(int)
+        return int((np.abs(img - colour).max(axis=2) < 40).sum())
+
+    alone = outline_pixels(False)
+    assert alone > 500
+    assert outline_pixels(True) > 0.9 * alone
 
 
 def test_no_pyplot_and_lazy_matplotlib():

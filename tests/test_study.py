@@ -1,7 +1,11 @@
 """`airfoilmesh run`: the whole study end to end on a small config, and its bad input."""
 
+import multiprocessing
 import os
 import re
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -350,3 +354,175 @@ def test_default_spots_of_a_circle_and_of_a_mix():
     assert [s.name for s in spots] == ["Main leading edge", "Main-Cyl gap", "Cyl back"]
     assert (spots[1].x, spots[1].y, spots[1].r) == (pytest.approx(1.15), pytest.approx(0.0), pytest.approx(0.06))
     assert (spots[2].x, spots[2].y) == (pytest.approx(1.7), pytest.approx(0.0))
+
+
+# --------------------------------------------------------------------------------------------- figures
+# What the study's figures show, built from the study's own files (``path=None`` returns a figure
+# unsaved), and the worker processes that draw them.
+
+TWO = """
+[mesh]
+elements = 700
+[[element]]
+name = "Front"
+naca = "2412"
+chord = 1.0
+leading_edge = [0.0, 0.0]
+angle = 0.0
+[[element]]
+name = "Rear"
+naca = "0012"
+chord = 0.35
+leading_edge = [1.04, -0.04]
+angle = 20.0
+[study]
+uniform_levels = 2
+omega_compare = false
+"""
+
+FAR_FIELD = {"Bottom", "Right", "Top", "Left"}
+
+
+@pytest.fixture(scope="module")
+def two_element(tmp_path_factory):
+    """The study of a two-element airfoil (three default spots, no omega comparison), run in a fresh process
+    that reports whether it imported matplotlib itself."""
+    folder = tmp_path_factory.mktemp("two")
+    (folder / "two.toml").write_text(TWO)
+    code = ("import sys; from airfoilmesh.config import load_config; from airfoilmesh.study import run_study; "
+            f"run_study(load_config({str(folder / 'two.toml')!r}), {str(folder / 'out')!r}, quiet=True); "
+            "print('matplotlib' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "False", "the study's own process imported matplotlib"
+    return folder / "out"
+
+
+def study_figures(folder, config_text):
+    """(task, Figure) of every figure of the study in ``folder``, rebuilt from the files it wrote."""
+    from airfoilmesh.config import default_spots, parse_config
+    from airfoilmesh.formats.sidecar import find_sidecar
+    from airfoilmesh.quality import quality
+    from airfoilmesh.refine import refine_local
+    from airfoilmesh.study import plot, seed
+
+    cfg = parse_config(config_text)
+    levels = cfg.study.uniform_levels
+    names = ["coarse", "local"] + [f"uniform{k}" for k in range(1, levels + 1)]
+    meshes = {n: read_gri(folder / f"{n}.gri") for n in names}
+    spots = cfg.study.spots or default_spots(cfg.elements)
+    curves = find_sidecar(folder / "coarse.gri")
+    compare = None
+    if cfg.study.omega_compare is not None:
+        compare = refine_local(meshes["coarse"], [(s.x, s.y, s.r) for s in spots], omega=cfg.study.omega_compare,
+                               curves=curves).mesh
+    tasks = seed._figure_tasks(cfg, curves, meshes, compare, spots, cfg.study, levels,
+                               {n: quality(m) for n, m in meshes.items()})
+    return cfg, spots, [(t, getattr(plot, t.function)(path=None, **t.kwargs)) for t in tasks]
+
+
+def test_figures_are_numbered_without_holes(two_element):
+    pngs = sorted(n for n in os.listdir(two_element) if n.startswith("fig"))
+    assert pngs == ["fig01_sampling.png", "fig02_coarse.png", "fig03_coarse_airfoil.png", "fig04_local_1.png",
+                    "fig05_local_2.png", "fig06_local_3.png", "fig07_uniform_whole.png",
+                    "fig08_uniform_airfoil.png", "fig09_uniform_spot_1.png", "fig10_uniform_spot_2.png",
+                    "fig11_uniform_spot_3.png"]
+    report = (two_element / "report.md").read_text()
+    assert re.findall(r"\]\((fig\d\d_\w+\.png)\)", report) == pngs  # embedded in that order
+
+
+def test_figures_name_the_elements_shown(two_element, study):
+    _, _, figures = study_figures(two_element, TWO)
+    by_file = {t.file: (t, fig) for t, fig in figures}
+    task, fig = by_file["fig08_uniform_airfoil.png"]
+    assert fig.texts[0].get_text() == "Uniform refinement near Front and Rear"
+    assert "Front and Rear" in task.caption
+    for t, fig in figures:
+        words = " ".join([t.caption] + [x.get_text() for x in fig.texts] + [ax.get_title() for ax in fig.axes])
+        assert not re.search(r"slat|flap", words, re.I), (t.file, words)
+    _, _, preset = study_figures(study, SMALL)
+    (fig10,) = [fig for t, fig in preset if t.file == "fig10_uniform_airfoil.png"]
+    assert fig10.texts[0].get_text() == "Uniform refinement near Slat, Main and Flap"
+
+
+def test_figure_titles_do_not_repeat_counts(study):
+    _, _, figures = study_figures(study, SMALL)
+    for task, fig in figures:
+        heading = " ".join(t.get_text() for t in fig.texts)
+        for ax in fig.axes:
+            numbers = [n.replace(",", "") for n in re.findall(r"\d[\d,]{2,}", heading + " " + ax.get_title())]
+            assert len(numbers) == len(set(numbers)), (task.file, heading, ax.get_title())
+
+
+def test_figures_draw_the_window_and_legend_the_groups_in_view(two_element):
+    from airfoilmesh.study import plot
+
+    _, spots, figures = study_figures(two_element, TWO)
+    by_file = {t.file: (t, fig) for t, fig in figures}
+    groups = ["Bottom", "Right", "Left", "Top", "Front", "Rear"]  # generate's order
+    _, fig = by_file["fig07_uniform_whole.png"]
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == groups
+    for i, spot in enumerate(spots, 1):
+        window = (spot.x - 2.5 * spot.r, spot.x + 2.5 * spot.r, spot.y - 1.875 * spot.r, spot.y + 1.875 * spot.r)
+        for name in (f"fig{3 + i:02d}_local_{i}.png", f"fig{8 + i:02d}_uniform_spot_{i}.png"):
+            task, fig = by_file[name]
+            (legend,) = fig.legends
+            entries = [t.get_text() for t in legend.get_texts()]
+            assert entries and not FAR_FIELD & set(entries), (name, entries)
+            for ax, mesh in zip(fig.axes, task.kwargs["meshes"]):
+                assert ax.get_xlim() + ax.get_ylim() == pytest.approx(window)
+                (edges,) = [c for c in ax.collections if c.get_gid() == "mesh-edges"]
+                assert len(edges.get_segments()) == len(plot.visible_edges(mesh, window)) > 20
+    _, fig = by_file["fig03_coarse_airfoil.png"]
+    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["Front", "Rear"]
+
+
+def test_report_times_the_figures_step(two_element):
+    report = (two_element / "report.md").read_text()
+    assert re.search(r"^\| figures \| \d+\.\d\d \|$", report, re.M)
+
+
+def _hang(path):  # a figure that never finishes
+    time.sleep(600)
+
+
+def _crash(path):  # a worker process that dies
+    os._exit(3)
+
+
+class _Unpicklable(Exception):
+    def __init__(self, a, b):
+        super().__init__(f"{a} and {b}")
+
+
+def _raise_unpicklable(path):
+    raise _Unpicklable("one", "two")
+
+
+def test_worker_errors_come_back_and_never_hang(tmp_path):
+    from airfoilmesh import InputError, Mesh
+    from airfoilmesh.study import seed
+
+    tiny = Mesh([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]], {"Wall": [[0, 1], [1, 2], [2, 0]]})
+    ok = seed._FigureTask("ok.png", "", "mesh_figure", {"mesh": tiny})
+    with seed._FigurePool(2) as pool:
+        bad = seed._FigureTask("bad.png", "", "mesh_figure", {"mesh": tiny, "window": (1, 0, 0, 1)})
+        with pytest.raises(InputError, match="x0"):
+            pool.draw([ok, bad], tmp_path, timeout=120)
+        with pytest.raises(RuntimeError, match="nowhere.png: .*no attribute 'nowhere'"):
+            pool.draw([seed._FigureTask("nowhere.png", "", "nowhere", {})], tmp_path, timeout=120)
+        with pytest.raises(RuntimeError, match="odd.png: _Unpicklable: one and two"):
+            pool.draw([seed._FigureTask("odd.png", "", "_raise_unpicklable", {}, module=__name__)], tmp_path,
+                      timeout=120)
+        assert pool.draw([ok], tmp_path, timeout=120) == [(tmp_path / "ok.png", "")]
+    assert imread(tmp_path / "ok.png").shape[1] == 1200
+    start = time.monotonic()
+    with pytest.raises(TimeoutError, match="hang.png not drawn within 3 s"):
+        with seed._FigurePool(1) as pool:
+            pool.draw([seed._FigureTask("hang.png", "", "_hang", {}, module=__name__)], tmp_path, timeout=3)
+    with pytest.raises(RuntimeError, match="worker process died"):
+        with seed._FigurePool(1) as pool:
+            pool.draw([seed._FigureTask("crash.png", "", "_crash", {}, module=__name__)], tmp_path, timeout=120)
+    assert time.monotonic() - start < 60
+    assert multiprocessing.active_children() == []  # the hung worker was ended, not left behind
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.png"]

@@ -231,7 +231,11 @@ def plot_quality(report: QualityReport, axes=None):
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
     def log_ticks(ax, top):
-        ticks = [v for v in (1, 1.25, 1.5, 2, 3, 5, 10, 20, 50, 100, 1e3, 1e4, 1e5, 1e6) if v <= top * 1.0001]
+        ticks = []
+        for v in (1, 1.25, 1.5, 2, 3, 5, 10, 20, 50, 100, 1e3, 1e4, 1e5, 1e6):
+            # at least a sixth of the axis apart, so that the labels do not run together
+            if v <= top * 1.0001 and (not ticks or np.log(v / ticks[-1]) >= np.log(top * 1.0001) / 6):
+                ticks.append(v)
         ax.xaxis.set_major_locator(FixedLocator(ticks))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(NullFormatter())

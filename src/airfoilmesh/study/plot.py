@@ -7,9 +7,13 @@ leaked, and it works without a display. The ``draw_*`` functions take an ``Axes`
 (:func:`airfoilmesh.formats.textio.atomic_write`), so a failure never leaves a half-written image behind.
 
 Speed: the edges of a mesh are one :class:`~matplotlib.collections.LineCollection` built from
-:func:`airfoilmesh.topology.mesh_edges` (each edge once, no loop over elements), and a zoom window first
-drops every edge whose bounding box misses the window (one vectorised test), so a close-up of a
-million-element mesh only draws the few thousand edges it shows.
+:func:`airfoilmesh.topology.mesh_edges` (each edge once, no loop over elements) and held as one compound
+path rather than a path object per edge (which costs ~10 us per edge to build and again to draw), and a
+zoom window first drops every edge whose bounding box misses the window (one vectorised test), so a
+close-up of a million-element mesh only draws the few thousand edges it shows.
+
+Every ``*_figure`` function returns the unsaved :class:`~matplotlib.figure.Figure` when ``path`` is None,
+so what a figure shows (segments, legend entries, limits, titles) can be inspected.
 
 Edges of high-order (curved) elements are drawn as the straight chords between their corner nodes.
 """
@@ -23,10 +27,14 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import matplotlib as mpl
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
+from matplotlib.font_manager import FontProperties
+from matplotlib.path import Path as MplPath
+from matplotlib.ticker import MaxNLocator
 
 from ..errors import InputError
 from ..mesh import Mesh
@@ -36,6 +44,7 @@ from ..topology import mesh_edges
 __all__ = [
     "check_window",
     "visible_edges",
+    "groups_in_view",
     "draw_mesh",
     "draw_points",
     "draw_airfoil_sampling",
@@ -58,6 +67,98 @@ _EDGE_COLOR = "0.15"
 _GROUP_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#bcbd22",
                  "#17becf")
 _MESH_GID = "mesh-edges"
+# Segments per compound path: Agg rasterises a path in one go and refuses one of too many cells.
+_PATH_CHUNK = 1 << 17
+
+
+class _EdgeCollection(LineCollection):
+    """A LineCollection of straight segments held as a few compound paths (MOVETO/LINETO pairs).
+
+    Drawn the same as one path per segment, except that where thin edges overlap inside one pixel their
+    coverage adds up (darker) instead of being composited edge by edge; building and drawing it costs no
+    Python object per segment. ``get_segments`` gives the (2, 2) segments back.
+    """
+
+    def set_segments(self, segments):
+        if segments is None:
+            return
+        seg = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2)
+        self._segment_array = seg
+        self._paths = []
+        for start in range(0, len(seg), _PATH_CHUNK):
+            part = seg[start:start + _PATH_CHUNK]
+            codes = np.tile(np.array([MplPath.MOVETO, MplPath.LINETO], dtype=MplPath.code_type), len(part))
+            self._paths.append(MplPath(part.reshape(-1, 2), codes))
+        self.stale = True
+
+    set_verts = set_segments
+    set_paths = set_segments
+
+    def get_segments(self):
+        return list(self._segment_array)
+
+
+_STEPS = [1, 2, 2.5, 5, 10]
+
+
+def _fitting_ticks(vmin: float, vmax: float, length: float, size: float, horizontal: bool) -> np.ndarray:
+    """Ticks at steps of 1, 2, 2.5 or 5 x 10^k over [vmin, vmax], as many as fit with a gap between labels.
+
+    ``length`` is the axis length and ``size`` the tick-label font size, in points. Along x the widest
+    label is estimated from the tick values (MaxNLocator's "auto" allows a tick per three font sizes,
+    which labels such as "-0.275" overrun); along y a label takes one font size.
+    """
+    locator = MaxNLocator(nbins=1, steps=_STEPS)
+    nbins = max(int(length // ((3.0 if horizontal else 2.0) * size)), 1)  # matplotlib's get_tick_space
+    while True:
+        locator.set_params(nbins=nbins)
+        ticks = locator.tick_values(vmin, vmax)
+        if len(ticks) < 2:
+            return ticks
+        step = float(ticks[1] - ticks[0])
+        label = _label_width(_inside(ticks, vmin, vmax), step, size) if horizontal else size
+        if step / (vmax - vmin) * length >= label + 0.6 * size:
+            return ticks
+        if nbins == 1:  # not even two labels fit (a very thin window): keep the middle one
+            return ticks[[np.argmin(np.abs(ticks - 0.5 * (vmin + vmax)))]]
+        nbins -= 1
+
+
+def _inside(ticks: np.ndarray, vmin: float, vmax: float) -> np.ndarray:
+    slack = 1e-9 * (vmax - vmin)
+    return ticks[(ticks >= vmin - slack) & (ticks <= vmax + slack)]
+
+
+def _label_width(ticks: np.ndarray, step: float, size: float) -> float:
+    """Width in points of the widest of these tick labels as ScalarFormatter writes them (shared decimals)."""
+    if len(ticks) == 0:
+        return size
+    decimals = next((d for d in range(12) if abs(round(step, d) - step) <= 1e-9 * abs(step)), 12)
+    # DejaVu Sans advances, in em: digits 0.636, the minus sign 0.838, the point 0.318.
+    widths = [0.636 * sum(c.isdigit() for c in s) + 0.838 * s.startswith("-") + 0.318 * ("." in s)
+              for s in (f"{t:.{decimals}f}" for t in ticks.tolist())]
+    return size * max(widths)
+
+
+def _tick_size(axis_name: str) -> float:
+    """The tick-label font size in points (rcParams ``xtick.labelsize`` / ``ytick.labelsize``)."""
+    return FontProperties(size=mpl.rcParams[f"{axis_name}tick.labelsize"]).get_size_in_points()
+
+
+class _FittingLocator(MaxNLocator):
+    """The ticks of :func:`_fitting_ticks` for the axes' drawn length (MaxNLocator elsewhere)."""
+
+    def __init__(self):
+        super().__init__(nbins="auto", steps=_STEPS)
+
+    def tick_values(self, vmin, vmax):
+        axis = self.axis
+        if axis is None or axis.axes is None or not vmax > vmin:
+            return super().tick_values(vmin, vmax)
+        horizontal = axis.axis_name == "x"
+        box = axis.axes.bbox
+        length = (box.width if horizontal else box.height) * 72.0 / axis.axes.figure.dpi
+        return _fitting_ticks(vmin, vmax, length, _tick_size(axis.axis_name), horizontal)
 
 
 # ------------------------------------------------------------------------------------------- helpers
@@ -106,6 +207,29 @@ def _overlapping(nodes: np.ndarray, pairs: np.ndarray, window: Window | None) ->
     ya = nodes[p[:, 0], 1]
     yb = nodes[p[:, 1], 1]
     return rows[(np.minimum(ya, yb) <= y1) & (np.maximum(ya, yb) >= y0)]
+
+
+def _meeting(nodes: np.ndarray, pairs: np.ndarray, window: Window | None) -> np.ndarray:
+    """0-based rows of the (K, 2) node ``pairs`` whose segment meets the closed ``window`` (vectorised
+    Liang-Barsky clipping: the part of the segment inside each of the four half-planes)."""
+    rows = _overlapping(nodes, pairs, window)
+    if window is None or len(rows) == 0:
+        return rows
+    x0, x1, y0, y1 = window
+    p = nodes[pairs[rows, 0]]
+    d = nodes[pairs[rows, 1]] - p
+    lo = np.zeros(len(rows))
+    hi = np.ones(len(rows))
+    ok = np.ones(len(rows), dtype=bool)
+    for dk, qk in ((-d[:, 0], p[:, 0] - x0), (d[:, 0], x1 - p[:, 0]), (-d[:, 1], p[:, 1] - y0),
+                   (d[:, 1], y1 - p[:, 1])):
+        parallel = dk == 0
+        ok &= ~(parallel & (qk < 0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = qk / dk
+        lo = np.where(~parallel & (dk < 0), np.maximum(lo, t), lo)
+        hi = np.where(~parallel & (dk > 0), np.minimum(hi, t), hi)
+    return rows[ok & (lo <= hi)]
 
 
 def visible_edges(mesh: Mesh, window: Any = None) -> np.ndarray:
@@ -169,19 +293,32 @@ def _format_of(path: str | os.PathLike) -> str:
 def _new_figure(width: float, height: float, dpi: int) -> Figure:
     if not (isinstance(dpi, (int, np.integer)) and 10 <= dpi <= 1200):
         raise InputError(f"dpi {dpi!r}: expected an integer from 10 to 1200")
-    fig = Figure(figsize=(width, height), dpi=dpi, layout="constrained")
+    fig = Figure(figsize=(width, height), dpi=dpi)
     FigureCanvasAgg(fig)
     return fig
 
 
-def _save(fig: Figure, path: str | os.PathLike, dpi: int) -> Path:
+def _save(fig: Figure, path: str | os.PathLike | None, dpi: int) -> Path | Figure:
+    if path is None:
+        return fig
     fmt = _format_of(path)
     buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=dpi)
+    if fmt == "png":
+        # RGB at zlib level 1: the same pixels as savefig's RGBA at level 6, encoded 2-3 times faster (the
+        # encoding is a third of a figure's time); the background is opaque, so alpha carries nothing.
+        from PIL import Image  # matplotlib's own dependency
+
+        fig.canvas.draw()
+        rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+        Image.fromarray(rgb).save(buf, format="png", compress_level=1, dpi=(dpi, dpi))
+    else:
+        fig.savefig(buf, format=fmt, dpi=dpi)
     return atomic_write(path, buf.getvalue())
 
 
-def _check_output(path: str | os.PathLike) -> None:
+def _check_output(path: str | os.PathLike | None) -> None:
+    if path is None:
+        return
     _format_of(path)
     parent = Path(path).parent
     if not parent.is_dir():
@@ -193,8 +330,85 @@ def _aspect(windows: Sequence[Window]) -> float:
     return max((w[3] - w[2]) / (w[1] - w[0]) for w in windows)
 
 
-def _height(panel_width: float, aspect: float, lo: float, hi: float) -> float:
-    return float(np.clip(panel_width * aspect, lo, hi))
+# ------------------------------------------------------------------------------------------- layout
+# Figures are laid out here, in inches, from the texts they hold, rather than by matplotlib's constrained
+# layout: that measures every text of the figure twice more before drawing it, which took a third of the
+# time of a study figure. The sizes are matplotlib's defaults (font 10 pt, titles "small", suptitle "large").
+_LINE = 1.2  # line height, in font sizes
+
+
+def _points(size: str | float) -> float:
+    return FontProperties(size=size).get_size_in_points()
+
+
+def _text_block(text: str | None, size: str | float, pad: float = 0.0) -> float:
+    """Inches a (multi-line) text takes vertically, plus ``pad`` points."""
+    if not text:
+        return 0.0
+    return ((text.count("\n") + 1) * _LINE * _points(size) + pad) / 72.0
+
+
+def _x_band() -> float:
+    """Inches below an axes for its x tick labels and x label (ticks 3.5 pt, pads 3.5 + 4 pt)."""
+    return (3.5 + 3.5 + _LINE * _tick_size("x") + 4.0 + _LINE * _points(mpl.rcParams["axes.labelsize"]) + 4.0) / 72
+
+
+def _y_band(windows: Sequence[Window], height: float) -> float:
+    """Inches left of an axes ``height`` inches tall for the y tick labels of these windows and the y label."""
+    size = _tick_size("y")
+    widest = 0.0
+    for _, _, y0, y1 in windows:
+        ticks = _fitting_ticks(y0, y1, height * 72.0, size, False)
+        step = float(ticks[1] - ticks[0]) if len(ticks) > 1 else 1.0
+        widest = max(widest, _label_width(_inside(ticks, y0, y1), step, size))
+    return (3.5 + 3.5 + widest + 4.0 + _LINE * _points(mpl.rcParams["axes.labelsize"]) + 6.0) / 72
+
+
+def _x_label_width(windows: Sequence[Window], width: float) -> float:
+    """Inches of the widest x tick label of these windows on an axes ``width`` inches wide."""
+    size = _tick_size("x")
+    widest = 0.0
+    for x0, x1, _, _ in windows:
+        ticks = _fitting_ticks(x0, x1, width * 72.0, size, True)
+        step = float(ticks[1] - ticks[0]) if len(ticks) > 1 else 1.0
+        widest = max(widest, _label_width(_inside(ticks, x0, x1), step, size))
+    return widest / 72
+
+
+def _legend_height(entries: int, ncols: int, title: bool) -> float:
+    """Inches a figure legend of ``entries`` in ``ncols`` columns takes below the panels (with a gap)."""
+    if entries == 0:
+        return 0.0
+    rows = -(-entries // ncols)
+    ems = 0.8 + (_LINE + 0.5 if title else 0.0) + rows * _LINE + (rows - 1) * 0.5  # borders, title, rows
+    return (ems * _points("small") + 10.0) / 72
+
+
+def _side_legend_width(labels: Sequence[str], title: str | None) -> float:
+    """Inches an axes legend beside the axes takes (handle 2 em, pads, the longest text at ~0.6 em a char)."""
+    chars = max([len(s) for s in labels] + [len(title or "") - 3])
+    return ((3.6 + 0.6 * chars) * _points("small") + 12.0) / 72
+
+
+def _place(fig: Figure, nrows: int, ncols: int, panel: tuple[float, float], left: float, top: float,
+           wspace: float, hspace: float, share: bool = False) -> list:
+    """Add ``nrows x ncols`` axes of ``panel`` (width, height) inches, the first ``left`` and ``top`` inches
+    from the figure's left and top edges, ``wspace`` and ``hspace`` inches apart; row-major."""
+    width, height = fig.get_size_inches()
+    pw, ph = panel
+    axes = []
+    for r in range(nrows):
+        for c in range(ncols):
+            x = left + c * (pw + wspace)
+            y = height - top - (r + 1) * ph - r * hspace
+            first = axes[0] if share and axes else None
+            ax = fig.add_axes((x / width, y / height, pw / width, ph / height), sharex=first, sharey=first)
+            axes.append(ax)
+    return axes
+
+
+def _suptitle(fig: Figure, text: str) -> None:
+    fig.suptitle(text, y=1.0 - 0.06 / fig.get_figheight(), va="top")
 
 
 def _describe(mesh: Mesh, window: Window | None) -> str:
@@ -210,20 +424,54 @@ def _style_axes(ax, window: Window) -> None:
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal", adjustable="box")  # the window's limits stay exact; the box takes its shape
+    ax.xaxis.set_major_locator(_FittingLocator())
+    ax.yaxis.set_major_locator(_FittingLocator())
     ax.set_xlabel("x/c")
     ax.set_ylabel("y/c")
 
 
+def _group_selection(mesh: Mesh, groups: bool | Sequence[str] | None) -> list[str]:
+    """The names ``groups`` asks for (True: all, False/None: none, or a list), checked against the mesh."""
+    if groups is True:
+        return list(mesh.boundaries)
+    if groups is False or groups is None:
+        return []
+    names = list(groups)
+    unknown = [g for g in names if g not in mesh.boundaries]
+    if unknown:
+        raise InputError(f"unknown boundary groups {unknown}; the mesh has {list(mesh.boundaries)}")
+    return names
+
+
+def groups_in_view(mesh: Mesh, window: Any = None, groups: bool | Sequence[str] = True) -> list[str]:
+    """The boundary groups a view of ``mesh`` shows: those with a face that meets the window.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    window : (x0, x1, y0, y1) or None
+        None: the whole mesh (every group with a face).
+    groups : bool or sequence of str
+        The groups asked for (see :func:`draw_mesh`).
+
+    Returns
+    -------
+    list of str
+        In the mesh's order (or the order asked for); these are the legend entries of :func:`draw_mesh`.
+    """
+    w = None if window is None else check_window(window)
+    return [n for n in _group_selection(mesh, groups) if len(_meeting(mesh.nodes, mesh.boundaries[n], w))]
+
+
 def _figure_legend(fig: Figure, axes) -> None:
-    """One legend for the whole figure below the panels: each boundary group once."""
+    """One legend for the whole figure below the panels: each boundary group in view once."""
     handles: dict[str, Any] = {}
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(lab, h)
     if handles:
-        fig.legend(list(handles.values()), list(handles), loc="outside lower center",
-                   ncols=min(len(handles), 7), fontsize="small", title="boundary groups",
-                   title_fontsize="small")
+        fig.legend(list(handles.values()), list(handles), loc="lower center", ncols=min(len(handles), 7),
+                   fontsize="small", title="boundary groups", title_fontsize="small", borderaxespad=0.4)
 
 
 def _windows(window: Any, n: int) -> list[Window | None]:
@@ -263,7 +511,8 @@ def draw_mesh(
         (:func:`visible_edges`). None shows the whole mesh.
     groups : bool or sequence of str
         Overlay the boundary groups (True: all, False: none, or the names of the ones to show), each in its
-        own colour with a legend entry.
+        own colour with a legend entry. A group none of whose faces meets the window is not drawn and gets
+        no legend entry.
     linewidth : float or None
         Edge width in points; None chooses it from the number of edges drawn (0.8 down to 0.1).
     color : matplotlib colour
@@ -277,7 +526,7 @@ def draw_mesh(
     -------
     matplotlib.axes.Axes
         ``ax``, with equal aspect and axis labels x/c, y/c. The edges are its collection with gid
-        ``"mesh-edges"``.
+        ``"mesh-edges"``; each boundary group shown is a collection labelled with its name.
 
     Raises
     ------
@@ -285,34 +534,30 @@ def draw_mesh(
         For a bad window or an unknown group name.
     """
     w = None if window is None else check_window(window)
-    if groups is True:
-        names = list(mesh.boundaries)
-    elif groups is False or groups is None:
-        names = []
-    else:
-        names = list(groups)
-        unknown = [g for g in names if g not in mesh.boundaries]
-        if unknown:
-            raise InputError(f"unknown boundary groups {unknown}; the mesh has {list(mesh.boundaries)}")
+    names = _group_selection(mesh, groups)
     nodes = mesh.nodes
     edges = mesh_edges(mesh).edges
     shown = edges[_overlapping(nodes, edges, w)]
     lw = _auto_linewidth(len(shown)) if linewidth is None else float(linewidth)
-    lc = LineCollection(nodes[shown], linewidths=lw, colors=color, zorder=1, label="_mesh edges")
+    lc = _EdgeCollection(nodes[shown], linewidths=lw, colors=color, zorder=1, label="_mesh edges")
     lc.set_gid(_MESH_GID)
     ax.add_collection(lc, autolim=False)  # limits are set below; autoscaling would walk every segment
 
     colors = dict(_group_colors(list(mesh.boundaries)))
     colors.update(group_colors or {})
     glw = min(max(2.5 * lw, 1.0), 2.0)
+    in_view = []
     for name in names:
         faces = mesh.boundaries[name]
-        faces = faces[_overlapping(nodes, faces, w)]
-        gc = LineCollection(nodes[faces], linewidths=glw, colors=colors[name], zorder=2, label=name,
-                            capstyle="round")
+        faces = faces[_meeting(nodes, faces, w)]
+        if len(faces) == 0:
+            continue
+        gc = _EdgeCollection(nodes[faces], linewidths=glw, colors=colors[name], zorder=2, label=name,
+                             capstyle="round")
         ax.add_collection(gc, autolim=False)
+        in_view.append(name)
     _style_axes(ax, w if w is not None else _bounds([mesh]))
-    if legend and names:
+    if legend and in_view:
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", title="boundary groups",
                   title_fontsize="small", borderaxespad=0.0)
     return ax
@@ -388,12 +633,14 @@ def draw_airfoil_sampling(ax, elements: Sequence[Any], sampled: Sequence[Any] | 
         rings.append(ring)
     for e, ring in zip(elements, rings):
         closed = np.vstack([ring, ring[:1]])
+        # The sampled outline is drawn over the full-resolution dots: at 200 points per element the dots
+        # touch each other and would hide the outline they are compared with.
         ax.plot(closed[:, 0], closed[:, 1], "-", marker="o", markersize=4.0, markerfacecolor="none",
-                markeredgewidth=0.8, linewidth=1.0, color=colors[e.name], zorder=2,
+                markeredgewidth=0.8, linewidth=1.0, color=colors[e.name], zorder=3,
                 label=f"{e.name}: sampled boundary, {len(ring)} points")
     full = [np.asarray(e.points, dtype=np.float64) for e in elements]
     if full:
-        draw_points(ax, np.concatenate(full), marker=".", markersize=2.0, color="k", zorder=3,
+        draw_points(ax, np.concatenate(full), marker=".", markersize=2.5, color="0.35", zorder=2,
                     label="full resolution: " + ", ".join(f"{e.name} {len(p)}" for e, p in zip(elements, full))
                     + " points")
     if full:
@@ -406,20 +653,21 @@ def draw_airfoil_sampling(ax, elements: Sequence[Any], sampled: Sequence[Any] | 
 # ------------------------------------------------------------------------------------------- figures
 def mesh_figure(
     mesh: Mesh,
-    path: str | os.PathLike,
+    path: str | os.PathLike | None,
     window: Any = None,
     title: str | None = None,
     groups: bool | Sequence[str] = True,
     dpi: int = _DPI,
     linewidth: float | None = None,
-) -> Path:
+) -> Path | Figure:
     """Write a figure of one mesh (seed Figs. 2, 3).
 
     Parameters
     ----------
     mesh : Mesh
-    path : str or os.PathLike
+    path : str, os.PathLike or None
         The image file; its suffix chooses the format (``.png``, ``.pdf``, ``.svg``). Written atomically.
+        None: the figure is returned unsaved.
     window : (x0, x1, y0, y1) or None
         The view; None shows the whole mesh.
     title : str or None
@@ -428,15 +676,15 @@ def mesh_figure(
     groups : bool or sequence of str
         Overlay the boundary groups (see :func:`draw_mesh`).
     dpi : int
-        Resolution. The figure is 8 in wide and up to 6 in tall, shorter for a wide window (1200 x 900
-        pixels for a square window at the default 150 dpi).
+        Resolution. The figure is 8 in wide (1200 pixels at the default 150 dpi), with the legend of the
+        groups in view beside the panel; the panel is as tall as the window's shape needs, 1.6 to 4.6 in.
     linewidth : float or None
         Edge width in points (None: chosen from the number of edges shown).
 
     Returns
     -------
-    pathlib.Path
-        ``path``.
+    pathlib.Path or matplotlib.figure.Figure
+        ``path``, or the Figure when ``path`` is None.
 
     Raises
     ------
@@ -445,24 +693,34 @@ def mesh_figure(
     """
     w = None if window is None else check_window(window)
     _check_output(path)
-    # 8 in wide (the legend takes about 2.4 in), as tall as the window's shape needs, at most 6 in.
-    fig = _new_figure(8.0, _height(5.6, _aspect([w if w is not None else _bounds([mesh])]), 1.6, 4.6) + 1.4, dpi)
-    ax = fig.add_subplot()
-    draw_mesh(ax, mesh, window=w, groups=groups, linewidth=linewidth)
-    ax.set_title(_describe(mesh, w), fontsize="small")
-    fig.suptitle(title if title is not None else ("Whole mesh" if w is None else "Mesh close-up"))
+    view = w if w is not None else _bounds([mesh])
+    shown = groups_in_view(mesh, w, groups)
+    heading = title if title is not None else ("Whole mesh" if w is None else "Mesh close-up")
+    caption = _describe(mesh, w)
+    width = 8.0
+    label = _x_label_width([view], 5.0)  # an x tick label may sit on either edge of the panel
+    left = max(_y_band([view], 4.0), label / 2 + 0.05)
+    right = _side_legend_width(shown, "boundary groups") if shown else max(0.3, label / 2 + 0.05)
+    panel_w = width - left - right
+    panel_h = float(np.clip(panel_w * _aspect([view]), 1.6, 4.6))  # a tall window narrows the box instead
+    top = _text_block(heading, "large", 8.0) + _text_block(caption, "small", 8.0)
+    fig = _new_figure(width, top + panel_h + _x_band() + 0.1, dpi)
+    (ax,) = _place(fig, 1, 1, (panel_w, panel_h), left, top, 0.0, 0.0)
+    draw_mesh(ax, mesh, window=w, groups=shown, linewidth=linewidth)
+    ax.set_title(caption, fontsize="small")
+    _suptitle(fig, heading)
     return _save(fig, path, dpi)
 
 
 def compare_figure(
     meshes: Sequence[Mesh],
     labels: Sequence[str],
-    path: str | os.PathLike,
+    path: str | os.PathLike | None,
     window: Any = None,
     title: str | None = None,
     groups: bool | Sequence[str] = True,
     dpi: int = _DPI,
-) -> Path:
+) -> Path | Figure:
     """Write meshes side by side in the same window (before/after, e.g. smoothing with omega = 0.25 vs 0.1).
 
     Parameters
@@ -471,8 +729,9 @@ def compare_figure(
         One panel each, left to right (1 to 4 fit well).
     labels : sequence of str
         A label for each panel, e.g. ``["before", "after"]``.
-    path : str or os.PathLike
-        The image file (``.png``, ``.pdf``, ``.svg``), written atomically.
+    path : str, os.PathLike or None
+        The image file (``.png``, ``.pdf``, ``.svg``), written atomically; None: the figure is returned
+        unsaved.
     window : (x0, x1, y0, y1) or None
         The view shared by all panels; None: the union of the meshes' extents.
     title : str or None
@@ -483,8 +742,8 @@ def compare_figure(
 
     Returns
     -------
-    pathlib.Path
-        ``path``.
+    pathlib.Path or matplotlib.figure.Figure
+        ``path``, or the Figure when ``path`` is None.
 
     Raises
     ------
@@ -498,33 +757,25 @@ def compare_figure(
     w = check_window(window) if window is not None else _bounds(meshes)
     _check_output(path)
     n = len(meshes)
-    width = min(6.0 * n, 18.0)
-    extra = 2.0 + (0.6 if groups and _group_names(meshes) else 0.0)  # titles, x label, legend
-    fig = _new_figure(width, _height(width / n - 0.9, _aspect([w]), 1.5, 6.0) + extra, dpi)
-    axes = fig.subplots(1, n, sharex=True, sharey=True, squeeze=False)[0]
-    colors = _group_colors(_group_names(meshes))
-    for ax, mesh, label in zip(axes, meshes, labels):
-        draw_mesh(ax, mesh, window=w, groups=groups, group_colors=colors, legend=False)
-        ax.set_title(f"{label}\n{_describe(mesh, None)}", fontsize="small")
-    for ax in axes[1:]:
-        ax.set_ylabel("")
-    _figure_legend(fig, axes)
     x0, x1, y0, y1 = w
-    fig.suptitle((title if title is not None else " vs ".join(labels))
-                 + f"\nx/c [{x0:.4g}, {x1:.4g}], y/c [{y0:.4g}, {y1:.4g}]")
+    heading = ((title if title is not None else " vs ".join(labels))
+               + f"\nx/c [{x0:.4g}, {x1:.4g}], y/c [{y0:.4g}, {y1:.4g}]")
+    captions = [f"{label}\n{_describe(mesh, None)}" for label, mesh in zip(labels, meshes)]
+    fig = _mesh_panels(meshes, [w] * n, captions, heading, n, groups, dpi, min(6.0 * n, 18.0), (1.5, 6.0),
+                       share=True)
     return _save(fig, path, dpi)
 
 
 def grid_figure(
     meshes: Sequence[Mesh],
     labels: Sequence[str],
-    path: str | os.PathLike,
+    path: str | os.PathLike | None,
     window: Any = None,
     title: str | None = None,
     ncols: int | None = None,
     groups: bool | Sequence[str] = True,
     dpi: int = _DPI,
-) -> Path:
+) -> Path | Figure:
     """Write a grid of mesh panels (seed Figs. 9-14: each uniform level; the spots after levels 1 and 2).
 
     Parameters
@@ -533,8 +784,9 @@ def grid_figure(
         One panel each, in row-major order; a mesh may appear more than once (with different windows).
     labels : sequence of str
         A label for each panel.
-    path : str or os.PathLike
-        The image file (``.png``, ``.pdf``, ``.svg``), written atomically.
+    path : str, os.PathLike or None
+        The image file (``.png``, ``.pdf``, ``.svg``), written atomically; None: the figure is returned
+        unsaved.
     window : None, (x0, x1, y0, y1), or a sequence of those (one per panel, None for a whole mesh)
         One window shared by every panel, or a window per panel (e.g. four refinement spots, each after
         levels 1 and 2, with ``ncols=2``).
@@ -548,8 +800,8 @@ def grid_figure(
 
     Returns
     -------
-    pathlib.Path
-        ``path``.
+    pathlib.Path or matplotlib.figure.Figure
+        ``path``, or the Figure when ``path`` is None.
 
     Raises
     ------
@@ -567,34 +819,73 @@ def grid_figure(
     if not (isinstance(ncols, (int, np.integer)) and ncols >= 1):
         raise InputError(f"ncols {ncols!r}: expected a positive integer")
     ncols = min(int(ncols), n)
-    nrows = -(-n // ncols)
     windows = _windows(window, n)
     _check_output(path)
-    width = min(4.8 * ncols, 18.0)
-    aspect = _aspect([w if w is not None else _bounds([m]) for m, w in zip(meshes, windows)])
-    row = _height(width / ncols - 0.9, aspect, 1.2, 6.0) + 1.3  # panel, its 3-line title and x label
-    extra = 0.7 + (0.6 if groups and _group_names(meshes) else 0.0)  # title, legend
-    fig = _new_figure(width, min(nrows * row + extra, 24.0), dpi)
-    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    captions = [f"{label}\n{_describe(mesh, w)}" for label, mesh, w in zip(labels, meshes, windows)]
+    heading = title if title is not None else f"{n} meshes"
+    fig = _mesh_panels(meshes, windows, captions, heading, ncols, groups, dpi, min(4.8 * ncols, 18.0),
+                       (1.2, 6.0), share=False)
+    return _save(fig, path, dpi)
+
+
+def _mesh_panels(meshes: Sequence[Mesh], windows: Sequence[Window | None], captions: Sequence[str],
+                 heading: str, ncols: int, groups, dpi: int, width: float, heights: tuple[float, float],
+                 share: bool) -> Figure:
+    """The layout of :func:`compare_figure` and :func:`grid_figure`: panels in rows of ``ncols``, each
+    with its caption above, the heading on top and one legend of the groups in view below.
+
+    ``width`` is the figure's width (inches); a panel is as tall as the widest window's shape needs
+    within ``heights``. ``share``: one window for all, so only the first panel labels the y axis.
+    """
+    n = len(meshes)
+    nrows = -(-n // ncols)
+    views = [w if w is not None else _bounds([m]) for m, w in zip(meshes, windows)]
+    shown = [groups_in_view(m, w, groups) for m, w in zip(meshes, windows)]
+    entries = len(dict.fromkeys(name for names in shown for name in names))
+    aspect = _aspect(views)
+    caption = max(_text_block(c, "small", 8.0) for c in captions)
+    top = _text_block(heading, "large", 8.0) + caption
+    hspace = _x_band() + caption + 0.1
+    bottom = _x_band() + _legend_height(entries, min(entries, 7), True) + 0.05
+
+    label = _x_label_width(views, width / ncols)  # an x tick label may sit on either edge of a panel
+    right = max(0.25, label / 2 + 0.05)
+
+    def panel(band: float) -> tuple[float, float, float, float]:
+        left = max(band, label / 2 + 0.05)
+        wspace = label + 0.15 if share else max(band + 0.1, label + 0.15)  # shared: no y labels between
+        panel_w = (width - left - right - (ncols - 1) * wspace) / ncols
+        panel_h = float(np.clip(panel_w * aspect, *heights))
+        panel_h = max(min(panel_h, (24.0 - top - bottom - (nrows - 1) * hspace) / nrows), 0.8)  # <= 24 in
+        return left, wspace, panel_w, panel_h
+
+    band = _y_band(views, panel(0.8)[3])  # the y labels' width depends on the panel height, and back
+    left, wspace, panel_w, panel_h = panel(band)
+    fig = _new_figure(width, top + nrows * panel_h + (nrows - 1) * hspace + bottom, dpi)
+    axes = _place(fig, nrows, ncols, (panel_w, panel_h), left, top, wspace, hspace, share=share)
     colors = _group_colors(_group_names(meshes))
-    for ax, mesh, label, w in zip(axes, meshes, labels, windows):
-        draw_mesh(ax, mesh, window=w, groups=groups, group_colors=colors, legend=False)
-        ax.set_title(f"{label}\n{_describe(mesh, w)}", fontsize="small")
+    for ax, mesh, w, names, text in zip(axes, meshes, windows, shown, captions):
+        draw_mesh(ax, mesh, window=w, groups=names, group_colors=colors, legend=False)
+        ax.set_title(text, fontsize="small")
+    if share:
+        for ax in axes[1:]:
+            ax.set_ylabel("")
+            ax.tick_params(labelleft=False)
     for ax in axes[n:]:
         ax.set_visible(False)
     _figure_legend(fig, axes[:n])
-    fig.suptitle(title if title is not None else f"{n} meshes")
-    return _save(fig, path, dpi)
+    _suptitle(fig, heading)
+    return fig
 
 
 def sampling_figure(
     elements: Sequence[Any],
     sampled: Sequence[Any] | Mapping[str, Any],
-    path: str | os.PathLike,
+    path: str | os.PathLike | None,
     window: Any = None,
     title: str | None = None,
     dpi: int = _DPI,
-) -> Path:
+) -> Path | Figure:
     """Write the full-resolution airfoil points against the sampled boundary (seed Fig. 1).
 
     Parameters
@@ -602,8 +893,9 @@ def sampling_figure(
     elements : sequence of AirfoilElement
     sampled : sequence of (m, 2) array_like, or mapping of element name to one
         See :func:`draw_airfoil_sampling`.
-    path : str or os.PathLike
-        The image file (``.png``, ``.pdf``, ``.svg``), written atomically.
+    path : str, os.PathLike or None
+        The image file (``.png``, ``.pdf``, ``.svg``), written atomically; None: the figure is returned
+        unsaved.
     window : (x0, x1, y0, y1) or None
         The view (e.g. a trailing edge); None shows every element.
     title : str or None
@@ -612,43 +904,50 @@ def sampling_figure(
 
     Returns
     -------
-    pathlib.Path
-        ``path``.
+    pathlib.Path or matplotlib.figure.Figure
+        ``path``, or the Figure when ``path`` is None.
     """
     w = None if window is None else check_window(window)
     _check_output(path)
     fig = _new_figure(8.0, 6.0, dpi)
-    ax = fig.add_subplot()
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))  # placed below, once the view is known
     draw_airfoil_sampling(ax, elements, sampled, legend=False)
     if w is not None:
         _style_axes(ax, w)
     x0, x1 = ax.get_xlim()
     y0, y1 = ax.get_ylim()
     handles, labels = ax.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=2, fontsize="small")
-    legend_height = 0.25 * math.ceil(len(labels) / 2) + 0.3
-    fig.set_figheight(_height(7.0, (y1 - y0) / (x1 - x0), 1.0, 5.0) + 0.9 + legend_height)
-    ax.set_title(title if title is not None else "Full-resolution airfoil points vs sampled boundary")
+    heading = title if title is not None else "Full-resolution airfoil points vs sampled boundary"
+    left = _y_band([(x0, x1, y0, y1)], 3.0)
+    panel_w = 8.0 - left - 0.3
+    panel_h = float(np.clip(panel_w * (y1 - y0) / (x1 - x0), 1.0, 5.0))
+    top = _text_block(heading, "large", 10.0)
+    fig.set_figheight(top + panel_h + _x_band() + _legend_height(len(labels), 2, False) + 0.05)
+    height = fig.get_figheight()
+    ax.set_position((left / 8.0, 1.0 - (top + panel_h) / height, panel_w / 8.0, panel_h / height))
+    fig.legend(handles, labels, loc="lower center", ncols=2, fontsize="small", borderaxespad=0.4)
+    ax.set_title(heading)
     return _save(fig, path, dpi)
 
 
 def histogram_figure(
     data: Mapping[str, Any],
-    path: str | os.PathLike,
+    path: str | os.PathLike | None,
     title: str,
     xlabel: str,
     bins: int = 40,
     normalized: bool = True,
     dpi: int = _DPI,
-) -> Path:
+) -> Path | Figure:
     """Write overlaid histograms of one quantity for several meshes (e.g. the minimum angle per element).
 
     Parameters
     ----------
     data : mapping of str to (k,) array_like of float
         Label -> values (non-finite values are left out); all share the same bins.
-    path : str or os.PathLike
-        The image file (``.png``, ``.pdf``, ``.svg``), written atomically.
+    path : str, os.PathLike or None
+        The image file (``.png``, ``.pdf``, ``.svg``), written atomically; None: the figure is returned
+        unsaved.
     title : str
         What is shown, e.g. "Minimum angle per element".
     xlabel : str
@@ -662,8 +961,8 @@ def histogram_figure(
 
     Returns
     -------
-    pathlib.Path
-        ``path``.
+    pathlib.Path or matplotlib.figure.Figure
+        ``path``, or the Figure when ``path`` is None.
 
     Raises
     ------
@@ -685,7 +984,8 @@ def histogram_figure(
         lo, hi = lo - 0.5, hi + 0.5
     edges = np.linspace(lo, hi, int(bins) + 1)
     fig = _new_figure(8.0, 6.0, dpi)
-    ax = fig.add_subplot()
+    top = _text_block(title, "large", 10.0)
+    (ax,) = _place(fig, 1, 1, (8.0 - 1.2, 6.0 - top - _x_band() - 0.1), 0.95, top, 0.0, 0.0)
     colors = _group_colors(list(values))
     for name, v in values.items():
         counts, _ = np.histogram(v, bins=edges)
@@ -702,25 +1002,32 @@ def histogram_figure(
     return _save(fig, path, dpi)
 
 
-def quality_figure(report: Any, path: str | os.PathLike, title: str | None = None, dpi: int = _DPI) -> Path:
+def quality_figure(report: Any, path: str | os.PathLike | None, title: str | None = None,
+                   dpi: int = _DPI) -> Path | Figure:
     """Write the quality histograms of one mesh (angles, aspect ratios, neighbour area ratios).
 
     Parameters
     ----------
     report : airfoilmesh.quality.QualityReport
-    path : str or os.PathLike
-        The image file, written atomically.
+    path : str, os.PathLike or None
+        The image file, written atomically; None: the figure is returned unsaved.
     title : str, optional
         Defaults to "Mesh quality (M elements)".
 
     Returns
     -------
-    pathlib.Path
+    pathlib.Path or matplotlib.figure.Figure
+        ``path``, or the Figure when ``path`` is None.
     """
     from ..quality import plot_quality
 
     _check_output(path)
+    heading = title or f"Mesh quality ({report.n_elements:,} elements)"
     fig = _new_figure(12.0, 4.0, dpi)
-    plot_quality(report, fig.subplots(1, 3))
-    fig.suptitle(title or f"Mesh quality ({report.n_elements:,} elements)")
+    top = _text_block(heading, "large", 8.0) + _text_block("axes title", "large", 8.0)
+    band = 0.95  # counts of up to six digits
+    panel_w = (12.0 - band - 0.25 - 2 * (band + 0.1)) / 3
+    axes = _place(fig, 1, 3, (panel_w, 4.0 - top - _x_band() - 0.1), band, top, band + 0.1, 0.0)
+    plot_quality(report, axes)
+    _suptitle(fig, heading)
     return _save(fig, path, dpi)

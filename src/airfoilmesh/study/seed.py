@@ -3,17 +3,30 @@
 :func:`run_study` is a script of the same public calls a user could write (generate, refine_local,
 refine_uniform, verify, quality, the plot functions). Every mesh is made and checked in memory before any
 file is written, so a bad spot or a failed step leaves the output folder as it was.
+
+The figures are drawn by worker processes (matplotlib is imported in them only), started when the study
+starts so that they import matplotlib while the meshes are made; each figure is written atomically by its
+worker. An error in a worker is raised here, a worker that dies or does not finish in time fails the
+figures step: it never hangs.
 """
 
 from __future__ import annotations
 
 import contextlib
+import importlib
 import logging
+import multiprocessing
+import os
+import pickle
 import sys
+import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -183,7 +196,8 @@ def _check_spots(mesh: Mesh, spots: tuple[Spot, ...]) -> None:
 
 
 def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-study", quiet: bool = False,
-              figures: bool = True) -> StudyResult:
+              figures: bool = True, workers: int | None = None,
+              figure_timeout: float | None = None) -> StudyResult:
     """Run the seed's study and write meshes, tables, figures and ``report.md`` into ``folder``.
 
     Parameters
@@ -196,13 +210,16 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
         Print nothing but errors.
     figures : bool
         Draw the figures (the meshes, tables and report are always written).
+    workers : int, optional
+        Worker processes drawing the figures (default: the number of CPUs, 2 to 4).
+    figure_timeout : float, optional
+        Seconds the figures step may take before it fails with a TimeoutError (default: 120 s plus
+        0.1 ms per element drawn, about a hundred times what drawing needs).
 
     Returns
     -------
     StudyResult
     """
-    from . import plot
-
     cfg = config or preset_config()
     folder = Path(folder)
     study = cfg.study
@@ -214,7 +231,7 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
     n_steps = 5 + levels + (1 if figures else 0)
     result = StudyResult(folder)
 
-    with _Progress(n_steps, quiet) as progress:
+    with _FigurePool(_worker_count(workers) if figures else 0) as pool, _Progress(n_steps, quiet) as progress:
         with progress.step("coarse mesh with Gmsh") as step:
             gen = generate(cfg.elements, cfg.spec)
             coarse = gen.mesh
@@ -258,7 +275,8 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
 
         if figures:
             with progress.step("figures"):
-                result.figures = _figures(plot, cfg, gen, meshes, compare, spots, study, folder, levels)
+                tasks = _figure_tasks(cfg, curves, meshes, compare, spots, study, levels, result.qualities)
+                result.figures = pool.draw(tasks, folder, figure_timeout)
 
         with progress.step("report"):
             result.timings = list(progress.timings)
@@ -279,57 +297,195 @@ def _smoothing_rows(coarse: Mesh, local: Mesh, compare: Mesh, circles, curves, s
     return rows
 
 
-def _figures(plot, cfg, gen, meshes, compare, spots, study, folder: Path, levels: int) -> list[tuple[Path, str]]:
-    curves = gen.curves
+# ---------------------------------------------------------------------------------------------- figures
+@dataclass(frozen=True)
+class _FigureTask:
+    """One figure of the study: ``module.function(path=folder / file, **kwargs)``, run in a worker.
+
+    ``cost`` (elements drawn) orders the work, largest first, so that the two workers finish together.
+    """
+
+    file: str
+    caption: str
+    function: str
+    kwargs: dict[str, Any]
+    cost: int = 0
+    module: str = "airfoilmesh.study.plot"
+
+
+def _listed(names: Iterable[str]) -> str:
+    """``"Slat, Main and Flap"``: names joined as in a sentence."""
+    names = list(names)
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def _figure_tasks(cfg: Config, curves, meshes: dict[str, Mesh], compare: Mesh | None, spots, study,
+                  levels: int, qualities: dict[str, QualityReport]) -> list[_FigureTask]:
+    """The study's figures, numbered consecutively (the seed's Figures 1-14 for the preset).
+
+    A geometry with fewer spots, or no omega comparison, gets fewer figures and the later ones move up: the
+    numbers never skip. Titles name what is shown; the element and node counts are in the panel titles only.
+    """
     coarse, local = meshes["coarse"], meshes["local"]
     airfoil = study.windows.get("airfoil") or _airfoil_window(coarse, curves)
-    figs: list[tuple[Path, str]] = []
-
-    def add(name: str, caption: str, draw: Callable[[Path], object]) -> None:
-        path = folder / name
-        draw(path)
-        figs.append((path, caption))
+    elements = _listed(e.name for e in cfg.elements)
+    figs: list[tuple[str, str, str, dict[str, Any], int]] = []  # (name, caption, function, kwargs, cost)
 
     sampled = {name: coarse.nodes[_ordered_loop(coarse.boundaries[name])] for name in curves}
-    add("fig01_sampling.png", "Full-resolution airfoil points against the boundary sampled for the mesh "
-        "(every sampled node lies on the element's spline).",
-        lambda p: plot.sampling_figure(list(cfg.elements), sampled, p, window=airfoil,
-                                       title="Airfoil points (full resolution) and sampled boundary"))
-    add("fig02_coarse.png", f"The whole coarse mesh ({coarse.n_elements} elements), far field at "
-        f"±{cfg.spec.farfield_half_width:g} chords.",
-        lambda p: plot.mesh_figure(coarse, p, title=f"Coarse mesh, {coarse.n_elements} elements"))
-    add("fig03_coarse_airfoil.png", "The coarse mesh near the airfoil: the box size field and the finer gaps.",
-        lambda p: plot.mesh_figure(coarse, p, window=airfoil, title="Coarse mesh near the airfoil"))
+    figs.append(("sampling", "Full-resolution airfoil points against the boundary sampled for the mesh "
+                 "(every sampled node lies on the element's spline).", "sampling_figure",
+                 dict(elements=list(cfg.elements), sampled=sampled, window=airfoil,
+                      title="Airfoil points (full resolution) and sampled boundary"), 0))
+    figs.append(("coarse", f"The whole coarse mesh ({coarse.n_elements:,} elements), far field at "
+                 f"±{cfg.spec.farfield_half_width:g} chords.", "mesh_figure",
+                 dict(mesh=coarse, title="Coarse mesh"), coarse.n_elements))
+    figs.append(("coarse_airfoil", f"The coarse mesh near {elements}: the box size field and the finer gaps.",
+                 "mesh_figure", dict(mesh=coarse, window=airfoil, title=f"Coarse mesh near {elements}"),
+                 coarse.n_elements))
     first = spots[0]
     if compare is not None:
-        add("fig04_omega.png", f"Local refinement smoothed with ω = {study.omega_compare:g} against "
-            f"ω = {study.omega:g} at {first.name}.",
-            lambda p: plot.compare_figure([compare, local], [f"ω = {study.omega_compare:g}", f"ω = {study.omega:g}"],
-                                          p, window=_spot_window(first),
-                                          title=f"Smoothing after local refinement at {first.name}"))
-    for i, spot in enumerate(spots):
-        add(f"fig{5 + i:02d}_local_{i + 1}.png", f"Before and after local refinement (ω = {study.omega:g}) "
-            f"at {spot.name} (r = {spot.r:g}).",
-            lambda p, s=spot: plot.compare_figure([coarse, local], ["coarse", "locally refined"], p,
-                                                  window=_spot_window(s), title=f"Local refinement at {s.name}"))
+        figs.append(("omega", f"Local refinement smoothed with ω = {study.omega_compare:g} against "
+                     f"ω = {study.omega:g} at {first.name}.", "compare_figure",
+                     dict(meshes=[compare, local], labels=[f"ω = {study.omega_compare:g}", f"ω = {study.omega:g}"],
+                          window=_spot_window(first), title=f"Smoothing after local refinement at {first.name}"),
+                     2 * local.n_elements))
+    for i, spot in enumerate(spots, 1):
+        figs.append((f"local_{i}", f"Before and after local refinement (ω = {study.omega:g}) at {spot.name} "
+                     f"(r = {spot.r:g}).", "compare_figure",
+                     dict(meshes=[coarse, local], labels=["coarse", "locally refined"], window=_spot_window(spot),
+                          title=f"Local refinement at {spot.name}"), coarse.n_elements + local.n_elements))
     uniform = [meshes[f"uniform{k}"] for k in range(1, levels + 1)]
-    labels = [f"level {k}: {m.n_elements} elements" for k, m in enumerate(uniform, 1)]
+    labels = [f"level {k}" for k in range(1, levels + 1)]
+    drawn = sum(m.n_elements for m in uniform)
     if uniform:
-        add("fig09_uniform_whole.png", "The whole mesh after each uniform refinement.",
-            lambda p: plot.grid_figure(uniform, labels, p, title="Uniform refinement: whole mesh"))
-        add("fig10_uniform_airfoil.png", "The slat-main-flap close-up after each uniform refinement.",
-            lambda p: plot.grid_figure(uniform, labels, p, window=airfoil,
-                                       title="Uniform refinement: slat, main and flap"))
+        figs.append(("uniform_whole", "The whole mesh after each uniform refinement.", "grid_figure",
+                     dict(meshes=uniform, labels=labels, title="Uniform refinement: whole mesh"), drawn))
+        figs.append(("uniform_airfoil", f"Close-up of {elements} after each uniform refinement.", "grid_figure",
+                     dict(meshes=uniform, labels=labels, window=airfoil, title=f"Uniform refinement near {elements}"),
+                     drawn))
         two = uniform[:2]
-        for i, spot in enumerate(spots):
-            add(f"fig{11 + i:02d}_uniform_spot_{i + 1}.png", f"{spot.name} after uniform levels "
-                f"{', '.join(str(k) for k in range(1, len(two) + 1))}.",
-                lambda p, s=spot: plot.grid_figure(two, labels[:2], p, window=_spot_window(s),
-                                                   title=f"Uniform refinement at {s.name}"))
+        for i, spot in enumerate(spots, 1):
+            figs.append((f"uniform_spot_{i}", f"{spot.name} after uniform levels "
+                         f"{', '.join(str(k) for k in range(1, len(two) + 1))}.", "grid_figure",
+                         dict(meshes=two, labels=labels[:2], window=_spot_window(spot),
+                              title=f"Uniform refinement at {spot.name}"), sum(m.n_elements for m in two)))
+    digits = max(2, len(str(len(figs))))
+    tasks = [_FigureTask(f"fig{k:0{digits}d}_{name}.png", caption, function, kwargs, cost)
+             for k, (name, caption, function, kwargs, cost) in enumerate(figs, 1)]
     for name, mesh in meshes.items():
-        add(f"quality_{name}.png", f"Quality of the {name} mesh: angles, aspect ratios, neighbour area ratios.",
-            lambda p, m=mesh, n=name: plot.quality_figure(quality(m), p, title=f"Quality of the {n} mesh"))
-    return figs
+        tasks.append(_FigureTask(f"quality_{name}.png", f"Quality of the {name} mesh: angles, aspect ratios, "
+                                 "neighbour area ratios.", "quality_figure",
+                                 dict(report=qualities[name], title=f"Quality of the {name} mesh"),
+                                 mesh.n_elements // 4))
+    return tasks
+
+
+def _draw_in_worker(task: _FigureTask, path: Path) -> tuple[bool, Any]:
+    """``(True, path written)`` or ``(False, error)``; runs in a worker process.
+
+    An error that would not survive the trip back to the parent is sent as a RuntimeError naming it.
+    """
+    try:
+        function = getattr(importlib.import_module(task.module), task.function)
+        return True, function(path=path, **task.kwargs)
+    except Exception as exc:
+        try:
+            pickle.loads(pickle.dumps(exc))
+        except Exception:
+            exc = RuntimeError(f"{type(exc).__name__}: {exc}")
+        return False, exc
+
+
+def _import_plot() -> None:
+    """Worker initializer: import matplotlib (through the plot module) before the first figure is asked for."""
+    importlib.import_module("airfoilmesh.study.plot")
+
+
+def _ready() -> bool:
+    return True
+
+
+def _worker_count(workers: int | None) -> int:
+    if workers is None:
+        return min(max(os.cpu_count() or 2, 2), 4)
+    if not (isinstance(workers, int) and workers >= 1):
+        raise InputError(f"workers {workers!r}: expected a positive integer")
+    return workers
+
+
+#: The figures step may take this long, plus :data:`_TIMEOUT_PER_ELEMENT` per element drawn, before it fails.
+_TIMEOUT_BASE = 120.0
+_TIMEOUT_PER_ELEMENT = 1e-4
+
+
+class _FigurePool:
+    """The worker processes that draw the figures, started at once so they import matplotlib meanwhile.
+
+    Forked on Linux when this process runs no other thread (fast, and a script that calls :func:`run_study`
+    needs no ``if __name__ == "__main__"`` guard); spawned otherwise, since a fork copies the locks other
+    threads may hold. ``workers=0`` starts nothing.
+    """
+
+    def __init__(self, workers: int):
+        self._pool = None
+        if workers:
+            method = "fork" if sys.platform.startswith("linux") and threading.active_count() == 1 else "spawn"
+            self._pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method),
+                                             initializer=_import_plot)
+            for _ in range(workers):  # a process is started per task submitted while none is idle
+                self._pool.submit(_ready)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, *exc):
+        if self._pool is not None:
+            if exc_type is not None:
+                self._kill()
+            self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def _kill(self) -> None:
+        # ProcessPoolExecutor has no way to stop a running task (terminate_workers came in Python 3.14), and
+        # shutdown() would wait for it: end the processes themselves.
+        for process in list((getattr(self._pool, "_processes", None) or {}).values()):
+            with contextlib.suppress(Exception):
+                process.kill()
+
+    def draw(self, tasks: list[_FigureTask], folder: Path, timeout: float | None = None) -> list[tuple[Path, str]]:
+        """Draw every task into ``folder``; return ``(path, caption)`` in task order.
+
+        Raises
+        ------
+        InputError, OSError
+            As raised by a plot function in a worker (any other error comes back as a RuntimeError).
+        RuntimeError
+            If a worker process died.
+        TimeoutError
+            If the figures are not all drawn within ``timeout`` seconds (default: see :func:`run_study`).
+        """
+        if timeout is None:
+            timeout = _TIMEOUT_BASE + _TIMEOUT_PER_ELEMENT * sum(t.cost for t in tasks)
+        order = sorted(range(len(tasks)), key=lambda i: -tasks[i].cost)
+        futures = {self._pool.submit(_draw_in_worker, tasks[i], folder / tasks[i].file): i for i in order}
+        failed = None
+        try:
+            for future in as_completed(futures, timeout=timeout):
+                ok, value = future.result()
+                if not ok:
+                    failed = (tasks[futures[future]], value)
+                    break
+        except TimeoutError:
+            self._kill()
+            late = [tasks[i].file for f, i in futures.items() if not f.done()]
+            raise TimeoutError(f"figures: {', '.join(late)} not drawn within {timeout:g} s") from None
+        except BrokenProcessPool as exc:
+            raise RuntimeError(f"figures: a worker process died ({exc})") from None
+        if failed is not None:
+            task, error = failed
+            if isinstance(error, (InputError, OSError)):
+                raise error
+            raise RuntimeError(f"figure {task.file}: {error}") from error
+        return [(folder / t.file, t.caption) for t in tasks]
 
 
 def _ordered_loop(faces: np.ndarray) -> np.ndarray:
