@@ -91,13 +91,14 @@ def _parse(text: bytes, dtype) -> np.ndarray | None:
         return None
 
 
-def _scan(path: str, data: bytes) -> tuple[np.ndarray, np.ndarray]:
-    """End offset and number of tokens of every line (the last may end without a newline).
+def _scan(path: str, data: bytes):
+    """The non-blank lines: end offset, number of tokens and (where blank lines were dropped) 1-based line
+    number of each; and the number of the line after the last newline.
 
     Tokens are split on ASCII whitespace, as ``bytes.split`` does. One pass, chunk by chunk: a token starts
     where a byte above the space follows one that is not; the token starts between two newlines are counted
-    from the positions of both in one ``flatnonzero``. A control character other than whitespace is not text:
-    an error naming its line.
+    from the positions of both in one ``flatnonzero``. Blank lines are dropped chunk by chunk, so they cost
+    nothing. A control character other than whitespace is not text: an error naming its line.
     """
     buf = np.frombuffer(data, dtype=np.uint8)
     word = np.zeros(_CHUNK + 1, dtype=bool)  # word[1 + i]: byte i is not whitespace; word[0]: the byte before
@@ -105,9 +106,26 @@ def _scan(path: str, data: bytes) -> tuple[np.ndarray, np.ndarray]:
     newline = np.empty(_CHUNK, dtype=bool)
     low = np.empty(_CHUNK, dtype=bool)
     count_type = np.int32 if buf.size < 2**31 else np.int64
-    ends, counts = [], []
+    ends, counts, numbers = [], [], []
+    dense = True  # no blank line yet: line k is line k + 1
+    kept = 0
     pending = 0  # tokens since the last newline
-    n_lines = 0
+    n_lines = 0  # newlines before the chunk
+
+    def keep(end: np.ndarray, c: np.ndarray):
+        nonlocal dense, kept
+        full = c.all()
+        if not full and dense:
+            dense = False
+            numbers.append(np.arange(1, kept + 1))
+        if not dense:
+            numbers.append(np.flatnonzero(c) + (n_lines + 1))
+        if not full:
+            end, c = end[c > 0], c[c > 0]
+        ends.append(end)
+        counts.append(c)
+        kept += c.size
+
     for i in range(0, buf.size, _CHUNK):
         b = buf[i : i + _CHUNK]
         m = b.size
@@ -128,16 +146,16 @@ def _scan(path: str, data: bytes) -> tuple[np.ndarray, np.ndarray]:
             pending = ev.size - 1 - int(at[-1])
         else:
             pending += ev.size
-        ends.append(ev[at] + i)
-        counts.append(c)
+        keep(ev[at] + i, c)
         n_lines += at.size
         word[0] = word[m]
-    if buf.size and data[-1:] != b"\n":
-        ends.append(np.array([buf.size]))
-        counts.append(np.array([pending], dtype=count_type))
+    if data and data[-1:] != b"\n":  # the last line, without a newline
+        keep(np.array([buf.size]), np.array([pending], dtype=count_type))
+    last_line = n_lines + 1
     if not ends:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=count_type)
-    return np.concatenate(ends), np.concatenate(counts)
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=count_type), None, last_line
+    return (np.concatenate(ends), np.concatenate(counts), None if dense else np.concatenate(numbers),
+            last_line)
 
 
 def _reject_control(path: str, b: np.ndarray, lines_before: int) -> None:
@@ -150,45 +168,35 @@ def _reject_control(path: str, b: np.ndarray, lines_before: int) -> None:
 
 
 class _Lines:
-    """The non-blank lines of a file: their byte offsets, how many tokens each has, their 1-based numbers."""
+    """The non-blank lines of a file: where each ends, how many tokens it has, its 1-based number.
+
+    Line k is taken to start after the end of line k - 1: the blank lines between them add only whitespace.
+    """
 
     def __init__(self, path: str, data: bytes):
         self.data = data
-        ends, counts = _scan(path, data)
-        unterminated = 1 if data and not data.endswith(b"\n") else 0
-        self.last_line = ends.size - unterminated + 1  # the line after the last newline
-        starts = np.empty_like(ends)
-        if ends.size:
-            starts[0] = 0
-            np.add(ends[:-1], 1, out=starts[1:])
-        self._kept = None  # line k is line k + 1 while no blank line is dropped
-        self._numbers = None
-        if counts.size and not counts.all():
-            keep = counts > 0
-            starts, ends, counts = starts[keep], ends[keep], counts[keep]
-            self._kept = keep
-        self.starts, self.ends, self.counts = starts, ends, counts
-        self.n = starts.size
+        self.ends, self.counts, self.numbers, self.last_line = _scan(path, data)
+        self.n = self.ends.size
+
+    def start(self, k: int) -> int:
+        return int(self.ends[k - 1]) + 1 if k else 0
 
     def tokens(self, k: int) -> list[bytes]:
-        return self.data[self.starts[k] : self.ends[k]].split()
+        return self.data[self.start(k) : self.ends[k]].split()
 
     def text(self, k: int) -> bytes:
         """The start of line k, enough to quote."""
-        start = int(self.starts[k])
-        return self.data[start : min(int(self.ends[k]), start + 4 * _QUOTE_LIMIT)]
+        end = int(self.ends[k])
+        start = max(self.start(k), self.data.rfind(b"\n", self.start(k), end) + 1)  # after any blank lines
+        return self.data[start : min(end, start + 4 * _QUOTE_LIMIT)]
 
     def span(self, k: int, n: int) -> bytes:
-        return self.data[self.starts[k] : self.ends[k + n - 1]]
+        return self.data[self.start(k) : self.ends[k + n - 1]]
 
     def number(self, k: int) -> int:
         if k >= self.n:
             return self.last_line
-        if self._kept is None:
-            return k + 1
-        if self._numbers is None:  # only for messages: a few per file
-            self._numbers = np.flatnonzero(self._kept)
-        return int(self._numbers[k]) + 1
+        return k + 1 if self.numbers is None else int(self.numbers[k])
 
 
 @dataclass(frozen=True)
