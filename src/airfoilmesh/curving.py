@@ -17,10 +17,11 @@ The rule, for order q (1..4):
   :func:`airfoilmesh.highorder.jacobian_bounds`). An element that is not certified, or whose scaled Jacobian
   (min det J / max det J) is below :data:`MIN_SCALED_JACOBIAN`, is fixed by relaxing its neighbourhood: the
   high-order nodes of the elements within 1, then 2, then 3 layers of it (elements sharing a corner) are
-  placed by a discrete harmonic extension of the wall displacement (a Laplace problem on the straight
-  sub-triangulation of the order-q lattices, corners fixed, the patch's outer edges fixed), which curves the
-  neighbours' edges too and spreads the wall's bending over the layer. A fix is kept when every element of its
-  patch is certified and its worst scaled Jacobian got better. An element that no fix makes valid is an
+  placed by extending the wall displacement as an elastic deformation (linear elasticity on the
+  sub-triangulation of the order-q lattices, stiffer in smaller cells, loaded in a few steps; corners, the wall
+  edges and the patch's outer edges fixed), which curves the neighbours' edges too and spreads the wall's
+  bending over the layer. A fix is kept when every element of its patch is certified and its worst scaled
+  Jacobian got better; the relaxed elements join the order-q group. An element that no fix makes valid is an
   :class:`~airfoilmesh.errors.InputError` naming it; nothing invalid is ever returned.
 
 Layout of the result (the course's curved meshes): element group 0 holds, at order q, the elements with a face on
@@ -539,8 +540,8 @@ class _Relaxed:
 
 def _relax(base: Mesh, topo: EdgeTopology, lat: _Lattice, patch: np.ndarray, wall: _Wall,
            over: _Overrides) -> _Relaxed:
-    """Harmonic extension of the fixed displacements (corners 0; wall edges on the curve; the patch's outer
-    edges as they are) into the high-order nodes of a patch, on the straight sub-lattice triangulation."""
+    """Elastic extension of the fixed displacements (corners 0; wall edges on the curve; the patch's outer
+    edges as they are) into the other high-order nodes of a patch, on the sub-lattice triangulation."""
     from scipy.sparse.csgraph import connected_components
     from scipy.sparse.linalg import splu
 
