@@ -457,3 +457,15 @@ def test_cli_an_element_that_cannot_be_made_valid_exits_2_writing_nothing(tmp_pa
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "thin.gri" in err and "element 1 (1-based" in err and "'Wall'" in err
     assert not out.exists() and not out.with_name("thin_q2.geom.json").exists()
+
+
+@pytest.mark.parametrize("q", (2, 3, 4))
+def test_curved_mesh_reads_back_exactly_from_gri(preset, tmp_path, q):
+    from airfoilmesh import read_gri, write_gri
+
+    mesh, curves = preset
+    out = curve(mesh, curves, q)
+    back = read_gri(write_gri(out, tmp_path / "c.gri"))
+    assert back.orders == out.orders and np.array_equal(back.nodes, out.nodes)
+    assert all(np.array_equal(a, b) for a, b in zip(back.element_groups, out.element_groups))
+    assert np.array_equal(ho.jacobian_bounds(back).lower, ho.jacobian_bounds(out).lower)
