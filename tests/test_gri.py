@@ -289,15 +289,14 @@ def test_write_is_atomic_and_does_not_clobber(tmp_path):
     target = tmp_path / "keep.gri"
     target.write_text("precious")
 
-    class Broken:  # fails half-way through formatting
+    class Broken:  # fails half-way through formatting: after the header, at the nodes
         n_nodes, n_elements = 3, 1
-        nodes = np.zeros((3, 2))
 
         @property
-        def boundaries(self):
+        def nodes(self):
             raise RuntimeError("failure while writing")
 
-    with pytest.raises(Exception):
+    with pytest.raises(RuntimeError, match="failure while writing"):
         write_gri(Broken(), target)
     assert target.read_text() == "precious"
     # a rename onto a folder fails after the data is written: no temporary file is left behind

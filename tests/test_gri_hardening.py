@@ -19,7 +19,7 @@ from conftest import COURSE, random_mesh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from airfoilmesh import GriError, Mesh, read_gri, verify, write_gri
+from airfoilmesh import GriError, Mesh, read_gri, verify
 from airfoilmesh.formats.gri import _group_names, gri_bytes
 from airfoilmesh.formats.textio import float_table, int_table
 from airfoilmesh.topology import edge_topology, element_areas, match_faces
@@ -374,7 +374,8 @@ def test_cli_error_is_exactly_one_line_even_after_warnings(tmp_path, capsys):
 
 def test_cli_error_one_line_in_a_subprocess(tmp_path):
     p = write(tmp_path, SQUARE.encode().replace(b"2 4 3", b"2 4 \x9b[2J" + b"9" * 500))
-    r = subprocess.run([sys.executable, "-m", "airfoilmesh", "verify", str(p)], capture_output=True, timeout=120)
+    r = subprocess.run([sys.executable, "-m", "airfoilmesh", "verify", str(p)], capture_output=True, timeout=120,
+                       check=False)
     assert r.returncode == 2 and r.stdout == b""
     lines = r.stderr.decode().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"airfoilmesh: error: {p}:17: found '"), r.stderr
