@@ -532,5 +532,9 @@ def test_mutated_files_give_a_valid_mesh_or_one_line_error(tmp_path, data):
         assert_one_bounded_line(err)
         return
     rep = verify(mesh)
-    areas = element_areas(mesh.nodes, mesh.corners)
-    assert rep.ok or (rep.conforming and rep.oriented and np.isfinite(areas).all()), rep.format()
+    if not rep.ok:
+        # only a periodic file may read with faces that do not close to 1e-14: pairs off their translation
+        # by up to 1e-6 of the domain size (a folded mesh fails closure by far more)
+        areas = element_areas(mesh.nodes, mesh.corners)
+        assert mesh.periodic and rep.conforming and rep.oriented and np.isfinite(areas).all(), rep.format()
+        assert rep.closure_max_relative < 1e-5, rep.format()
