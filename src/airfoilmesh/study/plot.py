@@ -23,6 +23,8 @@ from __future__ import annotations
 import io
 import math
 import os
+import struct
+import zlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -158,7 +160,8 @@ class _FittingLocator(MaxNLocator):
         horizontal = axis.axis_name == "x"
         box = axis.axes.bbox
         length = (box.width if horizontal else box.height) * 72.0 / axis.axes.figure.dpi
-        return _fitting_ticks(vmin, vmax, length, _tick_size(axis.axis_name), horizontal)
+        # only the ticks in view: matplotlib builds a tick (five artists) for every location given
+        return _inside(_fitting_ticks(vmin, vmax, length, _tick_size(axis.axis_name), horizontal), vmin, vmax)
 
 
 # ------------------------------------------------------------------------------------------- helpers
@@ -302,18 +305,33 @@ def _save(fig: Figure, path: str | os.PathLike | None, dpi: int) -> Path | Figur
     if path is None:
         return fig
     fmt = _format_of(path)
-    buf = io.BytesIO()
     if fmt == "png":
-        # RGB at zlib level 1: the same pixels as savefig's RGBA at level 6, encoded 2-3 times faster (the
-        # encoding is a third of a figure's time); the background is opaque, so alpha carries nothing.
-        from PIL import Image  # matplotlib's own dependency
-
         fig.canvas.draw()
-        rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]
-        Image.fromarray(rgb).save(buf, format="png", compress_level=1, dpi=(dpi, dpi))
-    else:
-        fig.savefig(buf, format=fmt, dpi=dpi)
+        return atomic_write(path, _png(np.asarray(fig.canvas.buffer_rgba())[..., :3], dpi))
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt, dpi=dpi)
     return atomic_write(path, buf.getvalue())
+
+
+def _png(rgb: np.ndarray, dpi: int) -> bytes:
+    """PNG bytes of an (h, w, 3) uint8 image: RGB, rows unfiltered, zlib level 1.
+
+    The same pixels as savefig's PNG (RGBA, adaptive row filters, level 6) in a file of about the same size
+    for these line drawings, encoded 3 to 8 times faster: encoding was a third of a study figure's time. The
+    background is opaque, so an alpha channel would carry nothing.
+    """
+    h, w, _ = rgb.shape
+    raw = np.empty((h, 3 * w + 1), dtype=np.uint8)
+    raw[:, 0] = 0  # filter type "None" on every row
+    raw[:, 1:] = rgb.reshape(h, 3 * w)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    per_metre = round(dpi / 0.0254)
+    return b"".join([b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)),
+                     chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
+                     chunk(b"IDAT", zlib.compress(raw.tobytes(), 1)), chunk(b"IEND", b"")])
 
 
 def _check_output(path: str | os.PathLike | None) -> None:

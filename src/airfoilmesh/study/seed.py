@@ -18,6 +18,7 @@ import logging
 import multiprocessing
 import os
 import pickle
+import signal
 import sys
 import threading
 import time
@@ -397,8 +398,12 @@ def _draw_in_worker(task: _FigureTask, path: Path) -> tuple[bool, Any]:
 
 
 def _import_plot() -> None:
-    """Worker initializer: import matplotlib (through the plot module) before the first figure is asked for."""
-    importlib.import_module("airfoilmesh.study.plot")
+    """Worker initializer: import matplotlib (through the plot module) and draw a small figure, so that the
+    fonts are loaded and the text caches warm while the meshes are still being made."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it ends the workers
+    plot = importlib.import_module("airfoilmesh.study.plot")
+    mesh = Mesh([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], [[0, 1, 2]], {"Wall": [[0, 1], [1, 2], [2, 0]]})
+    plot.mesh_figure(mesh, None, title="warm-up 0123456789", dpi=20).canvas.draw()
 
 
 def _ready() -> bool:
@@ -411,6 +416,13 @@ def _worker_count(workers: int | None) -> int:
     if not (isinstance(workers, int) and workers >= 1):
         raise InputError(f"workers {workers!r}: expected a positive integer")
     return workers
+
+
+def _ignore_sigpipe() -> None:
+    """Ignore SIGPIPE again, as Python does at start-up: Gmsh sets it back to its default (end the process),
+    so that a write to a worker that has died (Ctrl-C, a crash) would kill this process silently."""
+    with contextlib.suppress(AttributeError, ValueError):  # no SIGPIPE (Windows), or not the main thread
+        signal.signal(signal.SIGPIPE, signal.SIG_IGN)
 
 
 #: The figures step may take this long, plus :data:`_TIMEOUT_PER_ELEMENT` per element drawn, before it fails.
@@ -447,6 +459,7 @@ class _FigurePool:
     def _kill(self) -> None:
         # ProcessPoolExecutor has no way to stop a running task (terminate_workers came in Python 3.14), and
         # shutdown() would wait for it: end the processes themselves.
+        _ignore_sigpipe()
         for process in list((getattr(self._pool, "_processes", None) or {}).values()):
             with contextlib.suppress(Exception):
                 process.kill()
@@ -463,6 +476,7 @@ class _FigurePool:
         TimeoutError
             If the figures are not all drawn within ``timeout`` seconds (default: see :func:`run_study`).
         """
+        _ignore_sigpipe()
         if timeout is None:
             timeout = _TIMEOUT_BASE + _TIMEOUT_PER_ELEMENT * sum(t.cost for t in tasks)
         order = sorted(range(len(tasks)), key=lambda i: -tasks[i].cost)
