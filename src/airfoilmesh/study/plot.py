@@ -437,6 +437,10 @@ def _describe(mesh: Mesh, window: Window | None) -> str:
     return text
 
 
+# Titles are set with y=1.0: a title at its automatic height is moved above any tick labels on top, which
+# costs measuring every tick label at each draw, and these axes have none on top.
+
+
 def _style_axes(ax, window: Window) -> None:
     x0, x1, y0, y1 = window
     ax.set_xlim(x0, x1)
@@ -725,7 +729,7 @@ def mesh_figure(
     fig = _new_figure(width, top + panel_h + _x_band() + 0.1, dpi)
     (ax,) = _place(fig, 1, 1, (panel_w, panel_h), left, top, 0.0, 0.0)
     draw_mesh(ax, mesh, window=w, groups=shown, linewidth=linewidth)
-    ax.set_title(caption, fontsize="small")
+    ax.set_title(caption, fontsize="small", y=1.0)
     _suptitle(fig, heading)
     return _save(fig, path, dpi)
 
@@ -884,7 +888,7 @@ def _mesh_panels(meshes: Sequence[Mesh], windows: Sequence[Window | None], capti
     colors = _group_colors(_group_names(meshes))
     for ax, mesh, w, names, text in zip(axes, meshes, windows, shown, captions):
         draw_mesh(ax, mesh, window=w, groups=names, group_colors=colors, legend=False)
-        ax.set_title(text, fontsize="small")
+        ax.set_title(text, fontsize="small", y=1.0)
     if share:
         for ax in axes[1:]:
             ax.set_ylabel("")
@@ -944,7 +948,7 @@ def sampling_figure(
     height = fig.get_figheight()
     ax.set_position((left / 8.0, 1.0 - (top + panel_h) / height, panel_w / 8.0, panel_h / height))
     fig.legend(handles, labels, loc="lower center", ncols=2, fontsize="small", borderaxespad=0.4)
-    ax.set_title(heading)
+    ax.set_title(heading, y=1.0)
     return _save(fig, path, dpi)
 
 
@@ -1016,7 +1020,7 @@ def histogram_figure(
     ax.set_ylim(bottom=0)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
-    ax.set_title(title)
+    ax.set_title(title, y=1.0)
     return _save(fig, path, dpi)
 
 
