@@ -199,6 +199,7 @@ COMMANDS = {
 from .plot import COMMANDS as _PLOT_COMMANDS; COMMANDS.update(_PLOT_COMMANDS)  # noqa: E402, E702
 from .refine import COMMANDS as _REFINE_COMMANDS; COMMANDS.update(_REFINE_COMMANDS)  # noqa: E402, E702
 from .curve import COMMANDS as _CURVE_COMMANDS; COMMANDS.update(_CURVE_COMMANDS)  # noqa: E402, E702
+from .adapt import COMMANDS as _ADAPT_COMMANDS; COMMANDS.update(_ADAPT_COMMANDS)  # noqa: E402, E702
 
 
 # ---------------------------------------------------------------------------------------------- main

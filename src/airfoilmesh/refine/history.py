@@ -1,0 +1,532 @@
+"""The refinement history kept beside a mesh (``NAME.history``) and the parent map of one adaptation
+(``NAME.parents.txt``).
+
+Red-green refinement needs to know, cycle after cycle, which elements are green closures and what they close
+(a green element refined again as red would make ever thinner triangles); a solver needs to know which old
+element each new one comes from. Both outlive the process that made them: the history is stored beside the
+mesh and read back, checked against a fingerprint of the mesh it belongs to (never trusted), so that
+adaptation cycles run through files give exactly the meshes of the same cycles in memory.
+
+``NAME.history`` is a NumPy ``.npz`` archive (uncompressed zip of ``.npy`` arrays, read with
+``allow_pickle=False``): exact, and quick at millions of elements. Its arrays:
+
+========================  ===========  ==========================================================================
+``format``                str          ``"airfoilmesh-history"``
+``version``               int          1
+``mesh``                  str          fingerprint of the mesh the history belongs to (:func:`mesh_fingerprint`)
+``cycles``                int          adaptation cycles since the first mesh
+``green``                 (M,) int     green family of every element (0-based), -1 for none
+``green_parents``         (F, 3) int   corner nodes (0-based, counter-clockwise) of the triangle each family
+                                       replaces
+``green_midpoints``       (F, 3) int   midpoint node on local face i of that triangle, -1 where it is not split
+``parent``                (M,) int     element (0-based) of the previous mesh each element comes from
+``origin``                (M,) int     element (0-based) of the first mesh each element comes from
+``previous``, ``first``   str          fingerprints of the previous and of the first mesh
+``previous_elements``,    int          their element counts
+``first_elements``
+========================  ===========  ==========================================================================
+
+Integer arrays are stored as int32 when their values fit (they are read back as int64).
+
+``NAME.parents.txt`` has one line per element of the new mesh: its parent element in the mesh it was adapted
+from (1-based; an unrefined element is its own parent), then ``xi0 eta0 xi1 eta1 xi2 eta2``, the reference
+coordinates in the parent's reference triangle (corners (0, 0), (1, 0), (0, 1)) of the element's three
+corners, i.e. the affine map of the child into its parent. Every number reads back exactly: a value that is a
+multiple of 2^-10 below 2^20 in magnitude (0, 0.5, 0.25, 1, ... the values of refinement) is written in
+fixed point with as many decimals as the file's such values need (the decimal is the exact value); a line
+holding any other value is written with 17 significant digits (:func:`~airfoilmesh.formats.textio.float_table`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import zipfile
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..formats.textio import _digits_to_chars, atomic_write, float_table, format_ints
+from ..mesh import Mesh
+from .redgreen import RefineResult
+
+__all__ = ["History", "HistoryError", "ParentMap", "mesh_fingerprint", "start_history", "advance_history",
+           "history_path", "history_bytes", "write_history", "read_history", "find_history", "check_history",
+           "parents_path", "parent_map_bytes", "write_parent_map", "read_parent_map", "identity_parent_map"]
+
+FORMAT = "airfoilmesh-history"
+VERSION = 1
+# The reference triangle's corners: the parent-reference coordinates of an element that is its own parent.
+CORNERS = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+
+
+class HistoryError(InputError):
+    """A refinement history that cannot be read or does not belong to its mesh."""
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+# ------------------------------------------------------------------------------------------ fingerprint
+def mesh_fingerprint(mesh: Mesh) -> str:
+    """A fingerprint of a mesh: SHA-256 of its node coordinates and element arrays, as written.
+
+    A ``.gri`` file holds the coordinates at 17 significant digits (they read back identical) and the
+    elements counter-clockwise in group order, so a mesh and the mesh read back from its file have the same
+    fingerprint; any change to a coordinate or an element (or their order) changes it. Boundary groups are
+    not part of it. Computed once per mesh (cached on the immutable mesh).
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
+    def build() -> str:
+        h = hashlib.sha256()
+        shapes = " ".join(f"{g.shape[0]}x{g.shape[1]}" for g in mesh.element_groups)
+        h.update(f"airfoilmesh mesh: {mesh.n_nodes} nodes; element groups {shapes}\n".encode())
+        h.update(memoryview(np.ascontiguousarray(mesh.nodes, dtype="<f8")))
+        for g in mesh.element_groups:
+            h.update(memoryview(np.ascontiguousarray(g, dtype="<i8")))
+        return h.hexdigest()
+
+    return mesh._cached("fingerprint", build)
+
+
+# ----------------------------------------------------------------------------------------------- history
+@dataclass(frozen=True, eq=False)
+class History:
+    """The refinement history of a mesh: its green families and where every element comes from.
+
+    Attributes
+    ----------
+    mesh : str
+        Fingerprint (:func:`mesh_fingerprint`) of the mesh this history belongs to.
+    green : (M,) int64
+        Green family of every element (0-based), or -1.
+    green_parents : (F, 3) int64
+        0-based corner nodes (counter-clockwise) of the triangle each family replaces.
+    green_midpoints : (F, 3) int64
+        0-based midpoint node on local face i of that triangle (face i opposite corner i), or -1.
+    parent : (M,) int64
+        0-based element of the previous mesh each element comes from (itself in the first mesh).
+    origin : (M,) int64
+        0-based element of the first mesh each element comes from.
+    cycles : int
+        Adaptation cycles since the first mesh.
+    previous, first : str
+        Fingerprints of the previous mesh (the first mesh's own, for the first) and of the first mesh.
+    previous_elements, first_elements : int
+        Their element counts.
+    """
+
+    mesh: str
+    green: np.ndarray
+    green_parents: np.ndarray
+    green_midpoints: np.ndarray
+    parent: np.ndarray
+    origin: np.ndarray
+    cycles: int
+    previous: str
+    first: str
+    previous_elements: int
+    first_elements: int
+
+    @property
+    def n_elements(self) -> int:
+        return int(self.green.shape[0])
+
+    @property
+    def n_families(self) -> int:
+        return int(self.green_parents.shape[0])
+
+    def refine_input(self, mesh: Mesh) -> RefineResult:
+        """``mesh`` with this history's green families, as the input :func:`~airfoilmesh.refine.refine_marked`
+        takes to replace a marked green element by its parent family (the history is checked against
+        ``mesh`` first)."""
+        _check_fingerprint(self, mesh, None)
+        extra = {}
+        names = {f.name for f in fields(RefineResult)}
+        if "parent" in names:  # the provenance of refinement: here every element is its own parent
+            extra["parent"] = np.arange(mesh.n_elements, dtype=np.int64)
+        if "parent_ref" in names:
+            extra["parent_ref"] = np.broadcast_to(CORNERS, (mesh.n_elements, 3, 2))
+        return RefineResult(mesh, self.green, self.green_parents, self.green_midpoints,
+                            new_nodes=np.zeros(0, dtype=np.int64), **extra)
+
+
+def start_history(mesh: Mesh) -> History:
+    """The history of a mesh that has no refinement behind it: no green family, every element its own
+    parent and origin."""
+    m = mesh.n_elements
+    fp = mesh_fingerprint(mesh)
+    ident = _frozen(np.arange(m, dtype=np.int64))
+    none = _frozen(np.zeros((0, 3), dtype=np.int64))
+    return History(fp, _frozen(np.full(m, -1, dtype=np.int64)), none, none, ident, ident, 0, fp, fp, m, m)
+
+
+def advance_history(history: History, result: RefineResult, parent: np.ndarray | None = None) -> History:
+    """The history of ``result.mesh``, refined from the mesh of ``history``.
+
+    Parameters
+    ----------
+    history : History
+        The history of the mesh that was refined.
+    result : RefineResult
+        The refinement: its green record and ``parent`` (or ``parent`` given here).
+    parent : (M',) int array, optional
+        0-based element of the refined mesh each element of ``result.mesh`` comes from (default
+        ``result.parent``).
+    """
+    parent = np.asarray(result.parent if parent is None else parent, dtype=np.int64)
+    mesh = result.mesh
+    if parent.shape != (mesh.n_elements,):
+        raise InputError(f"parent map of {parent.shape} for a mesh of {mesh.n_elements} elements")
+    return History(mesh_fingerprint(mesh), _frozen(np.asarray(result.green, dtype=np.int64)),
+                   _frozen(np.asarray(result.green_parents, dtype=np.int64)),
+                   _frozen(np.asarray(result.green_midpoints, dtype=np.int64)), _frozen(parent),
+                   _frozen(history.origin[parent]), history.cycles + 1, history.mesh, history.first,
+                   history.n_elements, history.first_elements)
+
+
+def history_path(gri_path: str | os.PathLike) -> Path:
+    """``m1.gri`` -> ``m1.history`` (in the same folder)."""
+    p = Path(gri_path)
+    return p.with_name(p.stem + ".history")
+
+
+def _small_int(a: np.ndarray) -> np.ndarray:
+    a = np.asarray(a)
+    if a.size == 0 or (a.min() >= -(2**31) and a.max() < 2**31):
+        return a.astype("<i4")
+    return a.astype("<i8")
+
+
+def history_bytes(history: History) -> bytes:
+    """The ``.history`` archive of ``history`` (see the module notes)."""
+    h = history
+    buf = io.BytesIO()
+    np.savez(buf, format=np.array(FORMAT), version=np.array(VERSION), mesh=np.array(h.mesh),
+             cycles=np.array(h.cycles), green=_small_int(h.green), green_parents=_small_int(h.green_parents),
+             green_midpoints=_small_int(h.green_midpoints), parent=_small_int(h.parent),
+             origin=_small_int(h.origin), previous=np.array(h.previous), first=np.array(h.first),
+             previous_elements=np.array(h.previous_elements), first_elements=np.array(h.first_elements))
+    return buf.getvalue()
+
+
+def write_history(gri_path: str | os.PathLike, history: History) -> Path:
+    """Write ``history`` beside the mesh at ``gri_path`` (``NAME.history``), atomically; returns its path."""
+    return atomic_write(history_path(gri_path), history_bytes(history))
+
+
+_INT_ARRAYS = {"green": 1, "green_parents": 2, "green_midpoints": 2, "parent": 1, "origin": 1}
+_STR_SCALARS = ("mesh", "previous", "first")
+_INT_SCALARS = ("version", "cycles", "previous_elements", "first_elements")
+
+
+def read_history(path: str | os.PathLike, mesh: Mesh, mesh_path: str | os.PathLike | None = None) -> History:
+    """Read a ``.history`` file and check it against ``mesh``.
+
+    Parameters
+    ----------
+    path : path of the ``.history`` file
+    mesh : Mesh
+        The mesh it must belong to.
+    mesh_path : path, optional
+        Where ``mesh`` was read from (named in the messages).
+
+    Raises
+    ------
+    HistoryError
+        If the file cannot be read, is not an airfoilmesh history, or does not belong to ``mesh`` (its
+        fingerprint, or its arrays, do not fit the mesh).
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise HistoryError(f"{path}: cannot read the refinement history: {exc.strerror or exc}") from None
+    what = f"{path}: not an airfoilmesh refinement history"
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            if not isinstance(z, np.lib.npyio.NpzFile):
+                raise HistoryError(f"{what} (a single .npy array; expected a .npz archive)")
+            missing = [k for k in ("format", *_STR_SCALARS, *_INT_SCALARS, *_INT_ARRAYS) if k not in z.files]
+            if "format" in missing or str(z["format"]) != FORMAT:
+                raise HistoryError(f"{what} (expected the array 'format' = {FORMAT!r})")
+            if missing:
+                raise HistoryError(f"{what}: it lacks {', '.join(map(repr, missing))}")
+            arrays = {k: z[k] for k in (*_STR_SCALARS, *_INT_SCALARS, *_INT_ARRAYS)}
+    except HistoryError:
+        raise
+    except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise HistoryError(f"{what} ({type(exc).__name__}: {exc}); expected a .npz archive") from None
+    for k in _STR_SCALARS:
+        if arrays[k].ndim != 0 or arrays[k].dtype.kind != "U":
+            raise HistoryError(f"{path}: {k!r} is a {arrays[k].dtype} array of shape {arrays[k].shape}; expected a string")
+    for k in _INT_SCALARS:
+        if arrays[k].ndim != 0 or arrays[k].dtype.kind not in "iu":
+            raise HistoryError(f"{path}: {k!r} is a {arrays[k].dtype} array of shape {arrays[k].shape}; "
+                               "expected a whole number")
+    version = int(arrays["version"])
+    if version != VERSION:
+        raise HistoryError(f"{path}: history format version {version}; this airfoilmesh reads version {VERSION}")
+    for k, ndim in _INT_ARRAYS.items():
+        a = arrays[k]
+        if a.dtype.kind not in "iu" or a.ndim != ndim or (ndim == 2 and a.shape[1] != 3):
+            want = "(n,)" if ndim == 1 else "(n, 3)"
+            raise HistoryError(f"{path}: {k!r} is a {a.dtype} array of shape {a.shape}; expected integers of shape {want}")
+    h = History(str(arrays["mesh"]), *(_frozen(arrays[k].astype(np.int64)) for k in _INT_ARRAYS),
+                cycles=int(arrays["cycles"]), previous=str(arrays["previous"]), first=str(arrays["first"]),
+                previous_elements=int(arrays["previous_elements"]), first_elements=int(arrays["first_elements"]))
+    check_history(h, mesh, path, mesh_path)
+    return h
+
+
+def find_history(gri_path: str | os.PathLike, mesh: Mesh) -> History | None:
+    """The history beside ``gri_path`` (``NAME.history``), checked against ``mesh``; None when there is none."""
+    p = history_path(gri_path)
+    return read_history(p, mesh, gri_path) if p.exists() else None
+
+
+def _check_fingerprint(h: History, mesh: Mesh, path, mesh_path=None) -> None:
+    fp = mesh_fingerprint(mesh)
+    if h.mesh != fp:
+        where = f"{path}: " if path is not None else ""
+        of = f" of {mesh_path}" if mesh_path is not None else " of this mesh"
+        raise HistoryError(f"{where}this refinement history belongs to another mesh (its fingerprint "
+                           f"{h.mesh[:12]}... is not {fp[:12]}...{of}, which was changed or replaced since); "
+                           "remove the history to adapt the mesh as a new start")
+
+
+def check_history(h: History, mesh: Mesh, path: str | os.PathLike | None = None,
+                  mesh_path: str | os.PathLike | None = None) -> None:
+    """Check that ``h`` belongs to ``mesh``: its fingerprint, then its arrays against the mesh.
+
+    The arrays are checked, not trusted: their shapes and ranges, and that every green family is what a
+    closure makes (2 or 3 member elements, one more than the family's split faces, with their corners among
+    the family's corners and midpoints and their areas adding up to the family's triangle).
+
+    Raises
+    ------
+    HistoryError
+    """
+    _check_fingerprint(h, mesh, path, mesh_path)
+    where = f"{path}: " if path is not None else ""
+    m, n, f = mesh.n_elements, mesh.n_nodes, h.n_families
+
+    def fail(problem: str):
+        raise HistoryError(f"{where}the refinement history does not fit its mesh: {problem}")
+
+    for name in ("green", "parent", "origin"):
+        if getattr(h, name).shape != (m,):
+            fail(f"{name!r} has {getattr(h, name).shape[0]} entries for {m} elements")
+    if h.green_midpoints.shape != (f, 3):
+        fail(f"{f} green families but {h.green_midpoints.shape[0]} rows of midpoints")
+    if h.cycles < 0 or h.previous_elements < 1 or h.first_elements < 1:
+        fail("a negative cycle count or an empty previous or first mesh")
+    if m and (h.green.min() < -1 or h.green.max() >= f):
+        fail(f"a green family index outside -1..{f - 1}")
+    if f and (h.green_parents.min() < 0 or h.green_parents.max() >= n or h.green_midpoints.min() < -1
+              or h.green_midpoints.max() >= n):
+        fail(f"a green family's node outside 0..{n - 1}")
+    for name, count in (("parent", h.previous_elements), ("origin", h.first_elements)):
+        a = getattr(h, name)
+        if m and (a.min() < 0 or a.max() >= count):
+            fail(f"{name!r} refers to an element outside 0..{count - 1}")
+    if f == 0:
+        if (h.green >= 0).any():
+            fail("elements of green families but no family")
+        return
+    members = np.flatnonzero(h.green >= 0)
+    fam = h.green[members]
+    n_members = np.bincount(fam, minlength=f)
+    n_split = np.count_nonzero(h.green_midpoints >= 0, axis=1)
+    bad = np.flatnonzero((n_members != n_split + 1) | (n_split < 1) | (n_split > 2))
+    if bad.size:
+        i = int(bad[0])
+        fail(f"green family {i} has {n_members[i]} elements and {n_split[i]} split faces; expected 2 elements "
+             "for 1 split face or 3 for 2")
+    six = np.concatenate([h.green_parents, h.green_midpoints], axis=1)[fam]  # (K, 6)
+    corners = mesh.corners[members]
+    inside = (corners[:, :, None] == six[:, None, :]).any(axis=2).all(axis=1)
+    if not inside.all():
+        e = int(members[np.flatnonzero(~inside)[0]])
+        fail(f"element {e} (0-based) of green family {int(h.green[e])} has a corner that is neither a corner "
+             "nor a midpoint of the family's triangle")
+    # The members tile the family's polygon c0 m2 c1 m0 c2 m1 (its midpoints where smoothing or snapping
+    # left them; a face that is not split has none: its corner stands in, adding no area).
+    x = mesh.nodes
+    p, q = h.green_parents, h.green_midpoints
+    ring = np.stack([p[:, 0], q[:, 2], p[:, 1], q[:, 0], p[:, 2], q[:, 1]], axis=1)
+    ring = np.where(ring >= 0, ring, np.stack([p[:, 0], p[:, 0], p[:, 1], p[:, 1], p[:, 2], p[:, 2]], axis=1))
+    xr, yr = x[ring, 0], x[ring, 1]
+    whole = 0.5 * (xr * np.roll(yr, -1, axis=1) - np.roll(xr, -1, axis=1) * yr).sum(axis=1)
+    a, b, d = (x[corners[:, i]] for i in range(3))
+    member = 0.5 * ((b[:, 0] - a[:, 0]) * (d[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (d[:, 0] - a[:, 0]))
+    parts = np.bincount(fam, weights=member, minlength=f)
+    scale = np.bincount(fam, weights=np.abs(member), minlength=f)
+    off = np.abs(parts - whole) > 1e-9 * scale
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        fail(f"the elements of green family {i} do not tile its triangle (areas {parts[i]:.17g} and "
+             f"{whole[i]:.17g})")
+
+
+# -------------------------------------------------------------------------------------------- parent map
+@dataclass(frozen=True, eq=False)
+class ParentMap:
+    """Where every element of an adapted mesh comes from.
+
+    Attributes
+    ----------
+    parent : (M',) int64
+        0-based element of the input mesh each element comes from (an unrefined element is its own parent).
+    ref : (M', 3, 2) float64
+        Reference coordinates (xi, eta), in the parent's reference triangle (corners (0, 0), (1, 0), (0, 1),
+        ``.gri`` TriLagrange convention), of each element's three corners: the affine map of the child into
+        its parent. Children of a dissolved green family may fall slightly outside [0, 1] (their parent is
+        the input element that holds their centroid).
+    n_parents : int or None
+        Number of elements of the input mesh (None when unknown, e.g. read from a file).
+    """
+
+    parent: np.ndarray
+    ref: np.ndarray
+    n_parents: int | None = None
+
+    def __len__(self) -> int:
+        return int(self.parent.shape[0])
+
+
+def identity_parent_map(n_elements: int) -> ParentMap:
+    """Every element its own parent, with the reference triangle's corners."""
+    return ParentMap(_frozen(np.arange(n_elements, dtype=np.int64)),
+                     _frozen(np.broadcast_to(CORNERS, (n_elements, 3, 2))), n_elements)
+
+
+def parents_path(gri_path: str | os.PathLike) -> Path:
+    """``m1.gri`` -> ``m1.parents.txt`` (in the same folder)."""
+    p = Path(gri_path)
+    return p.with_name(p.stem + ".parents.txt")
+
+
+_SHORT_BITS = 10  # values that are multiples of 2^-10 ...
+_SHORT_LIMIT = 2.0**20  # ... below this in magnitude are written in fixed point
+
+
+def _short_values(v: np.ndarray) -> np.ndarray:
+    """(K,) bool: the rows of v (K, C) whose values are all multiples of 2^-10 below 2^20 in magnitude."""
+    s = v * 2.0**_SHORT_BITS  # exact: a power of two
+    return ((np.rint(s) == s) & (np.abs(v) < _SHORT_LIMIT)).all(axis=1)
+
+
+def _fixed_point(v: np.ndarray) -> np.ndarray:
+    """Exact fixed-point text of multiples of 2^-10 below 2^20: (K, C) values -> (K, C * (w + 1)) uint8
+    fields of width w, each followed by a space; the fewest decimals (at least one) that write all of them."""
+    k, c = v.shape
+    a = np.abs(v)
+    d = 1
+    while d < _SHORT_BITS and not (np.rint(a * 2.0**d) == a * 2.0**d).all():
+        d += 1
+    n = np.rint(a * 2.0**d).astype(np.int64)  # v = n / 2^d = n 5^d / 10^d exactly
+    scaled = n * 5**d
+    ip, fp = np.divmod(scaled, 10**d)
+    width_i = len(str(int(ip.max()))) if ip.size else 1
+    w = 1 + width_i + 1 + d  # sign, integer digits, point, decimals
+    out = np.full((k, c, w + 1), 32, dtype=np.uint8)
+    ipf, fpf = ip.ravel(), fp.ravel()
+    flat = out.reshape(k * c, w + 1)
+    digits = _digits_to_chars(ipf, width_i)
+    first = np.full(ipf.size, width_i - 1, dtype=np.int64)  # column (within the integer digits) of the lead digit
+    for col in range(width_i - 1):
+        first -= ipf >= 10 ** (width_i - 1 - col)
+    for col in range(width_i - 1):
+        digits[first > col, col] = 32
+    flat[:, 1 : 1 + width_i] = digits
+    neg = np.flatnonzero(np.signbit(v).ravel())
+    flat[neg, first[neg]] = 45  # the sign just before the lead digit (column first - 1 + 1)
+    flat[:, 1 + width_i] = 46
+    flat[:, 2 + width_i : 2 + width_i + d] = _digits_to_chars(fpf, d)
+    return out.reshape(k, c * (w + 1))
+
+
+def _rows(int_col: np.ndarray, floats: bytes | np.ndarray, k: int) -> np.ndarray:
+    body = np.frombuffer(floats, dtype=np.uint8).reshape(k, -1) if isinstance(floats, bytes) else floats
+    out = np.empty((k, int_col.shape[1] + 1 + body.shape[1]), dtype=np.uint8)
+    out[:, : int_col.shape[1]] = int_col
+    out[:, int_col.shape[1]] = 32
+    out[:, int_col.shape[1] + 1 :] = body
+    out[:, -1] = 10
+    return out
+
+
+def parent_map_bytes(pm: ParentMap) -> bytes:
+    """The text of ``NAME.parents.txt`` (see the module notes): ``parent xi0 eta0 xi1 eta1 xi2 eta2`` per
+    element, the parent 1-based, every number exact."""
+    parent = np.asarray(pm.parent, dtype=np.int64)
+    k = parent.shape[0]
+    if k == 0:
+        return b""
+    ref = np.asarray(pm.ref, dtype=np.float64).reshape(k, 6) + 0.0  # + 0.0: no "-0.0" in the file
+    ints = format_ints(parent + 1).reshape(k, -1)
+    short = _short_values(ref)
+    if short.all():
+        return _rows(ints, _fixed_point(ref), k).tobytes()
+    if not short.any() or np.count_nonzero(~short) > k // 4:
+        return _rows(ints, float_table(ref), k).tobytes()
+    # Mostly exact halves and quarters, some other values: the two kinds of line, kept in element order.
+    si, li = np.flatnonzero(short), np.flatnonzero(~short)
+    s_rows = _rows(ints[si], _fixed_point(ref[si]), si.size)
+    l_rows = _rows(ints[li], float_table(ref[li]), li.size)
+    sb, lb = memoryview(s_rows.tobytes()), memoryview(l_rows.tobytes())
+    ws, wl = s_rows.shape[1], l_rows.shape[1]
+    # Runs of short lines between the long ones: short lines before long line j are si < li[j].
+    before = np.searchsorted(si, li)
+    pieces, s0 = [], 0
+    for j, s1 in enumerate(before.tolist()):
+        if s1 > s0:
+            pieces.append(sb[s0 * ws : s1 * ws])
+        pieces.append(lb[j * wl : (j + 1) * wl])
+        s0 = s1
+    pieces.append(sb[s0 * ws :])
+    return b"".join(pieces)
+
+
+def write_parent_map(path: str | os.PathLike, pm: ParentMap) -> Path:
+    """Write the parent map to ``path`` (e.g. :func:`parents_path` of the mesh), atomically."""
+    return atomic_write(path, parent_map_bytes(pm))
+
+
+def read_parent_map(path: str | os.PathLike) -> ParentMap:
+    """Read a ``NAME.parents.txt`` file: the parent (0-based here) and reference corners of every element.
+
+    Raises
+    ------
+    InputError
+        If the file does not hold lines of one whole number >= 1 and six numbers.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the parent map: {exc.strerror or exc}") from None
+    try:
+        v = np.fromstring(data, dtype=np.float64, sep=" ")
+    except ValueError:
+        v = None
+    lines = data.count(b"\n") + (1 if data and not data.endswith(b"\n") else 0)
+    if v is None or v.size != 7 * lines:
+        raise InputError(f"{path}: expected lines of 7 numbers (parent xi0 eta0 xi1 eta1 xi2 eta2), "
+                         f"found {'text that is not numbers' if v is None else f'{v.size} numbers on {lines} lines'}")
+    v = v.reshape(-1, 7)
+    p = v[:, 0]
+    if lines and (not (p == np.rint(p)).all() or p.min() < 1 or p.max() >= 2.0**53):
+        raise InputError(f"{path}: a parent is not a whole number >= 1 (1-based element)")
+    return ParentMap(_frozen(p.astype(np.int64) - 1), _frozen(v[:, 1:].reshape(-1, 3, 2)))
