@@ -533,8 +533,10 @@ def test_mutated_files_give_a_valid_mesh_or_one_line_error(tmp_path, data):
         return
     rep = verify(mesh)
     if not rep.ok:
-        # only a periodic file may read with faces that do not close to 1e-14: pairs off their translation
-        # by up to 1e-6 of the domain size (a folded mesh fails closure by far more)
+        # only a periodic file may read with faces that do not close to 1e-14: Translational pairs off their
+        # translation by up to 1e-6 of the domain size (a folded mesh fails closure by far more); pairs of
+        # other types (a rotation, a type the reader does not know) are not checked for geometry
         areas = element_areas(mesh.nodes, mesh.corners)
         assert mesh.periodic and rep.conforming and rep.oriented and np.isfinite(areas).all(), rep.format()
-        assert rep.closure_max_relative < 1e-5, rep.format()
+        if all(kind.lower() == "translational" for kind, _ in mesh.periodic):
+            assert rep.closure_max_relative < 1e-5, rep.format()
