@@ -53,6 +53,12 @@ _EXPORTS = {
     "FaceQuadrature": ".highorder",
     "jacobian_bounds": ".highorder",
     "JacobianBounds": ".highorder",
+    "read": ".formats.registry",
+    "write": ".formats.registry",
+    "partition": ".partition",
+    "Partition": ".partition",
+    "part_meshes": ".partition",
+    "write_partition": ".partition",
 }
 _SUBPACKAGES = ("cli", "config", "errors", "formats", "generate", "geometry", "mesh", "refine", "study",
                 "topology", "bench", "highorder", "curving")

@@ -200,6 +200,8 @@ from .plot import COMMANDS as _PLOT_COMMANDS; COMMANDS.update(_PLOT_COMMANDS)  #
 from .refine import COMMANDS as _REFINE_COMMANDS; COMMANDS.update(_REFINE_COMMANDS)  # noqa: E402, E702
 from .curve import COMMANDS as _CURVE_COMMANDS; COMMANDS.update(_CURVE_COMMANDS)  # noqa: E402, E702
 from .adapt import COMMANDS as _ADAPT_COMMANDS; COMMANDS.update(_ADAPT_COMMANDS)  # noqa: E402, E702
+from .convert import COMMANDS as _CONVERT_COMMANDS; COMMANDS.update(_CONVERT_COMMANDS)  # noqa: E402, E702
+from .partition import COMMANDS as _PARTITION_COMMANDS; COMMANDS.update(_PARTITION_COMMANDS)  # noqa: E402, E702
 
 
 # ---------------------------------------------------------------------------------------------- main

@@ -1,0 +1,365 @@
+"""What the format modules share: their error type, boundary faces as half-edges, linear (corner) meshes.
+
+Kept apart from the formats so that each format module reads as its own grammar and nothing else.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import warnings
+
+import numpy as np
+
+from ..errors import InputError
+from ..mesh import Mesh, corner_columns
+from ..topology import match_faces, mesh_edges
+
+__all__ = ["FormatError", "boundary_half_edges", "face_node_columns", "linear_mesh", "safe_name"]
+
+
+class FormatError(InputError):
+    """A file that does not follow its format (or that this project cannot represent).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    line : int or None
+        1-based line number of a text file where the problem was found (None: the whole file, or binary).
+    message : str
+        What was found and what was expected.
+    """
+
+    def __init__(self, path: str | os.PathLike, line: int | None, message: str):
+        self.path = os.fspath(path)
+        self.line = line
+        self.detail = message
+        where = f"{self.path}:{line}" if line is not None else self.path
+        super().__init__(f"{where}: {message}")
+
+    def __reduce__(self):
+        return (type(self), (self.path, self.line, self.detail), self.__dict__)
+
+
+def boundary_half_edges(mesh: Mesh) -> dict[str, np.ndarray]:
+    """The half-edge of every boundary face, per group: ``h = 3 * elem + j`` runs from corner j to corner j+1
+    of element ``elem``, so the face is oriented with the domain on its left (0-based).
+
+    Raises
+    ------
+    InputError
+        If a face is not an edge of the mesh (a malformed mesh: the .gri reader rejects it).
+    """
+    topo = mesh_edges(mesh)
+    out = {}
+    for name, faces in mesh.boundaries.items():
+        ids = match_faces(topo, faces, mesh.n_nodes)
+        if (ids < 0).any():
+            a, b = faces[int(np.flatnonzero(ids < 0)[0])]
+            raise InputError(f"boundary face ({a}, {b}) (0-based) of group {name!r} is not an edge of the mesh")
+        out[name] = topo.first[ids]
+    return out
+
+
+def face_node_columns(q: int) -> np.ndarray:
+    """(3, q+1) columns of the nodes along the edge of half-edge j (corner j to corner j+1), in order, for an
+    order-q element in ``.gri`` order (0-based)."""
+    from ..highorder import face_nodes
+
+    f = face_nodes(q)  # row k: face k, from corner k+1 to corner k+2; half-edge j is face (j + 2) % 3
+    return f[[2, 0, 1]]
+
+
+def linear_mesh(mesh: Mesh, what: str) -> tuple[Mesh, np.ndarray, list[str]]:
+    """The order-1 mesh of the corners, with its unused nodes removed, for the formats that hold only that.
+
+    Returns
+    -------
+    mesh : Mesh
+        Corners only, one element group, nodes renumbered in their original order (only the used ones).
+    kept : (N',) int64
+        The original (0-based) index of each node kept.
+    lost : list of str
+        What was dropped, for a warning (empty when nothing was).
+    """
+    lost = []
+    corners = np.asarray(mesh.corners)
+    used = np.zeros(mesh.n_nodes, dtype=bool)
+    used[corners.ravel()] = True
+    if mesh.order > 1:
+        n_high = sum(len(g) for g, q in zip(mesh.element_groups, mesh.orders) if q > 1)
+        lost.append(f"{what} holds straight triangles only: {n_high} curved elements (order "
+                    f"{', '.join(str(q) for q in sorted(set(mesh.orders)) if q > 1)}) written with their corners")
+    kept = np.flatnonzero(used)
+    n_unused = mesh.n_nodes - kept.size
+    if mesh.order == 1 and n_unused:
+        lost.append(f"{n_unused} node(s) used by no element left out ({what} allows no unused points); the "
+                    "nodes are renumbered")
+    elif n_unused:
+        lost.append(f"{n_unused} node(s) not at a corner (or used by no element) left out; the nodes are "
+                    "renumbered")
+    if kept.size == mesh.n_nodes:
+        return (mesh if mesh.order == 1 and len(mesh.element_groups) == 1 else
+                Mesh(mesh.nodes, corners, dict(mesh.boundaries), list(mesh.periodic))), kept, lost
+    new = np.full(mesh.n_nodes, -1, dtype=np.int64)
+    new[kept] = np.arange(kept.size)
+    periodic = []
+    for kind, pairs in mesh.periodic:
+        both = used[pairs].all(axis=1)
+        periodic.append((kind, new[pairs[both]]))
+    return Mesh(mesh.nodes[kept], new[corners], {k: new[v] for k, v in mesh.boundaries.items()}, periodic), kept, lost
+
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9_.+\-]")
+
+
+def safe_name(name: str) -> str:
+    """A group name as one plain token (letters, digits, ``_ . + -``; anything else becomes ``_``)."""
+    return _UNSAFE.sub("_", name) or "_"
+
+
+def warn_once(notes: list[str]) -> None:
+    """Issue the notes of one write as one warning (nothing when there are none)."""
+    if notes:
+        warnings.warn("; ".join(notes), stacklevel=3)
+
+
+def corner_view(group: np.ndarray, q: int) -> np.ndarray:
+    """(M, 3) corners of an element group of order q."""
+    return group if q == 1 else group[:, list(corner_columns(q))]
+
+
+# ------------------------------------------------------------------------------------------- text blocks
+_CHUNK = 1 << 18  # bytes scanned at a time: the scan's scratch arrays stay in the cache
+
+
+def scan_lines(data: bytes | memoryview, start: int = 0, end: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Start offset and number of whitespace-separated tokens of every line of ``data[start:end]``.
+
+    One vectorised pass, chunk by chunk: a token starts where a byte above the space follows one that is not.
+    A last line without a newline counts as a line. Offsets are absolute (into ``data``).
+
+    Returns
+    -------
+    starts : (L,) int64
+    counts : (L,) int64
+    """
+    buf = np.frombuffer(data, dtype=np.uint8)
+    end = buf.size if end is None else end
+    word = np.zeros(_CHUNK + 1, dtype=bool)  # word[1 + i]: byte i is not whitespace; word[0]: the byte before
+    event = np.empty(_CHUNK, dtype=bool)
+    newline = np.empty(_CHUNK, dtype=bool)
+    ends, counts = [], []
+    pending = 0
+    for i in range(start, end, _CHUNK):
+        b = buf[i : min(i + _CHUNK, end)]
+        m = b.size
+        np.greater(b, 32, out=word[1 : m + 1])
+        np.greater(word[1 : m + 1], word[:m], out=event[:m])
+        np.equal(b, 10, out=newline[:m])
+        np.logical_or(event[:m], newline[:m], out=event[:m])
+        ev = np.flatnonzero(event[:m])
+        at = np.flatnonzero(newline[:m][ev])
+        c = np.empty(at.size, dtype=np.int64)
+        if at.size:
+            c[0] = at[0] + pending
+            c[1:] = np.diff(at) - 1
+            pending = ev.size - 1 - int(at[-1])
+        else:
+            pending += ev.size
+        ends.append(ev[at] + i)
+        counts.append(c)
+        word[0] = word[m]
+    if end > start and buf[end - 1] != 10:
+        ends.append(np.array([end], dtype=np.int64))
+        counts.append(np.array([pending], dtype=np.int64))
+    if not ends:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    ends = np.concatenate(ends)
+    starts = np.empty_like(ends)
+    starts[0] = start
+    starts[1:] = ends[:-1] + 1
+    return starts, np.concatenate(counts)
+
+
+def parse_numbers(text: bytes | memoryview, dtype, count: int) -> np.ndarray | None:
+    """The ``count`` numbers of ``text`` in one numpy call, or None if the text holds anything else."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        try:
+            a = np.fromstring(bytes(text) if isinstance(text, memoryview) else text, dtype=dtype, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return None
+    return a if a.size == count else None
+
+
+def join_columns(cols: list[np.ndarray]) -> bytes:
+    """Join (K, w_i) uint8 ASCII column blocks with single spaces and end each row with a newline."""
+    k = cols[0].shape[0]
+    if k == 0:
+        return b""
+    width = sum(c.shape[1] for c in cols) + len(cols)
+    buf = np.full((k, width), 32, dtype=np.uint8)
+    pos = 0
+    for c in cols:
+        buf[:, pos : pos + c.shape[1]] = c
+        pos += c.shape[1] + 1
+    buf[:, -1] = 10
+    return buf.tobytes()
+
+
+def text_column(text: bytes, k: int) -> np.ndarray:
+    """(k, len(text)) uint8: the same text on every row (a constant column for :func:`join_columns`)."""
+    return np.broadcast_to(np.frombuffer(text, dtype=np.uint8), (k, len(text)))
+
+
+_BYTE_KIND = np.zeros(256, dtype=np.uint8)
+_BYTE_KIND[32] = 1
+_BYTE_KIND[48:58] = 2
+
+
+def fixed_width_ints(data: bytes, start: int, n: int) -> tuple[np.ndarray, int] | None:
+    """Parse ``n`` lines of right-aligned non-negative integer columns of one fixed width (as our writers and
+    :func:`textio.int_table` write them) starting at byte ``start``, without a per-number parse.
+
+    Every line must have the first line's length, a space in every column between tokens on every line, and
+    each token's digits right-aligned in its column: that is the whole structure checked, so tokens cannot shift
+    between lines. Returns ``(values (n, columns) int64, end offset)``, or None where the lines are not so
+    (the caller then parses them the general way).
+    """
+    if n == 0:
+        return None
+    nl = data.find(b"\n", start)
+    if nl < 0:
+        return None
+    width = nl - start + 1
+    end = start + n * width
+    if width < 2 or end > len(data):
+        return None
+    a = np.frombuffer(data, dtype=np.uint8, count=n * width, offset=start).reshape(n, width)
+    if (a[:, -1] != 10).any():
+        return None
+    body = a[:, :-1]
+    if body.shape[1] and body[0, -1] == 13:  # CRLF
+        body = body[:, :-1]
+    kind = _BYTE_KIND[body]  # 1: space, 2: digit, 0: anything else
+    if not kind.all():
+        return None
+    sep = (kind == 1).all(axis=0)
+    cols = np.flatnonzero(~sep)
+    if cols.size == 0:
+        return None
+    breaks = np.flatnonzero(np.diff(cols) > 1)
+    first_col = np.concatenate([[cols[0]], cols[breaks + 1]])
+    last_col = np.concatenate([cols[breaks], [cols[-1]]])
+    if (last_col - first_col >= 18).any():
+        return None
+    # right-aligned: the last column of a token is a digit on every line, and no space follows a digit inside it
+    if not (kind[:, last_col] == 2).all():
+        return None
+    steps = kind[:, 1:] < kind[:, :-1]  # a digit (2) followed by a space (1)
+    inner = np.ones(steps.shape[1], dtype=bool)
+    inner[last_col[last_col < steps.shape[1]]] = False
+    if steps[:, inner].any():
+        return None
+    digits = body & 0x0F  # a space's low bits are 0
+    out = np.empty((n, first_col.size), dtype=np.int64)
+    for t, (s, e) in enumerate(zip(first_col, last_col)):
+        v = digits[:, s].astype(np.int64)
+        for c in range(s + 1, e + 1):
+            v *= 10
+            v += digits[:, c]
+        out[:, t] = v
+    return out, end
+
+
+def twice_areas(nodes: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """(M,) twice the signed area of each triangle (positive counter-clockwise), block by block (the gathers of
+    one block stay in the cache; a node is gathered once as one complex number x + iy)."""
+    z = np.ascontiguousarray(nodes, dtype=np.float64).view(np.complex128).ravel()
+    m = corners.shape[0]
+    out = np.empty(m)
+    step = 1 << 15
+    for i in range(0, m, step):
+        p = np.take(z, corners[i : i + step])
+        d1 = p[:, 1] - p[:, 0]
+        d2 = p[:, 2] - p[:, 0]
+        np.subtract(d1.real * d2.imag, d1.imag * d2.real, out=out[i : i + step])
+    return out
+
+
+def counter_clockwise(path: str, nodes: np.ndarray, elements: np.ndarray, corners: np.ndarray, reflect: np.ndarray,
+                      notes: list[str], where=None) -> np.ndarray:
+    """``elements`` with its clockwise triangles turned counter-clockwise (columns permuted by ``reflect``), a note
+    saying how many; a zero-area triangle is an error (``where(i)`` gives its line, if known)."""
+    a = twice_areas(nodes, corners)
+    if (a > 0).all():
+        return elements
+    zero = np.flatnonzero(a == 0)
+    if zero.size:
+        i = int(zero[0])
+        raise FormatError(path, where(i) if where else None, f"triangle {i + 1} (corners {(corners[i] + 1).tolist()}, "
+                                                             "1-based) has zero area; expected proper triangles")
+    cw = a < 0
+    elements = np.array(elements)
+    elements[cw] = elements[cw][:, reflect]
+    notes.append(f"{path}: {int(cw.sum())} clockwise triangle(s) reoriented counter-clockwise")
+    return elements
+
+
+def face_use_counts(corners: np.ndarray, faces: np.ndarray, n_nodes: int) -> np.ndarray:
+    """(K,) how many triangles have each face (a node pair, either direction) as an edge: 1 on the boundary, 2
+    inside, 0 for a pair that is no edge. Cheaper than the full edge topology when there are few faces: the
+    triangles' edges are only looked up among the faces, block by block."""
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 2)
+    base = np.int64(max(n_nodes, 1))
+    keys = np.minimum(faces[:, 0], faces[:, 1]) * base + np.maximum(faces[:, 0], faces[:, 1])
+    if keys.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    uniq, inverse = np.unique(keys, return_inverse=True)
+    uses = np.zeros(uniq.size, dtype=np.int64)
+    on_face = np.zeros(max(n_nodes, 1), dtype=bool)
+    on_face[faces.ravel()] = True
+    step = 1 << 16
+    for i in range(0, corners.shape[0], step):
+        c = corners[i : i + step]
+        flag = np.take(on_face, c)
+        for j in range(3):
+            # only the edges whose two nodes are on faces are looked up: a few among millions
+            cand = np.flatnonzero(flag[:, j] & flag[:, (j + 1) % 3])
+            if cand.size == 0:
+                continue
+            a, b = c[cand, j], c[cand, (j + 1) % 3]
+            k = np.minimum(a, b) * base + np.maximum(a, b)
+            pos = np.minimum(np.searchsorted(uniq, k), uniq.size - 1)
+            hit = uniq[pos] == k
+            uses += np.bincount(pos[hit], minlength=uniq.size)
+    return uses[inverse.ravel()]
+
+
+def checked_groups(path: str, named: list[tuple[str, np.ndarray]], corners: np.ndarray, n_nodes: int,
+                   notes: list[str], what: str = "line") -> dict[str, np.ndarray]:
+    """Boundary groups from (name, faces) pairs, in order (faces of a repeated name join its group): a face that
+    is no edge of a triangle is an error; faces inside the domain (embedded curves) are left out with a note."""
+    out: dict[str, np.ndarray] = {}
+    every = [f for _, f in named]
+    uses = face_use_counts(corners, np.concatenate(every) if every else np.zeros((0, 2), np.int64), n_nodes)
+    start = 0
+    inside = 0
+    for name, faces in named:
+        u = uses[start : start + len(faces)]
+        start += len(faces)
+        if (u == 0).any():
+            a, b = faces[int(np.flatnonzero(u == 0)[0])]
+            raise FormatError(path, None, f"a {what} of boundary group {name!r} (nodes {a + 1}, {b + 1}, 1-based in "
+                                          "file order) is not an edge of any triangle; expected boundary faces on "
+                                          "the mesh")
+        if (u > 1).any():
+            inside += int((u > 1).sum())
+            faces = faces[u == 1]
+        out[name] = np.concatenate([out[name], faces]) if name in out else faces
+    if inside:
+        notes.append(f"{path}: {inside} {what}(s) lie inside the domain (embedded curves); left out of the boundary "
+                     "groups")
+    return out

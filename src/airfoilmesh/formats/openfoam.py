@@ -1,0 +1,723 @@
+"""OpenFOAM ``polyMesh`` folders (``CASE/constant/polyMesh``), written and read by our own code, with a checker
+of OpenFOAM's mesh rules that every write passes.
+
+Written: the 2D mesh extruded one cell thick (``thickness`` in z, default 1: forces per unit span): points are
+the nodes at z = 0 then the same at z = thickness (nodes used by no element and high-order nodes are left out,
+the nodes renumbered in their order, with one warning; ``strict`` refuses curved elements instead), one prism
+cell per element, in element order. Faces in OpenFOAM's order: the internal faces upper-triangular (by owner,
+then by neighbour; owner < neighbour; points ordered so the normal points from owner to neighbour), then patch by
+patch: one ``patch`` per boundary group (its faces in group order, normals outward), a pair of ``cyclic`` patches
+per periodic group, then ``front`` (z = 0) and ``back`` (``empty``). A periodic group's faces form its two cyclic
+patches, face i of one the image of face i of the other with point 0 matching point 0; the patches take the
+names of the two boundary groups that hold exactly those faces (e.g. ``Left`` and ``Right``), else
+``periodic<k>_a`` (the image side, nodes a of the pairs) and ``periodic<k>_b``, and the periodic faces leave the
+groups that held them. The transform is left for OpenFOAM to compute from the geometry (both OpenFOAM lines do
+this when none is given).
+
+Read: ASCII polyMesh folders (ours and others' of the same one-cell-thick kind, ``.gz`` files too): the points
+at the lower z are the nodes, each cell's ``empty`` face at that z its triangle (reoriented counter-clockwise),
+each other patch a boundary group of its faces' edges at that z, each cyclic pair a periodic group (pairs matched
+point 0 to point 0, as OpenFOAM orders coupled faces; Translational when they are one translation) and, unless
+named ``periodic<k>_a/b``, two boundary groups.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gzip
+import os
+import re
+import shutil
+import tempfile
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..mesh import Mesh
+from ..topology import match_faces, mesh_edges
+from .common import (
+    FormatError,
+    counter_clockwise,
+    join_columns,
+    linear_mesh,
+    safe_name,
+    text_column,
+)
+from .textio import check_output_folder, format_floats, format_ints
+
+__all__ = ["write_openfoam", "read_openfoam", "PolyMesh", "polymesh", "check_polymesh", "PolyMeshReport"]
+
+EMPTY_PATCHES = ("front", "back")
+_GENERATED = re.compile(r"periodic\d+_[ab]$")
+
+
+@dataclass
+class Patch:
+    name: str
+    type: str
+    start: int
+    n_faces: int
+    extra: dict = field(default_factory=dict)
+
+
+@dataclass
+class PolyMesh:
+    """An OpenFOAM polyMesh in arrays (0-based, OpenFOAM's own numbering).
+
+    Attributes
+    ----------
+    points : (P, 3) float64
+    faces : (F, 4) int64
+        Point labels of each face; a triangle repeats its last point (``sizes`` says which).
+    sizes : (F,) int64
+        Points per face (3 or 4 here).
+    owner : (F,) int64
+    neighbour : (F_internal,) int64
+    patches : list of Patch
+    """
+
+    points: np.ndarray
+    faces: np.ndarray
+    sizes: np.ndarray
+    owner: np.ndarray
+    neighbour: np.ndarray
+    patches: list[Patch]
+
+    @property
+    def n_cells(self) -> int:
+        return int(max(self.owner.max(initial=-1), self.neighbour.max(initial=-1))) + 1
+
+
+# =============================================================================================== building
+def _cyclic_pairs(mesh: Mesh, topo, one_sided: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per periodic group: (image edges, source edges), edge ids paired in order, among the one-sided edges.
+
+    Edge (u, v) is the image of (u', v') when the group pairs u with u' and v with v' (node a = image of b)."""
+    out = []
+    ends = topo.nodes_of(one_sided)
+    is_one = np.zeros(topo.n_edges, dtype=bool)
+    is_one[one_sided] = True
+    for _, pairs in mesh.periodic:
+        order = np.argsort(pairs[:, 0], kind="stable")
+        src, dst = pairs[order, 0], pairs[order, 1]
+        if src.size == 0:
+            out.append((np.zeros(0, np.int64), np.zeros(0, np.int64)))
+            continue
+        pos = [np.minimum(np.searchsorted(src, ends[:, k]), src.size - 1) for k in (0, 1)]
+        ok = (src[pos[0]] == ends[:, 0]) & (src[pos[1]] == ends[:, 1])
+        image = np.stack([dst[pos[0][ok]], dst[pos[1][ok]]], axis=1)
+        partner = match_faces(topo, image, mesh.n_nodes)
+        a = one_sided[ok]
+        hit = (partner >= 0) & is_one[np.maximum(partner, 0)] & (partner != a)
+        out.append((a[hit], partner[hit]))
+    return out
+
+
+def polymesh(mesh: Mesh, thickness: float = 1.0, strict: bool = False,
+             notes: list[str] | None = None) -> tuple[PolyMesh, np.ndarray]:
+    """The one-cell-thick polyMesh of a 2D mesh (see the module docstring), and the original index of each node.
+
+    Raises
+    ------
+    InputError
+        ``strict`` and curved elements; a group named ``front`` or ``back``.
+    """
+    if strict and mesh.order > 1:
+        raise InputError(f"OpenFOAM holds straight cells only and the mesh has curved elements (order "
+                         f"{max(mesh.orders)}); without --strict they are written with their corners")
+    if not thickness > 0:
+        raise InputError(f"thickness {thickness!r}: expected a positive extrusion depth")
+    lin, kept, lost = linear_mesh(mesh, "OpenFOAM")
+    if notes is not None:
+        notes += lost
+    n, m = lin.n_nodes, lin.n_elements
+    corners = np.asarray(lin.corners)
+    flat = corners.ravel()
+    topo = mesh_edges(lin)
+    nxt = np.array([1, 2, 0])
+
+    def edge_points(h: np.ndarray) -> np.ndarray:
+        """(K, 4) quad of half-edges h (corner j -> j+1 with its element on the left): normal out of the element."""
+        a = flat[h]
+        b = flat[3 * (h // 3) + nxt[h % 3]]
+        return np.stack([a, b, b + n, a + n], axis=1)
+
+    # internal faces, upper-triangular
+    two = topo.second >= 0
+    h_own = topo.first[two]
+    own, nb = h_own // 3, topo.second[two] // 3
+    order = np.lexsort((nb, own))
+    h_own, own, nb = h_own[order], own[order], nb[order]
+
+    # boundary groups (names as OpenFOAM words), with the periodic faces taken out into cyclic patches
+    names = [safe_name(g) for g in lin.boundaries]
+    for clash in set(names) & set(EMPTY_PATCHES):
+        raise InputError(f"boundary group {clash!r} has the name of an empty patch OpenFOAM needs (front, back); "
+                         "rename the group")
+    if len(set(names)) < len(names):
+        raise InputError(f"boundary group names {list(lin.boundaries)} are not distinct as OpenFOAM words")
+    if notes is not None and names != list(lin.boundaries):
+        notes.append("group names made OpenFOAM words: " + ", ".join(
+            f"{a!r} -> {b!r}" for a, b in zip(lin.boundaries, names) if a != b))
+    group_edges = [match_faces(topo, f, n) for f in lin.boundaries.values()]
+    edge_group = np.full(topo.n_edges, -1, dtype=np.int64)
+    for g, ids in enumerate(group_edges):
+        edge_group[ids] = g
+    one_sided = np.flatnonzero(~two)
+    cyclic = _cyclic_pairs(lin, topo, one_sided) if lin.periodic else []
+    in_cyclic = np.zeros(topo.n_edges, dtype=bool)
+    # a periodic group whose two sides are exactly two boundary groups becomes those groups' patches
+    side_of_group: dict[int, tuple[int, str, int]] = {}  # group -> (periodic group, side "a"/"b", other group)
+    for k, (a, b) in enumerate(cyclic):
+        in_cyclic[a] = in_cyclic[b] = True
+        ga, gb = np.unique(edge_group[a]), np.unique(edge_group[b])
+        if (len(a) and ga.size == 1 and gb.size == 1 and min(ga[0], gb[0]) >= 0 and ga[0] != gb[0]
+                and ga[0] not in side_of_group and gb[0] not in side_of_group
+                and len(group_edges[ga[0]]) == len(a) and len(group_edges[gb[0]]) == len(b)):
+            ga, gb = int(ga[0]), int(gb[0])
+            rank = np.full(topo.n_edges, -1, dtype=np.int64)
+            rank[group_edges[ga]] = np.arange(len(group_edges[ga]))
+            order = np.argsort(rank[a], kind="stable")  # the image side keeps its group's order
+            cyclic[k] = (a[order], b[order])
+            side_of_group[ga] = (k, "a", gb)
+            side_of_group[gb] = (k, "b", ga)
+    patches: list[tuple[str, str, np.ndarray, dict]] = []  # name, type ("patch", "cyclic_a", "cyclic_b"), edges
+    for g, ids in enumerate(group_edges):
+        if g in side_of_group:
+            k, side, other = side_of_group[g]
+            patches.append((names[g], f"cyclic_{side}", cyclic[k][0 if side == "a" else 1],
+                            {"neighbourPatch": names[other]}))
+        else:
+            patches.append((names[g], "patch", ids[~in_cyclic[ids]], {}))
+    taken = {k for k, _, _ in side_of_group.values()}
+    moved = 0
+    for k, (a, b) in enumerate(cyclic):
+        if k in taken or not len(a):
+            continue
+        moved += int((edge_group[a] >= 0).sum() + (edge_group[b] >= 0).sum())
+        pa, pb = f"periodic{k + 1}_a", f"periodic{k + 1}_b"
+        patches.append((pa, "cyclic_a", a, {"neighbourPatch": pb}))
+        patches.append((pb, "cyclic_b", b, {"neighbourPatch": pa}))
+    if notes is not None:
+        if moved:
+            notes.append(f"{moved} periodic face(s) of boundary groups written in the cyclic patches periodic<k>_a/b "
+                         "(not in their groups)")
+        if lin.periodic and not any(len(a) for a, _ in cyclic):
+            notes.append("the periodic pairs pair no boundary faces; no cyclic patch written")
+
+    blocks = [edge_points(h_own)]
+    sizes = [np.full(len(h_own), 4)]
+    owner = [own]
+    start = len(h_own)
+    patch_list = []
+    for name, kind, edges, extra in patches:
+        h = topo.first[edges]
+        quads = edge_points(h)
+        if kind == "cyclic_b":
+            # point 0 against point 0 of the image face: (u, v, v', u') on side a faces (u*, u*', v*', v*) here
+            quads = quads[:, [1, 2, 3, 0]]
+        blocks.append(quads)
+        sizes.append(np.full(len(h), 4))
+        owner.append(h // 3)
+        kind = "cyclic" if kind.startswith("cyclic") else kind
+        patch_list.append(Patch(name, kind, start, len(h), dict(extra, **({"matchTolerance": "0.0001"}
+                                                                          if kind == "cyclic" else {}))))
+        start += len(h)
+    # front (z = 0, normal -z) and back (z = thickness, normal +z)
+    cells = np.arange(m)
+    blocks += [np.column_stack([corners[:, [0, 2, 1]], corners[:, 1]]),
+               np.column_stack([corners + n, corners[:, 2] + n])]
+    sizes += [np.full(m, 3), np.full(m, 3)]
+    owner += [cells, cells]
+    for name in EMPTY_PATCHES:
+        patch_list.append(Patch(name, "empty", start, m))
+        start += m
+    points = np.zeros((2 * n, 3))
+    points[:n, :2] = points[n:, :2] = lin.nodes
+    points[n:, 2] = thickness
+    return PolyMesh(points, np.concatenate(blocks), np.concatenate(sizes), np.concatenate(owner), nb,
+                    patch_list), kept
+
+
+# ================================================================================================ checker
+@dataclass
+class PolyMeshReport:
+    """What :func:`check_polymesh` found: each entry a broken rule and how many faces, cells or points break it."""
+
+    problems: list[str]
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def _face_geometry(pm: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
+    """Area vectors (Newell: half the sum of p_i x p_i+1, exact for planar polygons) and centroids of the
+    points, for faces of 3 or 4 points (a triangle repeats its last point, which adds nothing)."""
+    p = pm.points[pm.faces]  # (F, 4, 3)
+    q = np.roll(p, -1, axis=1)
+    area = 0.5 * np.cross(p, q).sum(axis=1)
+    centre = p.sum(axis=1)
+    centre -= np.where(pm.sizes[:, None] == 3, p[:, 3], 0.0)
+    centre /= pm.sizes[:, None]
+    return area, centre
+
+
+def check_polymesh(pm: PolyMesh, closure_tolerance: float = 1e-12) -> PolyMeshReport:
+    """Check OpenFOAM's rules on a polyMesh: index ranges, no unused points, owner < neighbour, internal faces in
+    upper-triangular order (by owner, then neighbour), patches contiguous after the internal faces and covering
+    every boundary face, cyclic patches in matched pairs, closed cells (sum of each cell's outward face area
+    vectors = 0, relative to the sum of their magnitudes), internal normals from owner to neighbour and patch
+    normals out of their cell.
+
+    Returns
+    -------
+    PolyMeshReport
+        ``ok`` when every rule holds; ``problems`` lists each broken rule with a count.
+    """
+    probs = []
+    n_pts = len(pm.points)
+    n_faces = len(pm.faces)
+    n_int = len(pm.neighbour)
+    own, nb = pm.owner, pm.neighbour
+    if len(own) != n_faces:
+        return PolyMeshReport([f"owner has {len(own)} entries for {n_faces} faces"])
+    if n_int > n_faces:
+        return PolyMeshReport([f"neighbour has {n_int} entries, more than the {n_faces} faces"])
+    if pm.faces.size and (pm.faces.min() < 0 or pm.faces.max() >= n_pts):
+        return PolyMeshReport([f"faces refer to points outside 0..{n_pts - 1}"])
+    n_cells = pm.n_cells
+    if own.size and own.min() < 0 or nb.size and nb.min() < 0:
+        return PolyMeshReport(["negative cell labels in owner or neighbour"])
+    used = np.zeros(n_pts, dtype=bool)
+    used[pm.faces.ravel()] = True
+    if not used.all():
+        probs.append(f"{int((~used).sum())} point(s) used by no face")
+    bad = own[:n_int] >= nb
+    if bad.any():
+        probs.append(f"{int(bad.sum())} internal face(s) with owner >= neighbour")
+    if n_int > 1:
+        step_own = np.diff(own[:n_int])
+        step_nb = np.diff(nb)
+        wrong = (step_own < 0) | ((step_own == 0) & (step_nb <= 0))
+        if wrong.any():
+            probs.append(f"{int(wrong.sum())} internal face(s) out of upper-triangular order (by owner, then "
+                         "neighbour)")
+    start = n_int
+    names = {p.name: p for p in pm.patches}
+    for p in pm.patches:
+        if p.start != start:
+            probs.append(f"patch {p.name!r} starts at face {p.start}; expected {start} (patches follow each other)")
+        start = p.start + p.n_faces
+        if p.type == "cyclic":
+            other = names.get(p.extra.get("neighbourPatch"))
+            if other is None or other.extra.get("neighbourPatch") != p.name or other.n_faces != p.n_faces:
+                probs.append(f"cyclic patch {p.name!r} has no matching neighbourPatch of as many faces")
+    if start != n_faces:
+        probs.append(f"the patches end at face {start}; expected {n_faces} (every boundary face in one patch)")
+    cells_seen = np.bincount(own, minlength=n_cells) + np.bincount(nb, minlength=n_cells)
+    if (cells_seen < 4).any():
+        probs.append(f"{int((cells_seen < 4).sum())} cell(s) with fewer than 4 faces")
+    if probs:
+        return PolyMeshReport(probs)
+    area, centre = _face_geometry(pm)
+    # closed cells: outward area vectors of a cell add up to zero
+    total = np.zeros((n_cells, 3))
+    size = np.zeros(n_cells)
+    mag = np.linalg.norm(area, axis=1)
+    for d in range(3):
+        total[:, d] = np.bincount(own, area[:, d], minlength=n_cells) - np.bincount(nb, area[:n_int, d],
+                                                                                     minlength=n_cells)
+    size = np.bincount(own, mag, minlength=n_cells) + np.bincount(nb, mag[:n_int], minlength=n_cells)
+    open_cells = np.linalg.norm(total, axis=1) > closure_tolerance * size
+    if open_cells.any():
+        probs.append(f"{int(open_cells.sum())} cell(s) not closed (sum of outward face area vectors above "
+                     f"{closure_tolerance:g} of their total)")
+    if (mag == 0).any():
+        probs.append(f"{int((mag == 0).sum())} face(s) of zero area")
+    # cell centres: the mean of their face centres (inside a convex cell)
+    count = np.maximum(cells_seen, 1)
+    cc = np.stack([(np.bincount(own, centre[:, d], minlength=n_cells)
+                    + np.bincount(nb, centre[:n_int, d], minlength=n_cells)) / count for d in range(3)], axis=1)
+    d_int = np.einsum("ij,ij->i", area[:n_int], cc[nb] - cc[own[:n_int]])
+    if (d_int <= 0).any():
+        probs.append(f"{int((d_int <= 0).sum())} internal face(s) whose normal does not point from owner to "
+                     "neighbour")
+    d_b = np.einsum("ij,ij->i", area[n_int:], centre[n_int:] - cc[own[n_int:]])
+    if (d_b <= 0).any():
+        probs.append(f"{int((d_b <= 0).sum())} boundary face(s) whose normal does not point out of their cell")
+    return PolyMeshReport(probs)
+
+
+# ================================================================================================ writing
+_BANNER = (b"/*--------------------------------*- C++ -*----------------------------------*\\\n"
+           b"  Written by airfoilmesh: a 2D mesh extruded one cell thick\n"
+           b"\\*---------------------------------------------------------------------------*/\n")
+
+
+def _header(cls: str, obj: str, note: str | None = None) -> bytes:
+    lines = ["FoamFile", "{", "    version     2.0;", "    format      ascii;", f"    class       {cls};"]
+    if note:
+        lines.append(f'    note        "{note}";')
+    lines += ['    location    "constant/polyMesh";', f"    object      {obj};", "}", "// " + "* " * 37, "", ""]
+    return _BANNER + "\n".join(lines).encode()
+
+
+def _label_list(a: np.ndarray) -> bytes:
+    text = join_columns([format_ints(a)]) if a.size else b""
+    return f"{a.size}\n(\n".encode() + text + b")\n"
+
+
+def _files(pm: PolyMesh) -> dict[str, bytes]:
+    n_int = len(pm.neighbour)
+    note = (f"nPoints:{len(pm.points)}  nCells:{pm.n_cells}  nFaces:{len(pm.faces)}  "
+            f"nInternalFaces:{n_int}")
+    p = len(pm.points)
+    pts = join_columns([text_column(b"(", p), format_floats(pm.points[:, 0]), format_floats(pm.points[:, 1]),
+                        format_floats(pm.points[:, 2]), text_column(b")", p)]) if p else b""
+    parts = []
+    for k in (4, 3):
+        sel = np.flatnonzero(pm.sizes == k)
+        if sel.size == 0:
+            continue
+        runs = np.flatnonzero(np.diff(sel) != 1)
+        for a, b in zip(np.concatenate([[0], runs + 1]), np.concatenate([runs + 1, [sel.size]])):
+            f = pm.faces[sel[a:b], :k]
+            parts.append((int(sel[a]), join_columns([text_column(f"{k}(".encode(), len(f)),
+                                                     *(format_ints(f[:, i]) for i in range(k)),
+                                                     text_column(b")", len(f))])))
+    faces = b"".join(t for _, t in sorted(parts))
+    bnd = [f"{len(pm.patches)}", "("]
+    for patch in pm.patches:
+        bnd += [f"    {patch.name}", "    {", f"        type            {patch.type};"]
+        if patch.type in ("empty", "cyclic", "wall", "symmetryPlane"):
+            bnd.append(f"        inGroups        List<word> 1({patch.type});")
+        bnd += [f"        nFaces          {patch.n_faces};", f"        startFace       {patch.start};"]
+        bnd += [f"        {k:<15} {v};" for k, v in patch.extra.items()]
+        bnd.append("    }")
+    bnd += [")", "", "// " + "*" * 73, ""]
+    return {
+        "points": _header("vectorField", "points") + f"{p}\n(\n".encode() + pts + b")\n",
+        "faces": _header("faceList", "faces") + f"{len(pm.faces)}\n(\n".encode() + faces + b")\n",
+        "owner": _header("labelList", "owner", note) + _label_list(pm.owner),
+        "neighbour": _header("labelList", "neighbour", note) + _label_list(pm.neighbour),
+        "boundary": _header("polyBoundaryMesh", "boundary") + "\n".join(bnd).encode(),
+    }
+
+
+def _write_folder(target: Path, files: dict[str, bytes]) -> None:
+    """Write ``files`` into a temporary folder beside ``target`` and rename it into place: a failure leaves the
+    old folder (or none) there, never a half-written one."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    old = None
+    try:
+        for name, data in files.items():
+            (tmp / name).write_bytes(data)
+        os.chmod(tmp, 0o777 & ~_umask())
+        if target.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old.", dir=target.parent))
+            os.rmdir(old)
+            os.replace(target, old)
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            shutil.rmtree(tmp)
+        if old is not None and old.exists() and not target.exists():
+            os.replace(old, target)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_openfoam(mesh: Mesh, case: str | os.PathLike, strict: bool = False, thickness: float = 1.0) -> Path:
+    """Write a mesh as ``CASE/constant/polyMesh`` (see the module docstring), checked, atomically.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    case : str or os.PathLike
+        The case folder (created if needed); a path ending in ``polyMesh`` is taken as the polyMesh folder itself.
+    strict : bool
+        Refuse curved elements (InputError) instead of writing their corners with one warning.
+    thickness : float
+        Extrusion depth in z.
+
+    Returns
+    -------
+    Path
+        The polyMesh folder.
+
+    Raises
+    ------
+    InputError
+        If the mesh breaks OpenFOAM's rules once extruded (e.g. clockwise elements, a face that is no edge):
+        :func:`check_polymesh` names the rule.
+    """
+    case = Path(case)
+    target = case if case.name == "polyMesh" else case / "constant" / "polyMesh"
+    for folder in (case, target.parent):
+        check_output_folder(folder)
+    notes: list[str] = []
+    pm, _ = polymesh(mesh, thickness, strict, notes)
+    report = check_polymesh(pm)
+    if not report.ok:
+        raise InputError(f"{target}: the mesh breaks OpenFOAM's rules once extruded: {'; '.join(report.problems)} "
+                         "(airfoilmesh verify names what is wrong with the mesh)")
+    _write_folder(target, _files(pm))
+    if notes:
+        warnings.warn(f"{target}: " + "; ".join(notes), stacklevel=2)
+    return target
+
+
+# ================================================================================================ reading
+_COMMENTS = re.compile(rb"/\*.*?\*/|//[^\n]*", re.DOTALL)
+
+
+def _read(folder: Path, name: str) -> tuple[Path, bytes]:
+    path = folder / name
+    try:
+        if path.is_file():
+            return path, path.read_bytes()
+        gz = folder / f"{name}.gz"
+        if gz.is_file():
+            return gz, gzip.decompress(gz.read_bytes())
+    except (OSError, EOFError, gzip.BadGzipFile) as exc:
+        raise FormatError(path, None, f"cannot read the file: {getattr(exc, 'strerror', None) or exc}") from None
+    raise FormatError(path, None, "missing; expected a polyMesh folder with points, faces, owner, neighbour and "
+                                  "boundary")
+
+
+def _body(path: Path, data: bytes, cls: str | None = None) -> bytes:
+    """The content after the FoamFile header, comments removed; an error for a binary file."""
+    m = re.search(rb"FoamFile\s*\{(.*?)\}", data, re.DOTALL)
+    if m is None:
+        raise FormatError(path, None, "no FoamFile header; expected an OpenFOAM file")
+    head = m.group(1)
+    fmt = re.search(rb"format\s+(\w+)\s*;", head)
+    if fmt is not None and fmt.group(1) != b"ascii":
+        raise FormatError(path, None, f"format {fmt.group(1).decode()}; expected ascii (convert with "
+                                      "foamFormatConvert, after setting writeFormat ascii)")
+    if cls is not None:
+        c = re.search(rb"class\s+(\w+)\s*;", head)
+        if c is not None and c.group(1).decode() != cls:
+            raise FormatError(path, None, f"class {c.group(1).decode()}; expected {cls}")
+    return _COMMENTS.sub(b" ", data[m.end():])
+
+
+def _list(path: Path, body: bytes, what: str) -> tuple[int, bytes]:
+    """The count and the text between the outer parentheses of ``N ( ... )`` (or ``N{v}``, a uniform list)."""
+    m = re.match(rb"\s*(\d+)\s*([({])", body)
+    if m is None:
+        raise FormatError(path, None, f"found {body.strip()[:40]!r}; expected the {what} list 'N ( ... )'")
+    n = int(m.group(1))
+    if m.group(2) == b"{":
+        close = body.find(b"}", m.end())
+        return n, (body[m.end() : close] + b" ") * n
+    close = body.rfind(b")")
+    if close < m.end():
+        raise FormatError(path, None, f"the {what} list has no closing ')'; expected a complete list")
+    return n, body[m.end() : close]
+
+
+def _numbers(path: Path, text: bytes, dtype, count: int | None, what: str) -> np.ndarray:
+    from .common import parse_numbers
+
+    clean = text.translate(bytes.maketrans(b"()", b"  "))
+    if count is None:
+        count = len(clean.split())
+    a = parse_numbers(clean, dtype, count)
+    if a is None:
+        raise FormatError(path, None, f"the {what} list does not hold {count} {'labels' if dtype != np.float64 else 'numbers'}; "
+                                      "expected as many as its count")
+    return a
+
+
+def _faces(path: Path, text: bytes, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Faces ``k(p0 ... pk-1)``: (n, 4) padded by repeating the last point, and their sizes."""
+    buf = np.frombuffer(text, dtype=np.uint8)
+    digit = (buf >= 48) & (buf <= 57)
+    last = np.flatnonzero(digit & ~np.append(digit[1:], False))
+    after = buf[np.minimum(last + 1, max(buf.size - 1, 0))] if last.size else last
+    is_count = after == 40  # a count is written against its '('
+    flat = _numbers(path, text, np.int64, last.size, "faces")
+    cpos = np.flatnonzero(is_count)
+    if cpos.size != n:
+        raise FormatError(path, None, f"found {cpos.size} faces; expected {n} as the list's count says")
+    k = flat[cpos]
+    if n and ((np.diff(np.append(cpos, flat.size)) - 1 != k).any()):
+        raise FormatError(path, None, "a face lists a different number of points than its count; expected "
+                                      "'k(p0 ... pk-1)'")
+    if n and (k.max() > 4 or k.min() < 3):
+        raise FormatError(path, None, f"found a face of {int(k.max() if k.max() > 4 else k.min())} points; expected "
+                                      "triangles and quadrilaterals (a 2D mesh extruded one cell thick)")
+    out = np.empty((n, 4), dtype=np.int64)
+    for j in range(4):
+        out[:, j] = flat[cpos + 1 + np.minimum(j, k - 1)]
+    return out, k
+
+
+def _boundary(path: Path, body: bytes) -> list[Patch]:
+    n, text = _list(path, body, "boundary")
+    out = []
+    for m in re.finditer(rb"(\S+)\s*\{(.*?)\}", text, re.DOTALL):
+        name = m.group(1).decode("utf-8", "replace")
+        entries = dict(re.findall(rb"(\w+)\s+([^;]*?)\s*;", m.group(2)))
+        try:
+            out.append(Patch(name, entries[b"type"].decode(), int(entries[b"startFace"]), int(entries[b"nFaces"]),
+                             {k.decode(): v.decode() for k, v in entries.items()
+                              if k not in (b"type", b"startFace", b"nFaces")}))
+        except (KeyError, ValueError):
+            raise FormatError(path, None, f"patch {name!r} lacks a type, startFace or nFaces; expected all three") \
+                from None
+    if len(out) != n:
+        raise FormatError(path, None, f"the boundary list announces {n} patches and holds {len(out)}")
+    return out
+
+
+def load_polymesh(folder: str | os.PathLike) -> PolyMesh:
+    """Read the arrays of a polyMesh folder (ASCII; ``.gz`` files too)."""
+    folder = Path(folder)
+    path, data = _read(folder, "points")
+    n, text = _list(path, _body(path, data), "points")
+    points = _numbers(path, text, np.float64, 3 * n, "points").reshape(n, 3)
+    path, data = _read(folder, "faces")
+    body = _body(path, data)
+    if b"faceCompactList" in data[:2000]:
+        raise FormatError(path, None, "class faceCompactList; expected faceList (write the mesh in ascii)")
+    nf, text = _list(path, body, "faces")
+    faces, sizes = _faces(path, text, nf)
+    path, data = _read(folder, "owner")
+    k, text = _list(path, _body(path, data), "owner")
+    owner = _numbers(path, text, np.int64, k, "owner")
+    path, data = _read(folder, "neighbour")
+    k, text = _list(path, _body(path, data), "neighbour")
+    neighbour = _numbers(path, text, np.int64, k, "neighbour")
+    path, data = _read(folder, "boundary")
+    patches = _boundary(path, _body(path, data))
+    if len(owner) != nf:
+        raise FormatError(folder / "owner", None, f"owner has {len(owner)} entries for {nf} faces; expected one "
+                                                  "per face")
+    return PolyMesh(points, faces, sizes, owner, neighbour, patches)
+
+
+def _polymesh_folder(path: Path) -> Path:
+    for candidate in (path, path / "constant" / "polyMesh", path / "polyMesh"):
+        if (candidate / "boundary").exists() or (candidate / "boundary.gz").exists():
+            return candidate
+    raise FormatError(path, None, "no polyMesh here; expected an OpenFOAM case folder with constant/polyMesh (or "
+                                  "the polyMesh folder itself)")
+
+
+def read_openfoam(path: str | os.PathLike) -> Mesh:
+    """Read a one-cell-thick OpenFOAM polyMesh as a 2D mesh (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The case folder or the polyMesh folder.
+
+    Raises
+    ------
+    FormatError
+        A binary or malformed file, a mesh that breaks OpenFOAM's rules, or one that is not a single layer of
+        prisms between two empty patches.
+    """
+    folder = _polymesh_folder(Path(path))
+    pm = load_polymesh(folder)
+    report = check_polymesh(pm, closure_tolerance=1e-9)
+    if not report.ok:
+        raise FormatError(folder, None, f"the polyMesh breaks OpenFOAM's rules: {'; '.join(report.problems)}")
+    return _to_mesh(folder, pm)
+
+
+def _to_mesh(folder: Path, pm: PolyMesh) -> Mesh:
+    z = pm.points[:, 2]
+    z0, z1 = float(z.min(initial=0.0)), float(z.max(initial=0.0))
+    tol = 1e-9 * max(1.0, z1 - z0, float(np.abs(pm.points[:, :2]).max(initial=1.0)))
+    low = np.abs(z - z0) <= tol
+    if not (low | (np.abs(z - z1) <= tol)).all() or z1 - z0 <= tol:
+        raise FormatError(folder, None, "the points are not on two planes z = const; expected a 2D mesh extruded "
+                                        "one cell thick")
+    node_of = np.full(len(pm.points), -1, dtype=np.int64)
+    node_of[low] = np.arange(int(low.sum()))
+    nodes = np.ascontiguousarray(pm.points[low, :2])
+    n_cells = pm.n_cells
+    front = np.full(n_cells, -1, dtype=np.int64)
+    empty_faces = []
+    for p in pm.patches:
+        if p.type == "empty":
+            f = np.arange(p.start, p.start + p.n_faces)
+            on_low = low[pm.faces[f]].all(axis=1)
+            front[pm.owner[f[on_low]]] = f[on_low]
+            empty_faces.append(f)
+    if (front < 0).any():
+        raise FormatError(folder, None, f"{int((front < 0).sum())} cell(s) have no empty face at z = {z0:g}; "
+                                        "expected front and back empty patches on every cell")
+    if (pm.sizes[front] != 3).any():
+        raise FormatError(folder, None, "a cell's front face has 4 points (a quadrilateral); expected triangles "
+                                        "(airfoilmesh meshes are triangular)")
+    tri = node_of[pm.faces[front][:, [0, 2, 1]]]  # the front face looks to -z: reversed, counter-clockwise
+    notes: list[str] = []
+    tri = counter_clockwise(str(folder), nodes, tri, tri, np.array([0, 2, 1]), notes)
+    boundaries: dict[str, np.ndarray] = {}
+    periodic = []
+    done = set()
+    by_name = {p.name: p for p in pm.patches}
+
+    def low_pair(f: np.ndarray) -> np.ndarray:
+        """(K, 2) the two points of each quad at the lower z, in the face's cyclic order."""
+        q = pm.faces[f]
+        lo = low[q]
+        if (lo.sum(axis=1) != 2).any() or (pm.sizes[f] != 4).any():
+            raise FormatError(folder, None, "a side face does not have two points on each plane; expected the "
+                                            "quadrilateral side faces of a one-cell-thick mesh")
+        # rotate each quad so that its two low points come first, in order
+        start = np.where(lo[:, 0] & lo[:, 1], 0, np.where(lo[:, 1] & lo[:, 2], 1,
+                                                            np.where(lo[:, 2] & lo[:, 3], 2, 3)))
+        idx = (start[:, None] + np.arange(2)) % 4
+        return node_of[np.take_along_axis(q, idx, axis=1)]
+
+    for p in pm.patches:
+        f = np.arange(p.start, p.start + p.n_faces)
+        if p.type == "empty":
+            continue
+        if p.type == "cyclic":
+            if p.name in done:
+                continue
+            other = by_name[p.extra["neighbourPatch"]]
+            done |= {p.name, other.name}
+            g = np.arange(other.start, other.start + other.n_faces)
+            qa, qb = pm.faces[f], pm.faces[g]
+            # point k of a face matches point -k of its partner (OpenFOAM's order of coupled faces)
+            partner = qb[:, [0, 3, 2, 1]]
+            both = low[qa]
+            pairs = np.stack([node_of[qa[both]], node_of[partner[both]]], axis=1)
+            if (pairs < 0).any():
+                raise FormatError(folder, None, f"cyclic patches {p.name!r} and {other.name!r} do not match point "
+                                                "by point; expected coupled faces with point 0 against point 0")
+            _, first = np.unique(pairs, axis=0, return_index=True)
+            pairs = pairs[np.sort(first)]
+            d = nodes[pairs[:, 0]] - nodes[pairs[:, 1]]
+            size = float(max(np.ptp(nodes[:, 0]), np.ptp(nodes[:, 1]))) if len(nodes) else 1.0
+            straight = len(d) == 0 or np.abs(d - np.median(d, axis=0)).max() <= 1e-6 * size
+            periodic.append(("Translational" if straight else "Rotational", pairs))
+            for patch, faces in ((p, f), (other, g)):
+                if not _GENERATED.match(patch.name):
+                    boundaries[patch.name] = low_pair(faces)
+            continue
+        boundaries[p.name] = low_pair(f)
+    # groups in the patch order of the file
+    boundaries = {p.name: boundaries[p.name] for p in pm.patches if p.name in boundaries}
+    for note in notes:
+        warnings.warn(note, stacklevel=3)
+    return Mesh(nodes, tri, boundaries, periodic)

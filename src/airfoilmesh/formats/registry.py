@@ -1,0 +1,187 @@
+"""``read(path)`` and ``write(mesh, path)``: one reader and writer per format, chosen by the extension.
+
+Formats register by name with their extensions, the way meshio does it; ``format=`` forces one. A file whose
+content is another known format than its extension says is named as such (give ``format=`` to read it anyway,
+if it really is that format). An OpenFOAM case is a folder: a path with no extension that is an existing folder
+or ends with a path separator, or any path with ``format="openfoam"``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import InputError
+
+__all__ = ["read", "write", "Format", "FORMATS", "format_of", "sniff", "known_formats"]
+
+
+@dataclass(frozen=True)
+class Format:
+    """A file format: its name, extensions, and where its reader and writer live (``module:function``)."""
+
+    name: str
+    extensions: tuple[str, ...]
+    description: str
+    reader: str
+    writer: str
+    write_options: dict = field(default_factory=dict)
+    folder: bool = False
+    lossy: bool = False  # holds straight triangles only: curved elements keep only their corners
+
+    def _load(self, spec: str):
+        module, func = spec.split(":")
+        return getattr(importlib.import_module(module, __package__), func)
+
+    def read(self, path):
+        return self._load(self.reader)(path)
+
+    def write(self, mesh, path, **options):
+        return self._load(self.writer)(mesh, path, **{**self.write_options, **options})
+
+
+FORMATS: dict[str, Format] = {}
+
+
+def register_format(fmt: Format) -> None:
+    """Add a format (its name must be new; an extension goes to the first format registered with it)."""
+    if fmt.name in FORMATS:
+        raise ValueError(f"format {fmt.name!r} is registered already")
+    FORMATS[fmt.name] = fmt
+
+
+for _fmt in (
+    Format("gri", (".gri",), "the course's .gri", ".gri:read_gri", ".registry:_write_gri"),
+    Format("msh", (".msh",), "Gmsh 4.1 ASCII", ".msh:read_msh", ".msh:write_msh", {"version": "4.1"}),
+    Format("msh-binary", (), "Gmsh 4.1 binary", ".msh:read_msh", ".msh:write_msh",
+           {"version": "4.1", "binary": True}),
+    Format("msh22", (), "Gmsh 2.2 ASCII", ".msh:read_msh", ".msh:write_msh", {"version": "2.2"}),
+    Format("su2", (".su2",), "SU2 native mesh", ".su2:read_su2", ".su2:write_su2", lossy=True),
+    Format("vtu", (".vtu",), "VTK XML unstructured grid (ParaView)", ".vtu:read_vtu", ".vtu:write_vtu"),
+    Format("openfoam", (), "OpenFOAM polyMesh case folder", ".openfoam:read_openfoam", ".openfoam:write_openfoam",
+           folder=True, lossy=True),
+):
+    register_format(_fmt)
+
+
+def _write_gri(mesh, path, strict: bool = False):
+    from .gri import write_gri
+
+    return write_gri(mesh, path)
+
+
+def known_formats() -> str:
+    """The known formats and extensions, for messages."""
+    parts = []
+    for f in FORMATS.values():
+        ext = "/".join(f.extensions) if f.extensions else ("a folder" if f.folder else "--format only")
+        parts.append(f"{f.name} ({ext})")
+    return ", ".join(parts)
+
+
+def format_of(path: str | os.PathLike, format: str | None = None, writing: bool = False) -> Format:
+    """The format of ``path``: ``format`` if given, else by extension (see the module docstring).
+
+    Raises
+    ------
+    InputError
+        An unknown format name or extension, listing the known ones.
+    """
+    if format is not None:
+        fmt = FORMATS.get(format.lower())
+        if fmt is None:
+            raise InputError(f"--format {format!r} is not a known format; expected one of: {known_formats()}")
+        return fmt
+    text = os.fspath(path)
+    p = Path(text)
+    suffix = p.suffix.lower()
+    for fmt in FORMATS.values():
+        if suffix and suffix in fmt.extensions:
+            return fmt
+    if not suffix and (p.is_dir() or text.endswith(("/", os.sep)) or p.name == "polyMesh"):
+        return FORMATS["openfoam"]
+    what = f"extension {p.suffix!r}" if suffix else "no extension"
+    raise InputError(f"{text}: {what} is not a known mesh format; expected one of: {known_formats()} (or give "
+                     "--format)")
+
+
+def sniff(head: bytes) -> str | None:
+    """Which known format the first bytes of a file look like (None if none): to name a mismatch."""
+    h = head.lstrip(b"\xef\xbb\xbf").lstrip()
+    if h.startswith(b"$MeshFormat"):
+        return "a Gmsh .msh file"
+    if h.startswith((b"<?xml", b"<VTKFile")):
+        return "an XML file (VTK .vtu?)"
+    if re.match(rb"(%[^\n]*\n\s*)*NDIME\s*=", h):
+        return "an SU2 file"
+    if b"FoamFile" in h[:400]:
+        return "an OpenFOAM file"
+    if re.match(rb"\d+[ \t]+\d+([ \t]+\d+)?[ \t]*\r?\n", h):
+        return "a .gri file"
+    return None
+
+
+def _check_content(path: Path, fmt: Format) -> None:
+    """Raise if the file's first bytes are another known format than ``fmt`` (the user gave a wrong extension)."""
+    if fmt.folder or not path.is_file():
+        return
+    with open(path, "rb") as f:
+        head = f.read(512)
+    kind = sniff(head)
+    expected = {"gri": "a .gri file", "msh": "a Gmsh .msh file", "msh-binary": "a Gmsh .msh file",
+                "msh22": "a Gmsh .msh file", "su2": "an SU2 file", "vtu": "an XML file (VTK .vtu?)"}[fmt.name]
+    if kind is not None and kind != expected:
+        raise InputError(f"{path}: the content is {kind}, not {expected.split(' (')[0]} as its extension says; "
+                         "expected a file of the format its extension names (or give --format)")
+
+
+def read(path: str | os.PathLike, format: str | None = None):
+    """Read a mesh in any known format, chosen by extension (or ``format``).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A file, or an OpenFOAM case folder.
+    format : str, optional
+        A format name of :data:`FORMATS` (``gri``, ``msh``, ``msh-binary``, ``msh22``, ``su2``, ``vtu``,
+        ``openfoam``); the three Gmsh names read alike (the file says which it is).
+
+    Returns
+    -------
+    Mesh
+
+    Raises
+    ------
+    InputError
+        Unknown format, content of another format, or a malformed file (naming the file and line).
+    """
+    fmt = format_of(path, format)
+    if format is None:
+        _check_content(Path(path), fmt)
+    return fmt.read(path)
+
+
+def write(mesh, path: str | os.PathLike, format: str | None = None, *, strict: bool = False) -> Path:
+    """Write a mesh in any known format, chosen by extension (or ``format``), atomically.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    path : str or os.PathLike
+        A file, or the OpenFOAM case folder (``path/constant/polyMesh`` is written).
+    format : str, optional
+        See :func:`read`; ``.msh`` is written as Gmsh 4.1 ASCII unless ``msh-binary`` or ``msh22`` is given.
+    strict : bool
+        Refuse (InputError) to write what the format cannot hold exactly (curved elements and periodic pairs
+        in SU2, curved elements in OpenFOAM) instead of writing the rest with one warning.
+
+    Returns
+    -------
+    Path
+        The file (or folder) written.
+    """
+    fmt = format_of(path, format, writing=True)
+    return fmt.write(mesh, path, **({"strict": strict} if fmt.lossy or fmt.name == "gri" else {}))

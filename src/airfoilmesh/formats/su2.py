@@ -1,0 +1,355 @@
+"""SU2 native meshes (``.su2``), read and written by our own code (meshio's writer fails on boundary lines and
+its reader turns marker names into integers).
+
+Written: ``NDIME= 2``; ``NELEM=`` with one line per triangle, ``5 a b c`` (VTK's type 5, 0-based nodes
+counter-clockwise; the element index is implied by the order, SU2's legacy trailing index is left out);
+``NPOIN=`` with ``x y`` (17 significant digits, which read back exactly); ``NMARK=`` and per boundary group
+``MARKER_TAG= name`` and ``MARKER_ELEMS= K`` with ``3 a b`` per face (domain on its left). SU2 takes straight
+triangles and every point must be used ("NPOIN mismatch"): curved elements are written with their corners and
+unused nodes are left out, the nodes renumbered in their order, with one warning (``strict=True`` refuses curved
+elements instead). SU2 defines periodicity in its config (``MARKER_PERIODIC``), not in the mesh: periodic pairs
+are not written (one warning; refused with ``strict``).
+
+Read: 2D files (``NDIME= 2``) of triangles with line markers; ``%`` comment lines, blank lines, an optional
+index column on element and point lines, ``NPOIN= N N_owned`` and the sections in any order are accepted.
+Quadrilaterals and 3D elements are errors naming the line.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..mesh import Mesh
+from .common import (
+    FormatError,
+    boundary_half_edges,
+    counter_clockwise,
+    fixed_width_ints,
+    join_columns,
+    linear_mesh,
+    parse_numbers,
+    safe_name,
+    scan_lines,
+    text_column,
+)
+from .textio import atomic_write, format_floats, format_ints
+
+__all__ = ["read_su2", "write_su2", "su2_bytes"]
+
+TRIANGLE, LINE = 5, 3
+_OTHER = {9: ("quadrilateral", 2), 10: ("tetrahedron", 3), 12: ("hexahedron", 3), 13: ("prism", 3),
+          14: ("pyramid", 3), 1: ("vertex", 0)}
+
+
+# ---------------------------------------------------------------------------------------------- writing
+def su2_bytes(mesh: Mesh, strict: bool = False, notes: list[str] | None = None) -> bytes:
+    """The ``.su2`` text of a mesh (see the module docstring); what is left out is added to ``notes``."""
+    if strict and mesh.order > 1:
+        raise InputError(f"SU2 holds straight triangles only and the mesh has curved elements (order "
+                         f"{max(mesh.orders)}); without --strict they are written with their corners")
+    if strict and mesh.periodic:
+        raise InputError("SU2 meshes hold no periodic pairs (SU2 sets periodicity in its config, MARKER_PERIODIC) "
+                         "and the mesh has some; without --strict the rest is written")
+    lin, _, lost = linear_mesh(mesh, "SU2")
+    if notes is not None:
+        notes += lost
+        if mesh.periodic:
+            notes.append(f"{sum(len(p) for _, p in mesh.periodic)} periodic node pair(s) not written (SU2 sets "
+                         "periodicity in its config: MARKER_PERIODIC)")
+    elems = lin.corners
+    m, n = len(elems), lin.n_nodes
+    # the element and point indices are implied by the order (SU2's legacy trailing index is left out)
+    out = [b"NDIME= 2\n", f"NELEM= {m}\n".encode()]
+    if m:
+        out.append(join_columns([text_column(b"5", m), *(format_ints(elems[:, k]) for k in range(3))]))
+    out.append(f"NPOIN= {n}\n".encode())
+    if n:
+        out.append(join_columns([format_floats(lin.nodes[:, 0]), format_floats(lin.nodes[:, 1])]))
+    names = _marker_names(list(lin.boundaries), notes)
+    out.append(f"NMARK= {len(names)}\n".encode())
+    if names:
+        half = boundary_half_edges(lin)
+        flat = np.asarray(lin.corners).ravel()
+        for group, name in zip(lin.boundaries, names):
+            h = half[group]
+            out.append(f"MARKER_TAG= {name}\nMARKER_ELEMS= {len(h)}\n".encode())
+            if len(h):
+                e, j = np.divmod(h, 3)
+                a = flat[h]
+                b = flat[3 * e + (j + 1) % 3]  # domain on the left: corner j to corner j+1
+                out.append(join_columns([text_column(b"3", len(h)),
+                                         format_ints(a), format_ints(b)]))
+    return b"".join(out)
+
+
+def _marker_names(groups: list[str], notes: list[str] | None) -> list[str]:
+    """Group names as SU2 marker tags: one token without ``=``; changed ones are noted."""
+    out, changed = [], []
+    for name in groups:
+        tag = safe_name(name)
+        while tag in out:
+            tag += "_"
+        if tag != name:
+            changed.append(f"{name!r} -> {tag!r}")
+        out.append(tag)
+    if changed and notes is not None:
+        notes.append(f"marker names made single tokens: {', '.join(changed)}")
+    return out
+
+
+def write_su2(mesh: Mesh, path: str | os.PathLike, strict: bool = False) -> Path:
+    """Write a mesh as an SU2 file, atomically; returns the path.
+
+    Parameters
+    ----------
+    strict : bool
+        Refuse curved elements and periodic pairs (InputError) instead of leaving them out with one warning.
+    """
+    notes: list[str] = []
+    data = su2_bytes(mesh, strict, notes)
+    written = atomic_write(path, data)
+    if notes:
+        warnings.warn(f"{path}: " + "; ".join(notes), stacklevel=2)
+    return written
+
+
+# ---------------------------------------------------------------------------------------------- reading
+_KEYS = (b"NDIME", b"NELEM", b"NPOIN", b"NMARK", b"MARKER_TAG", b"MARKER_ELEMS")
+
+
+def _keywords(data: bytes) -> list[tuple[str, str, int, int]]:
+    """(keyword, value text, offset of its line, offset after its line) of every keyword line, in file order.
+
+    Found from the positions of ``=`` (one vectorised pass: numeric lines hold none); a keyword counts where it
+    starts its line (after blanks) and ``=`` follows it.
+    """
+    found = []
+    for eq in np.flatnonzero(np.frombuffer(data, dtype=np.uint8) == 61).tolist():
+        line = data.rfind(b"\n", 0, eq) + 1
+        key = data[line:eq].strip()
+        if key not in _KEYS:
+            continue
+        end = data.find(b"\n", eq)
+        end = len(data) if end < 0 else end + 1
+        found.append((key.decode(), data[eq + 1 : end].strip().decode("utf-8", "replace"), line, end))
+    return found
+
+
+class _File:
+    def __init__(self, path: str, data: bytes):
+        self.path, self.data = path, data
+        self._newlines = None
+
+    def line_no(self, offset: int) -> int:
+        return self.data.count(b"\n", 0, offset) + 1
+
+    def fail(self, offset: int | None, message: str):
+        raise FormatError(self.path, None if offset is None else self.line_no(offset), message)
+
+    def text_at(self, offset: int) -> str:
+        e = self.data.find(b"\n", offset)
+        return self.data[offset : e if e >= 0 else len(self.data)].strip().decode("utf-8", "replace")[:60]
+
+    def block(self, key_end: int, region_end: int, n: int, dtype, what: str, widths: tuple[int, ...],
+              at: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The n data lines after a keyword line (blank lines skipped), up to ``region_end`` (the next keyword):
+        their start offsets, the position of each one's first value in the returned flat array, and the array.
+        Each line must hold one of ``widths`` values; only blank and ``%`` lines may follow them."""
+        if n == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=dtype)
+        starts, counts = scan_lines(self.data, key_end, region_end)
+        data_lines = np.flatnonzero(counts > 0)
+        lines = data_lines[:n]
+        if lines.size < n:
+            self.fail(at, f"{what}: {lines.size} lines follow where this line announces {n}; expected as many as "
+                          "announced")
+        for k in data_lines[n:]:
+            if self.text_at(int(starts[k]))[:1] != "%":
+                self.fail(int(starts[k]), f"found {self.text_at(int(starts[k]))!r} after the {n} lines announced "
+                                          f"here; expected the next section (the count at line {self.line_no(at)} "
+                                          "may be wrong)")
+        c = counts[lines]
+        bad = ~np.isin(c, widths)
+        if bad.any():
+            k = int(starts[lines[np.flatnonzero(bad)[0]]])
+            self.fail(k, f"found {self.text_at(k)!r} ({int(c[np.flatnonzero(bad)[0]])} values); expected {what} with "
+                         f"{' or '.join(map(str, widths))} values")
+        first = np.zeros(n, dtype=np.int64)
+        np.cumsum(c[:-1], out=first[1:])
+        last = int(lines[-1])
+        end = int(starts[last + 1]) if last + 1 < starts.size else region_end
+        values = parse_numbers(self.data[int(starts[lines[0]]) : end], dtype, int(c.sum()))
+        if values is None:
+            for k in lines:  # only on failure: name the line
+                s0 = int(starts[k])
+                if parse_numbers(self.data[s0 : s0 + len(self.text_at(s0)) + 400].split(b"\n")[0], dtype,
+                                 int(counts[k])) is None:
+                    self.fail(s0, f"found {self.text_at(s0)!r}; expected {what} "
+                                  f"({'numbers' if dtype == np.float64 else 'whole numbers'})")
+            self.fail(at, f"{what}: expected numbers")
+        return starts[lines], first, values
+
+
+def read_su2(path: str | os.PathLike) -> Mesh:
+    """Read a 2D SU2 mesh.
+
+    Returns
+    -------
+    Mesh
+        Nodes and triangles in file order (0-based; clockwise triangles are reoriented, with one warning), one
+        boundary group per marker, named by its MARKER_TAG.
+
+    Raises
+    ------
+    FormatError
+        Naming the file and line: 3D meshes or elements, quadrilaterals, counts that disagree with what follows,
+        indices out of range, missing sections.
+    """
+    path = os.fspath(path)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise FormatError(path, None, f"cannot read the file: {exc.strerror or exc}") from None
+    f = _File(path, data)
+    keys = _keywords(data)
+    if not keys or keys[0][0] != "NDIME":
+        from .registry import sniff
+
+        kind = sniff(data[:512])
+        found = f"the start of {kind}" if kind else "no NDIME= line first"
+        raise FormatError(path, 1, f"found {found}; expected an SU2 mesh, which starts with NDIME= (after % comments)")
+    region_end = [k[2] for k in keys[1:]] + [len(data)]
+
+    def count(i: int) -> int:
+        key, value, at, _ = keys[i]
+        tok = value.split()
+        if not tok or not tok[0].isdigit() or len(tok[0]) > 12:
+            f.fail(at, f"found {key}= {value[:40]!r}; expected a whole number")
+        return int(tok[0])
+
+    dim = count(0)
+    if dim != 2:
+        f.fail(keys[0][2], f"found NDIME= {dim}; expected 2 (airfoilmesh reads 2D meshes; a 3D mesh cannot become "
+                           "a triangular 2D mesh)")
+    where = {}
+    markers = []
+    for i, (key, value, at, _) in enumerate(keys):
+        if key in ("NDIME", "NELEM", "NPOIN", "NMARK"):
+            if key in where:
+                f.fail(at, f"{key}= is given twice; expected one {key} section")
+            where[key] = i
+        elif key == "MARKER_TAG":
+            markers.append([value, i, None])
+        elif key == "MARKER_ELEMS":
+            if not markers or markers[-1][2] is not None:
+                f.fail(at, "MARKER_ELEMS= without its MARKER_TAG= before it; expected MARKER_TAG= name, then "
+                           "MARKER_ELEMS= count")
+            markers[-1][2] = i
+    for key in ("NELEM", "NPOIN"):
+        if key not in where:
+            f.fail(None, f"no {key}= section; expected NDIME, NELEM, NPOIN and NMARK sections")
+
+    # points
+    i = where["NPOIN"]
+    n = count(i)
+    _, first, v = f.block(keys[i][3], region_end[i], n, np.float64, "node coordinates 'x y [index]'", (2, 3),
+                          keys[i][2])
+    if n and v.size == 2 * n:
+        nodes = v.reshape(n, 2)
+    else:
+        nodes = np.stack([v[first], v[first + 1]], axis=1) if n else np.zeros((0, 2))
+    if not np.isfinite(nodes).all():
+        f.fail(keys[i][2], f"node {int(np.flatnonzero(~np.isfinite(nodes).all(axis=1))[0])} (0-based) has a "
+                           "coordinate that is not finite; expected finite numbers")
+
+    # elements: our own files are fixed-width columns, parsed without a per-number parse
+    i = where["NELEM"]
+    m = count(i)
+    fast = fixed_width_ints(data, keys[i][3], m) if m else None
+    if fast is not None and fast[0].shape[1] in (4, 5) and not data[fast[1] : region_end[i]].strip(b" \t\r\n%"):
+        table = fast[0]
+        etype, elems = table[:, 0], np.ascontiguousarray(table[:, 1:4])
+        line_start = None
+    else:
+        line_start, first, v = f.block(keys[i][3], region_end[i], m, np.int64, "element lines 'type nodes... "
+                                       "[index]'", tuple(range(2, 12)), keys[i][2])
+        etype = v[first] if m else np.zeros(0, dtype=np.int64)
+        elems = None
+
+    def element_line(k: int) -> int | None:
+        if line_start is not None:
+            return int(line_start[k])
+        width = data.find(b"\n", keys[i][3]) - keys[i][3] + 1
+        return keys[i][3] + k * width
+
+    bad = np.flatnonzero(etype != TRIANGLE)
+    if bad.size:
+        t = int(etype[bad[0]])
+        name, d = _OTHER.get(t, (f"element of type {t}", None))
+        kind = "a 3D element" if d == 3 else "not a triangle"
+        f.fail(element_line(int(bad[0])), f"found a {name} (SU2 type {t}, {kind}); expected triangles (type 5) in a "
+                                          "2D mesh")
+    if elems is None:
+        c = np.diff(np.append(first, v.size))
+        short = np.flatnonzero(c < 4)
+        if short.size:
+            f.fail(element_line(int(short[0])), "a triangle line has fewer than 3 nodes; expected '5 a b c [index]'")
+        elems = np.stack([v[first + 1], v[first + 2], v[first + 3]], axis=1) if m else np.zeros((0, 3), np.int64)
+    _check_range(f, elems, element_line, n, "element")
+    notes: list[str] = []
+    if m:
+        elems = counter_clockwise(path, nodes, elems, elems, np.array([0, 2, 1]), notes, element_line)
+
+    # markers
+    boundaries: dict[str, np.ndarray] = {}
+    if "NMARK" in where:
+        n_mark = count(where["NMARK"])
+        if n_mark != len(markers):
+            f.fail(keys[where["NMARK"]][2], f"NMARK= {n_mark} but the file has {len(markers)} MARKER_TAG= lines; "
+                                            "expected as many markers as announced")
+    elif markers:
+        f.fail(keys[markers[0][1]][2], "MARKER_TAG= without NMARK= before it; expected NMARK= count first")
+    for name, ti, ei in markers:
+        if ei is None:
+            f.fail(keys[ti][2], f"MARKER_TAG= {name[:40]!r} has no MARKER_ELEMS= after it")
+        if not name or len(name.split()) != 1:
+            f.fail(keys[ti][2], f"found MARKER_TAG= {name[:40]!r}; expected one name without spaces")
+        k = count(ei)
+        starts, first, v = f.block(keys[ei][3], region_end[ei], k, np.int64, "marker lines '3 a b'",
+                                   (3, 4, 5, 6, 7), keys[ei][2])
+        et = v[first] if k else np.zeros(0, dtype=np.int64)
+        bad = np.flatnonzero(et != LINE)
+        if bad.size:
+            t = int(et[bad[0]])
+            f.fail(int(starts[bad[0]]), f"found a boundary element of type {t} in marker {name!r}; expected lines "
+                                        "(type 3) in a 2D mesh")
+        c = np.diff(np.append(first, v.size))
+        if (c != 3).any():
+            f.fail(int(starts[np.flatnonzero(c != 3)[0]]), "found a marker line that is not '3 a b'; expected a "
+                                                           "line of two nodes")
+        faces = np.stack([v[first + 1], v[first + 2]], axis=1) if k else np.zeros((0, 2), dtype=np.int64)
+        _check_range(f, faces, lambda r, s=starts: int(s[r]), n, f"marker {name!r}")
+        if name in boundaries:
+            f.fail(keys[ti][2], f"MARKER_TAG= {name!r} is given twice; expected distinct marker names")
+        boundaries[name] = faces
+    for a in (nodes, elems):
+        a.flags.writeable = False  # handed to the Mesh without another copy
+    mesh = Mesh(nodes, elems, boundaries)
+    for note in notes:
+        warnings.warn(note, stacklevel=2)
+    return mesh
+
+
+def _check_range(f: _File, idx: np.ndarray, line_of, n: int, what: str) -> None:
+    if idx.size:
+        lo, hi = int(idx.min()), int(idx.max())
+        if lo < 0 or hi >= n:
+            bad = (idx < 0) | (idx >= n)
+            r = int(np.flatnonzero(bad.any(axis=1))[0])
+            f.fail(line_of(r), f"{what} refers to node {int(idx[r][bad[r]][0])}, outside 0..{n - 1} (SU2 nodes are "
+                               "0-based)")

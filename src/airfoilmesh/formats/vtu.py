@@ -1,0 +1,541 @@
+"""VTK XML unstructured grids (``.vtu``) for ParaView, read and written by our own numpy code.
+
+Written: the nodes as points (z = 0), every element as a cell (``VTK_TRIANGLE`` = 5 for order 1,
+``VTK_LAGRANGE_TRIANGLE`` = 69 for order q > 1, nodes in VTK's order, converted explicitly by :mod:`.nodeorder`),
+then every boundary face as a line cell (``VTK_LINE`` = 3 beside an order-1 element, ``VTK_LAGRANGE_CURVE`` = 68
+with the face's edge nodes beside a curved one), group by group. Cell data: ``area`` (curved elements: the
+integral of det J), ``min_angle`` (degrees, of the corner triangle), ``aspect_ratio`` (R / 2r), ``closure_error``
+(:func:`airfoilmesh.verify.closure_error`; curved elements: |sum of the integrals of n ds|), ``element_group``
+(1-based; 0 on lines) and ``boundary_group`` (1-based; 0 on triangles); the quality values are NaN on lines. Field
+data: each boundary group's name as an array ``[group number, 1]`` (meshio's ``field_data`` convention of
+``[tag, dim]``), each periodic group as ``periodic:<k>:<type>``, its node pairs (0-based, two components). The
+arrays are appended raw binary (little-endian, UInt64 headers), built with numpy, so ParaView, VTK and meshio read
+them without decoding text.
+
+Read: our files, and VTU files of other writers: ASCII, inline base64 and appended (raw or base64) arrays,
+zlib-compressed or not, several pieces. Lines become boundary groups by ``boundary_group`` (names from the field
+data), else by meshio's ``gmsh:physical``, else one group ``Boundary`` (one warning); vertices are ignored; cells
+that are not triangles or lines (quadrilaterals, 3D cells) are errors.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+import warnings
+import zlib
+from pathlib import Path
+from xml.etree import ElementTree as ET
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from ..mesh import Mesh, corner_columns
+from .common import (
+    FormatError,
+    boundary_half_edges,
+    checked_groups,
+    counter_clockwise,
+    face_node_columns,
+)
+from .nodeorder import gri_from_recursive, line_order, recursive_from_gri
+from .textio import atomic_write
+
+__all__ = ["read_vtu", "write_vtu", "vtu_bytes", "VTK_TRIANGLE", "VTK_LAGRANGE_TRIANGLE", "VTK_LINE",
+           "VTK_LAGRANGE_CURVE"]
+
+VTK_VERTEX, VTK_LINE, VTK_TRIANGLE, VTK_QUADRATIC_EDGE, VTK_QUADRATIC_TRIANGLE = 1, 3, 5, 21, 22
+VTK_LAGRANGE_CURVE, VTK_LAGRANGE_TRIANGLE = 68, 69
+_OTHER_CELLS = {7: "polygon", 8: "pixel", 9: "quadrilateral", 23: "quadratic quadrilateral", 28: "biquadratic quad",
+                70: "Lagrange quadrilateral", 10: "tetrahedron", 11: "voxel", 12: "hexahedron", 13: "wedge",
+                14: "pyramid", 24: "quadratic tetrahedron", 25: "quadratic hexahedron", 71: "Lagrange tetrahedron",
+                72: "Lagrange hexahedron", 73: "Lagrange wedge", 74: "Lagrange pyramid", 34: "biquadratic triangle"}
+_DTYPES = {"Float32": "f4", "Float64": "f8", "Int8": "i1", "Int16": "i2", "Int32": "i4", "Int64": "i8",
+           "UInt8": "u1", "UInt16": "u2", "UInt32": "u4", "UInt64": "u8"}
+PERIODIC_PREFIX = "periodic:"
+_CELL_KIND = np.zeros(256, dtype=np.int8)
+_CELL_KIND[VTK_VERTEX] = 1
+_CELL_KIND[[VTK_LINE, VTK_QUADRATIC_EDGE, VTK_LAGRANGE_CURVE]] = 2
+_CELL_KIND[[VTK_TRIANGLE, VTK_QUADRATIC_TRIANGLE, VTK_LAGRANGE_TRIANGLE]] = 3
+
+
+# =============================================================================================== writing
+def _triangle_quality(nodes: np.ndarray, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Area, smallest angle (degrees) and aspect ratio R / (2r) of every corner triangle, in one pass block by
+    block (the definitions of :mod:`airfoilmesh.quality`, whose whole-mesh temporaries cost five times more at a
+    million elements).
+
+    The smallest angle is the one opposite the shortest edge a: ``atan2(4A, b^2 + c^2 - a^2)``.
+    """
+    x = np.ascontiguousarray(nodes[:, 0])
+    y = np.ascontiguousarray(nodes[:, 1])
+    m = corners.shape[0]
+    area, angle, ratio = np.empty(m), np.empty(m), np.empty(m)
+    step = 1 << 15
+    for i in range(0, m, step):
+        c = corners[i : i + step]
+        px = [np.take(x, c[:, k]) for k in range(3)]
+        py = [np.take(y, c[:, k]) for k in range(3)]
+        # squared length of the edge opposite corner k
+        l2 = [(px[(k + 2) % 3] - px[(k + 1) % 3]) ** 2 + (py[(k + 2) % 3] - py[(k + 1) % 3]) ** 2 for k in range(3)]
+        a2 = 0.5 * ((px[1] - px[0]) * (py[2] - py[0]) - (px[2] - px[0]) * (py[1] - py[0]))
+        area[i : i + step] = a2
+        shortest = np.minimum(np.minimum(l2[0], l2[1]), l2[2])
+        total = l2[0] + l2[1] + l2[2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            angle[i : i + step] = np.degrees(np.arctan2(4.0 * np.abs(a2), total - 2.0 * shortest))
+            ln = [np.sqrt(v) for v in l2]
+            s = 0.5 * (ln[0] + ln[1] + ln[2])
+            r = ln[0] * ln[1] * ln[2] * s / (8.0 * a2 * a2)
+        ratio[i : i + step] = np.where(a2 != 0, r, np.inf)
+    return area, angle, ratio
+
+
+def _cell_data(mesh: Mesh) -> dict[str, np.ndarray]:
+    """Per element: area, min angle, aspect ratio, closure error (curved groups: their curved area and closure)."""
+    from ..highorder import curved_areas, curved_closure
+    from ..verify import closure_error
+
+    area, angle, ratio = _triangle_quality(mesh.nodes, np.asarray(mesh.corners))
+    closure = closure_error(mesh)
+    start = 0
+    for g, q in zip(mesh.element_groups, mesh.orders):
+        if q > 1 and len(g):
+            X = mesh.nodes[g]
+            area[start : start + len(g)] = curved_areas(X)
+            sums, _ = curved_closure(X)
+            closure[start : start + len(g)] = np.hypot(sums[:, 0], sums[:, 1])
+        start += len(g)
+    return {"area": area, "min_angle": angle, "aspect_ratio": ratio, "closure_error": closure}
+
+
+def _lines(mesh: Mesh) -> list[tuple[int, int, np.ndarray]]:
+    """Boundary faces as line cells: (group number 1-based, VTK type, (K, k) point ids), per group and type."""
+    starts = np.cumsum([0] + [len(g) for g in mesh.element_groups])
+    order_of_elem = np.repeat(np.array(mesh.orders, dtype=np.int64), np.diff(starts))
+    corners = np.asarray(mesh.corners)
+    out = []
+    half = boundary_half_edges(mesh) if mesh.boundaries else {}
+    for b, (name, faces) in enumerate(mesh.boundaries.items()):
+        h = half[name]
+        elem, j = np.divmod(h, 3)
+        q_of = order_of_elem[elem] if len(h) else np.zeros(0, dtype=np.int64)
+        reverse = faces[:, 0] != corners[elem, j]
+        if not len(h):
+            out.append((b + 1, VTK_LINE, faces))
+        for q in sorted(set(q_of.tolist())):
+            sel = np.flatnonzero(q_of == q)
+            if q == 1:
+                out.append((b + 1, VTK_LINE, faces[sel]))
+                continue
+            cols = face_node_columns(q)
+            pts = np.empty((sel.size, q + 1), dtype=np.int64)
+            for g, (elems, order) in enumerate(zip(mesh.element_groups, mesh.orders)):
+                if order == q:
+                    mine = np.flatnonzero((elem[sel] >= starts[g]) & (elem[sel] < starts[g + 1]))
+                    pts[mine] = elems[(elem[sel][mine] - starts[g])[:, None], cols[j[sel][mine]]]
+            pts[reverse[sel]] = pts[reverse[sel]][:, ::-1]
+            out.append((b + 1, VTK_LAGRANGE_CURVE, pts[:, line_order(q)]))
+    return out
+
+
+class _Appended:
+    """The raw appended data block: each array is a UInt64 byte count and its bytes; offsets are recorded."""
+
+    def __init__(self):
+        self.parts: list[bytes | memoryview] = []
+        self.offset = 0
+
+    def add(self, a: np.ndarray) -> int:
+        a = np.ascontiguousarray(a)
+        if a.dtype.byteorder == ">":
+            a = a.astype(a.dtype.newbyteorder("<"))
+        at = self.offset
+        data = memoryview(a).cast("B") if a.size else b""
+        self.parts += [np.uint64(len(data)).tobytes(), data]
+        self.offset += 8 + len(data)
+        return at
+
+
+def _array_tag(app: _Appended, name: str | None, a: np.ndarray, components: int = 1) -> str:
+    vtk_type = {v: k for k, v in _DTYPES.items()}[np.dtype(a.dtype).str[1:]]
+    name_attr = f" Name={quoteattr(name)}" if name is not None else ""
+    comp = f' NumberOfComponents="{components}"' if components > 1 or name is None else ""
+    tuples = f' NumberOfTuples="{len(a) // components if components > 1 else len(a)}"' if name is not None else ""
+    return (f'<DataArray type="{vtk_type}"{name_attr}{comp}{tuples} format="appended" '
+            f'offset="{app.add(a)}"/>')
+
+
+def vtu_bytes(mesh: Mesh, cell_data: bool = True) -> bytes:
+    """The ``.vtu`` file of a mesh (see the module docstring); ``cell_data=False`` leaves out the quality arrays
+    (the group arrays are always written)."""
+    n = mesh.n_nodes
+    app = _Appended()
+    conn_parts, offsets_parts, types_parts, egroup, bgroup = [], [], [], [], []
+    end = 0
+    for g, (elems, q) in enumerate(zip(mesh.element_groups, mesh.orders)):
+        k = elems.shape[1]
+        conn_parts.append(elems if q == 1 else elems[:, recursive_from_gri(q)])
+        offsets_parts.append(end + k * np.arange(1, len(elems) + 1, dtype=np.int64))
+        end += k * len(elems)
+        types_parts.append(np.full(len(elems), VTK_TRIANGLE if q == 1 else VTK_LAGRANGE_TRIANGLE, dtype=np.uint8))
+        egroup.append(np.full(len(elems), g + 1, dtype=np.int32))
+    m = mesh.n_elements
+    lines = _lines(mesh)
+    for b, vtk_type, pts in lines:
+        k = pts.shape[1]
+        conn_parts.append(pts)
+        offsets_parts.append(end + k * np.arange(1, len(pts) + 1, dtype=np.int64))
+        end += k * len(pts)
+        types_parts.append(np.full(len(pts), vtk_type, dtype=np.uint8))
+        bgroup.append(np.full(len(pts), b, dtype=np.int32))
+    n_lines = sum(len(p) for _, _, p in lines)
+    n_cells = m + n_lines
+
+    # meshio's raw-appended reader rewrites each array's offset to a base64 one (a multiple of 4) as it goes and
+    # then looks the next raw offset up among all of them: a raw offset that is a multiple of 4 can find an array
+    # already rewritten (group names came back swapped). A 1-byte array first makes every later raw offset odd
+    # (the other arrays are 8 + 4k bytes; the 1-byte types come last), so no lookup can meet a rewritten one.
+    field = [_array_tag(app, "airfoilmesh_vtu", np.array([1], dtype=np.uint8))]
+    for b, name in enumerate(mesh.boundaries):
+        field.append(_array_tag(app, name, np.array([b + 1, 1], dtype=np.int32)))
+    for k, (kind, pairs) in enumerate(mesh.periodic):
+        field.append(_array_tag(app, f"{PERIODIC_PREFIX}{k + 1}:{kind}", np.ascontiguousarray(pairs).ravel(), 2))
+    xyz = np.zeros((n, 3))
+    xyz[:, :2] = mesh.nodes
+    points = _array_tag(app, None, xyz.ravel(), 3)
+    cells = [_array_tag(app, "connectivity", np.concatenate([np.ravel(c) for c in conn_parts])),
+             _array_tag(app, "offsets", np.concatenate(offsets_parts))]
+    del conn_parts
+    data = []
+    if cell_data:
+        nan = np.full(n_lines, np.nan)
+        for name, values in _cell_data(mesh).items():
+            data.append(_array_tag(app, name, np.concatenate([values, nan])))
+    zeros_e, zeros_b = np.zeros(n_lines, dtype=np.int32), np.zeros(m, dtype=np.int32)
+    data.append(_array_tag(app, "element_group", np.concatenate([*egroup, zeros_e])))
+    data.append(_array_tag(app, "boundary_group", np.concatenate([zeros_b, *bgroup])))
+    cells.append(_array_tag(app, "types", np.concatenate(types_parts)))  # last: 1 byte per cell (see above)
+    head = "\n".join([
+        '<?xml version="1.0"?>',
+        '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">',
+        "<UnstructuredGrid>",
+        "<FieldData>", *field, "</FieldData>",
+        f'<Piece NumberOfPoints="{n}" NumberOfCells="{n_cells}">',
+        "<Points>", points, "</Points>",
+        "<Cells>", *cells, "</Cells>",
+        "<CellData>", *data, "</CellData>",
+        "</Piece>",
+        "</UnstructuredGrid>",
+        '<AppendedData encoding="raw">',
+        "_",
+    ])
+    return b"".join([head.encode("utf-8"), *app.parts, b"\n</AppendedData>\n</VTKFile>\n"])
+
+
+def write_vtu(mesh: Mesh, path: str | os.PathLike, cell_data: bool = True) -> Path:
+    """Write a mesh as a ``.vtu`` file for ParaView, atomically; returns the path.
+
+    Parameters
+    ----------
+    cell_data : bool
+        Also write the quality arrays (area, min angle, aspect ratio, closure error).
+    """
+    return atomic_write(path, vtu_bytes(mesh, cell_data))
+
+
+# =============================================================================================== reading
+class _Reader:
+    def __init__(self, path: str, data: bytes):
+        self.path, self.data = path, data
+        head = data[:512].lstrip(b"\xef\xbb\xbf").lstrip()
+        if not head.startswith((b"<?xml", b"<VTKFile")):
+            from .registry import sniff
+
+            kind = sniff(data[:512])
+            self.fail(f"found {'the start of ' + kind if kind else repr(head[:30])}; expected a VTK XML file "
+                      "(<VTKFile type=\"UnstructuredGrid\" ...>)")
+        at = data.find(b"<AppendedData")
+        self.appended = None
+        try:
+            if at >= 0:
+                tag_end = data.find(b">", at)
+                tag = data[at : tag_end + 1]
+                self.encoding = "base64" if b'"base64"' in tag else "raw"
+                under = data.find(b"_", tag_end)
+                if under < 0:
+                    self.fail("<AppendedData> has no '_' before its data; expected VTK's appended layout")
+                self.appended = (under + 1, data.rfind(b"</AppendedData>"))
+                root = ET.fromstring(data[:at] + b"</VTKFile>")
+            else:
+                root = ET.fromstring(data)
+        except ET.ParseError as exc:
+            self.fail(f"the XML is malformed ({exc}); expected a VTK XML file")
+        if root.tag != "VTKFile" or root.get("type") != "UnstructuredGrid":
+            self.fail(f"found <{root.tag} type={root.get('type')!r}>; expected <VTKFile type=\"UnstructuredGrid\">")
+        self.root = root
+        self.header = np.dtype(_DTYPES.get(root.get("header_type", "UInt32"), "u4"))
+        self.big = root.get("byte_order", "LittleEndian") == "BigEndian"
+        if self.big:
+            self.header = self.header.newbyteorder(">")
+        self.compressor = root.get("compressor")
+        if self.compressor not in (None, "vtkZLibDataCompressor"):
+            self.fail(f"found compressor {self.compressor!r}; expected none or vtkZLibDataCompressor")
+
+    def fail(self, message: str):
+        raise FormatError(self.path, None, message)
+
+    def array(self, el: ET.Element) -> np.ndarray:
+        kind = el.get("type")
+        if kind not in _DTYPES:
+            self.fail(f"DataArray {el.get('Name')!r} has type {kind!r}; expected one of {', '.join(_DTYPES)}")
+        dtype = np.dtype(_DTYPES[kind])
+        if self.big:
+            dtype = dtype.newbyteorder(">")
+        fmt = el.get("format", "ascii")
+        if fmt == "ascii":
+            text = (el.text or "").strip()
+            try:
+                return np.array(text.split(), dtype=np.float64).astype(dtype) if dtype.kind == "f" else \
+                    np.array(text.split(), dtype=np.int64).astype(dtype)
+            except ValueError:
+                self.fail(f"DataArray {el.get('Name')!r} holds something that is not a number")
+        if fmt == "binary":
+            return self._decode(base64.b64decode((el.text or "").strip()), dtype, b64=(el.text or "").strip())
+        if fmt == "appended":
+            if self.appended is None:
+                self.fail(f"DataArray {el.get('Name')!r} is appended but the file has no <AppendedData>")
+            start, stop = self.appended
+            offset = int(el.get("offset", "0"))
+            if self.encoding == "raw":
+                return self._raw(start + offset, stop, dtype)
+            text = self.data[start + offset : stop].strip()
+            return self._decode(None, dtype, b64=text.decode("ascii"))
+        self.fail(f"DataArray {el.get('Name')!r} has format {fmt!r}; expected ascii, binary or appended")
+
+    def _raw(self, pos: int, stop: int, dtype) -> np.ndarray:
+        h = self.header.itemsize
+        if self.compressor is None:
+            if pos + h > stop:
+                self.fail("an appended array runs past the end of <AppendedData>")
+            size = int(np.frombuffer(self.data, self.header, 1, pos)[0])
+            if pos + h + size > stop or size % dtype.itemsize:
+                self.fail("an appended array runs past the end of <AppendedData>; expected a complete file")
+            return np.frombuffer(self.data, dtype, size // dtype.itemsize, pos + h)
+        blocks = int(np.frombuffer(self.data, self.header, 1, pos)[0])
+        head = np.frombuffer(self.data, self.header, 3 + blocks, pos)
+        at = pos + h * (3 + blocks)
+        out = []
+        for size in head[3:].tolist():
+            out.append(zlib.decompress(self.data[at : at + size]))
+            at += size
+        return np.frombuffer(b"".join(out), dtype)
+
+    def _decode(self, raw: bytes | None, dtype, b64: str) -> np.ndarray:
+        h = self.header.itemsize
+        try:
+            if self.compressor is None:
+                raw = base64.b64decode(b64) if raw is None else raw
+                size = int(np.frombuffer(raw, self.header, 1, 0)[0])
+                return np.frombuffer(raw, dtype, size // dtype.itemsize, h)
+            # compressed: the header is encoded on its own, then the blocks
+            first = base64.b64decode(b64[: 4 * -(-3 * h // 3)])
+            blocks = int(np.frombuffer(first, self.header, 1, 0)[0])
+            head_len = 4 * -(-(3 + blocks) * h // 3)
+            head = np.frombuffer(base64.b64decode(b64[:head_len]), self.header, 3 + blocks, 0)
+            body = base64.b64decode(b64[head_len:])
+            out, at = [], 0
+            for size in head[3:].tolist():
+                out.append(zlib.decompress(body[at : at + size]))
+                at += size
+            return np.frombuffer(b"".join(out), dtype)
+        except (ValueError, zlib.error, TypeError) as exc:
+            self.fail(f"a binary DataArray cannot be decoded ({exc}); expected base64 data as VTK writes it")
+
+
+def read_vtu(path: str | os.PathLike) -> Mesh:
+    """Read a ``.vtu`` file (see the module docstring).
+
+    Returns
+    -------
+    Mesh
+        Points as nodes (z dropped; it must be one value), triangles as elements (groups by ``element_group`` if
+        present, else by order), line cells as boundary groups.
+
+    Raises
+    ------
+    FormatError
+        For malformed XML or data, cells that are not triangles or lines, a 3D point set.
+    """
+    path = os.fspath(path)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise FormatError(path, None, f"cannot read the file: {exc.strerror or exc}") from None
+    r = _Reader(path, data)
+    grid = r.root.find("UnstructuredGrid")
+    if grid is None:
+        r.fail("no <UnstructuredGrid> element; expected one")
+    names: dict[int, str] = {}
+    periodic = []
+    fd = grid.find("FieldData")
+    if fd is not None:
+        for el in fd.findall("DataArray"):
+            name = el.get("Name", "")
+            a = r.array(el)
+            if name.startswith(PERIODIC_PREFIX) and name.count(":") >= 2:
+                periodic.append((name.split(":", 2)[2], a.astype(np.int64).reshape(-1, 2)))
+            elif a.size == 2 and int(a[1]) == 1:
+                names[int(a[0])] = name
+    pieces = grid.findall("Piece")
+    if not pieces:
+        r.fail("no <Piece> in <UnstructuredGrid>; expected one or more")
+    pts, conn, offs, types, cdata = [], [], [], [], []
+    base = 0
+    for piece in pieces:
+        p_el = piece.find("Points/DataArray")
+        if p_el is None:
+            r.fail("a <Piece> has no <Points>; expected its point coordinates")
+        n_p = int(piece.get("NumberOfPoints", "0"))
+        n_c = int(piece.get("NumberOfCells", "0"))
+        comp = int(p_el.get("NumberOfComponents", "3"))
+        xyz = r.array(p_el)
+        if xyz.size != n_p * comp:
+            r.fail(f"<Points> holds {xyz.size} values; expected NumberOfPoints x {comp} = {n_p * comp}")
+        pts.append(xyz.reshape(n_p, comp))
+        arrays = {el.get("Name"): el for el in piece.findall("Cells/DataArray")}
+        for key in ("connectivity", "offsets", "types"):
+            if key not in arrays:
+                r.fail(f"<Cells> has no {key} array; expected connectivity, offsets and types")
+        c, o, t = (r.array(arrays[k]) for k in ("connectivity", "offsets", "types"))
+        if o.size != n_c or t.size != n_c:
+            r.fail(f"<Cells> has {o.size} offsets and {t.size} types; expected NumberOfCells = {n_c} of each")
+        c = c.astype(np.int64, copy=False)
+        conn.append(c + base if base else c)
+        offs.append(o.astype(np.int64, copy=False))
+        types.append(t.astype(np.int64, copy=False))
+        cd = {el.get("Name"): el for el in piece.findall("CellData/DataArray")}
+        cdata.append({k: r.array(cd[k]) for k in ("element_group", "boundary_group", "gmsh:physical") if k in cd})
+        base += n_p
+    return _to_mesh(r, pts, conn, offs, types, cdata, names, periodic)
+
+
+def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh:
+    path = r.path
+    xyz = np.concatenate(pts) if len(pts) > 1 else pts[0]
+    n = xyz.shape[0]
+    if xyz.shape[1] == 3 and n and np.ptp(xyz[:, 2]) > 1e-12 * max(1.0, float(np.abs(xyz[:, :2]).max())):
+        r.fail(f"point z coordinates range over [{xyz[:, 2].min():.6g}, {xyz[:, 2].max():.6g}]; expected a planar "
+               "mesh (all points at one z)")
+    nodes = np.ascontiguousarray(xyz[:, :2], dtype=np.float64)
+    if not np.isfinite(nodes).all():
+        r.fail("a point coordinate is not finite; expected finite numbers")
+    # cells of every piece, each piece's offsets made global
+    starts_all, sizes_all, conn_all, type_all, start = [], [], [], [], 0
+    for c, o, t in zip(conn, offs, types):
+        size = np.diff(o, prepend=0)
+        if (size < 0).any() or (o.size and o[-1] > c.size):
+            r.fail("the cell offsets decrease or pass the end of the connectivity; expected increasing end offsets")
+        starts_all.append(o - size + start)
+        sizes_all.append(size)
+        type_all.append(t)
+        start += c.size
+        conn_all.append(c)
+    cstart = np.concatenate(starts_all)
+    size = np.concatenate(sizes_all)
+    ctype = np.concatenate(type_all)
+    flat = np.concatenate(conn_all) if len(conn_all) > 1 else conn_all[0]
+    if flat.size and (flat.min() < 0 or flat.max() >= n):
+        r.fail(f"a cell refers to point {int(flat.min() if flat.min() < 0 else flat.max())}, outside 0..{n - 1}")
+    egroup = _cell_array(cdata, "element_group", ctype.size)
+    bgroup = _cell_array(cdata, "boundary_group", ctype.size)
+    phys = _cell_array(cdata, "gmsh:physical", ctype.size)
+
+    if ctype.size and (ctype.min() < 0 or ctype.max() > 255):
+        r.fail(f"found cell type {int(ctype.max() if ctype.max() > 255 else ctype.min())}; expected VTK cell types")
+    kind = _CELL_KIND[ctype]  # 0: other, 1: vertex, 2: line, 3: triangle
+    other = kind == 0
+    if other.any():
+        t = int(ctype[np.flatnonzero(other)[0]])
+        name = _OTHER_CELLS.get(t, f"cell type {t}")
+        dim = "a 3D cell" if t in (10, 11, 12, 13, 14, 24, 25, 71, 72, 73, 74) else "not a triangle"
+        r.fail(f"found {int((ctype == t).sum())} {name} cell(s) (VTK type {t}, {dim}); expected triangles, with "
+               "lines as boundaries")
+
+    # triangles: element groups by element_group if given, else runs of one order
+    tri = np.flatnonzero(kind == 3)
+    if tri.size == 0:
+        r.fail("the file has no triangles; expected a 2D triangular mesh")
+    k = size[tri]
+    q = np.rint((np.sqrt(8 * k + 1) - 3) / 2).astype(np.int64)
+    bad = (q < 1) | ((q + 1) * (q + 2) // 2 != k) | ((ctype[tri] == VTK_TRIANGLE) & (k != 3)) | (
+        (ctype[tri] == VTK_QUADRATIC_TRIANGLE) & (k != 6))
+    if bad.any():
+        i = int(tri[np.flatnonzero(bad)[0]])
+        r.fail(f"cell {i} (a triangle, VTK type {int(ctype[i])}) has {int(size[i])} points; expected (q+1)(q+2)/2")
+    key = (egroup[tri] if egroup is not None else np.zeros(tri.size, np.int64)) * 64 + q
+    runs = np.flatnonzero(np.diff(key)) + 1
+    bounds = np.concatenate([[0], runs, [tri.size]])
+    elements, orders = [], []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        order = int(q[a])
+        kk = (order + 1) * (order + 2) // 2
+        s0 = cstart[tri[a:b]]
+        if (s0 == s0[0] + kk * np.arange(b - a)).all():  # consecutive cells: a view of the connectivity
+            e = flat[s0[0] : s0[0] + kk * (b - a)].reshape(b - a, kk)
+        else:
+            e = flat[s0[:, None] + np.arange(kk)]
+        elements.append(e if order == 1 else e[:, gri_from_recursive(order)])
+        orders.append(order)
+    notes: list[str] = []
+    from .gri import reflect_permutation
+
+    fixed = []
+    for e, order in zip(elements, orders):
+        c = e if order == 1 else e[:, list(corner_columns(order))]
+        fixed.append(counter_clockwise(path, nodes, e, np.ascontiguousarray(c), reflect_permutation(order), notes))
+    corners = np.concatenate([f if o == 1 else f[:, list(corner_columns(o))] for f, o in zip(fixed, orders)])
+
+    # lines -> boundary groups
+    lin = np.flatnonzero(kind == 2)
+    short = lin[size[lin] < 2]
+    if short.size:
+        r.fail(f"line cell {int(short[0])} has {int(size[short[0]])} point(s); expected at least 2")
+    ends = np.stack([flat[cstart[lin]], flat[cstart[lin] + 1]], axis=1) if lin.size else np.zeros((0, 2), np.int64)
+    named: list[tuple[str, np.ndarray]] = []
+    if bgroup is not None:
+        tags = bgroup[lin]
+        for t in sorted(set(names) | set(np.unique(tags).tolist()) - {0}):
+            named.append((names.get(t, f"Group{t}"), ends[tags == t]))
+        if (tags == 0).any():
+            named.append(("Boundary", ends[tags == 0]))
+    elif phys is not None and lin.size:
+        tags = phys[lin]
+        for t in np.unique(tags).tolist():
+            named.append((names.get(t, f"Group{t}"), ends[tags == t]))
+    elif lin.size:
+        notes.append(f"{path}: the line cells carry no group (no boundary_group or gmsh:physical cell data); "
+                     "all are in one group, Boundary")
+        named.append(("Boundary", ends))
+    boundaries = checked_groups(path, named, corners, n, notes, "line cell")
+    used = np.zeros(n, dtype=bool)
+    for e in fixed:
+        used[e.ravel()] = True
+    if not used.all():
+        notes.append(f"{path}: {int((~used).sum())} point(s) are used by no triangle (kept)")
+    for kind, pairs in periodic:
+        if pairs.size and (pairs.min() < 0 or pairs.max() >= n):
+            r.fail(f"periodic pairs {kind!r} refer to a point outside 0..{n - 1}")
+    for a in (nodes, *fixed):
+        a.flags.writeable = False
+    mesh = Mesh(nodes, fixed[0] if len(fixed) == 1 else fixed, boundaries, periodic)
+    for note in notes:
+        warnings.warn(note, stacklevel=3)
+    return mesh
+
+
+def _cell_array(cdata: list[dict], name: str, total: int) -> np.ndarray | None:
+    if not all(name in d for d in cdata):
+        return None
+    a = np.concatenate([d[name] for d in cdata]).astype(np.int64)
+    return a if a.size == total else None
