@@ -41,7 +41,7 @@ def _cmd_adapt(args) -> int:
     from ..formats.sidecar import sidecar_bytes, sidecar_path
     from ..formats.textio import atomic_write, check_output_path
     from ..refine.adapt import adapt, check_fraction, read_indicator
-    from ..refine.history import (find_history, history_bytes, history_path, parent_map_bytes, parents_path)
+    from ..refine.history import find_history, history_bytes, history_path, parent_map_text, parents_path
     from ..refine.smooth import check_omega
     from .refine import _curves
 
@@ -60,7 +60,7 @@ def _cmd_adapt(args) -> int:
                    curves=curves, faces=args.faces, omega=omega)
 
     files = {out: gri_bytes(result.mesh), history_path(out): history_bytes(result.history),
-             parents_path(out): parent_map_bytes(result.parents)}
+             parents_path(out): parent_map_text(result.parents)}
     if curves:
         files[sidecar_path(out)] = sidecar_bytes(curves)
     for path, data in files.items():  # everything is made before anything is written

@@ -267,12 +267,19 @@ def _read_table(path: str, data: bytes) -> tuple[np.ndarray, int, np.ndarray | N
     values = _parse(data)
     if values is None:
         _bad_token(path, data)
-    # One value per line and no blank line (the usual file): the number of lines tells, no scan needed.
-    squeezed = data.translate(None, b" \t\r\f\v")
-    lines = squeezed.count(b"\n") + (1 if squeezed and not squeezed.endswith(b"\n") else 0)
-    blank = squeezed.startswith(b"\n") or b"\n\n" in squeezed
-    if not blank and values.size == lines:
-        return values.reshape(-1, 1), 1, None
+    # The usual file: every line ends in a value, or a value and one space or CR (no blank line), and there
+    # are as many lines as values, so one value on each: no scan of the lines is needed.
+    b = np.frombuffer(data, dtype=np.uint8)
+    newlines = np.flatnonzero(b == 10)
+    lines = newlines.size + (1 if data and data[-1:] != b"\n" else 0)
+    if values.size == lines and (newlines.size == 0 or newlines[0] > 0) and data[-1:] not in b" \t\r":
+        last = b[newlines - 1]
+        ends = last > 32
+        if not ends.all():
+            before = np.where(newlines >= 2, b[np.maximum(newlines - 2, 0)], 0)
+            ends |= (before > 32) & ((last == 32) | (last == 13))
+        if ends.all():
+            return values.reshape(-1, 1), 1, None
     text = _Text(data)
     if text.counts.size == 0:
         return values.reshape(0, 1), 1, None
