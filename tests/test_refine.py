@@ -18,10 +18,12 @@ from airfoilmesh.cli import main
 from airfoilmesh.errors import GeometryError
 from airfoilmesh.geometry import CircleCurve
 from airfoilmesh.quality import quality, triangle_angles
+from airfoilmesh.refine import refine_edges
 from airfoilmesh.refine.redgreen import (RefineResult, _split_rows, elements_in_circles, refine_local, refine_marked,
-                                refine_uniform, refine_uniform_result)
+                                         refine_uniform, refine_uniform_result)
 from airfoilmesh.formats.sidecar import read_sidecar, sidecar_path, write_sidecar
 from airfoilmesh.topology import element_areas, mesh_edges
+from test_verify import square_grid
 
 
 # ------------------------------------------------------------------------------------------ meshes
@@ -204,9 +206,6 @@ def test_refine_rejects_bad_input():
     m = random_mesh(40, seed=2)
     with pytest.raises(InputError, match="'Nope'"):
         refine_uniform(m, {"Nope": CircleCurve((0, 0), 1)})
-    q2 = Mesh(np.random.default_rng(0).random((6, 2)), [[0, 1, 2, 3, 4, 5]])
-    with pytest.raises(MeshError, match="order"):
-        refine_uniform(q2)
     with pytest.raises(InputError, match="outside"):
         refine_marked(m, [m.n_elements])
     with pytest.raises(InputError, match="one entry per element"):
@@ -221,48 +220,51 @@ def test_refine_rejects_bad_input():
 
 # -------------------------------------------------------------------------------------------- local
 def test_closure_one_marked_element():
-    m = lattice_mesh(8)
+    # a right-angled grid: the marked element red (+3); its hypotenuse is the longest edge of its square's
+    # partner (bisected, +1); each leg neighbour gets a split leg, so its hypotenuse is split too (3 children,
+    # +2 each) and bisects that square's partner (+1 each): +10 elements, 5 new nodes
+    m = square_grid(6)
     topo = mesh_edges(m)
     interior = np.flatnonzero((topo.edge_elems[topo.elem_edges] >= 0).all(axis=(1, 2)))
     e = int(interior[len(interior) // 2])
     r = refine_marked(m, [e], omega=0.0)
-    # the red element into 4, each of its 3 neighbours into 2 (green pairs): +3 +3
-    assert r.mesh.n_elements == m.n_elements + 6
-    assert r.split_edges == 3 and r.mesh.n_nodes == m.n_nodes + 3
-    assert r.green_parents.shape == (3, 3) and r.n_green == 6
-    assert (np.bincount(r.green[r.green >= 0]) == 2).all()
+    assert r.mesh.n_elements == m.n_elements + 10
+    assert r.split_edges == 5 and r.mesh.n_nodes == m.n_nodes + 5
+    assert sorted(np.bincount(r.green[r.green >= 0]).tolist()) == [2, 2, 2, 3, 3] and r.n_green == 12
     assert verify(r.mesh).ok
+    assert quality(r.mesh).min_angle == pytest.approx(45.0, abs=1e-9)
     # unsplit elements keep their index
-    around = np.concatenate([[e], topo.edge_elems[topo.elem_edges[e]].ravel()])
-    untouched = np.setdiff1d(np.arange(m.n_elements), around)
-    np.testing.assert_array_equal(r.mesh.corners[untouched], m.corners[untouched])
+    around = np.unique(np.concatenate([[e], topo.edge_elems[topo.elem_edges[e]].ravel()]))
+    same = (r.mesh.corners[:m.n_elements] == m.corners).all(axis=1)
+    assert same.sum() == m.n_elements - 6 and not same[around].any()
+    # on a jittered lattice: one red element, its neighbours closed, conforming
+    lat = lattice_mesh(8)
+    t = mesh_edges(lat)
+    inner = np.flatnonzero((t.edge_elems[t.elem_edges] >= 0).all(axis=(1, 2)))
+    rl = refine_marked(lat, [int(inner[len(inner) // 2])], omega=0.0)
+    assert verify(rl.mesh).ok and rl.split_edges >= 3
 
 
-def test_closure_two_split_edges_three_triangles_with_the_better_diagonal():
-    # one triangle with faces 1 and 2 split: corner triangle at corner 0 and the trapezoid cut in two
+def test_closure_two_split_edges_three_triangles_from_the_longer_split_edge():
+    # one triangle with faces 1 and 2 split: the corner triangle at corner 0, the rest cut by the diagonal from
+    # the midpoint of the longer split edge (face 2, 4 long) to the opposite corner: "the larger angle is split"
     x = np.array([[0.0, 0.0], [4.0, 0.0], [0.5, 1.0], [0.25, 0.5], [2.0, 0.0]])
     corners = np.array([[0, 1, 2]])
     mids = np.array([[-1, 3, 4]])  # m1 = node 3 on face (2, 0), m2 = node 4 on face (0, 1)
     counts, kids, green = _split_rows(corners, mids, x)
     assert counts.tolist() == [3] and green.tolist() == [True]
-    np.testing.assert_array_equal(kids[0], [0, 4, 3])
+    np.testing.assert_array_equal(kids, [[0, 4, 3], [4, 1, 2], [4, 2, 3]])
     assert (element_areas(x, kids) > 0).all()
-    chosen = triangle_angles(x, kids[1:]).min()
-    a = np.array([[4, 1, 2], [4, 2, 3]])  # diagonal m2 - c2
-    b = np.array([[4, 1, 3], [1, 2, 3]])  # diagonal c1 - m1
-    best = max(triangle_angles(x, a).min(), triangle_angles(x, b).min())
-    assert chosen == pytest.approx(best)
-    # and as part of a mesh: an element with two refined neighbours becomes three triangles
-    m = lattice_mesh(8)
-    topo = mesh_edges(m)
-    nb = topo.edge_elems[topo.elem_edges]  # (M, 3, 2)
-    interior = np.flatnonzero((nb >= 0).all(axis=(1, 2)))
-    e = int(interior[len(interior) // 2])
-    others = [int(o) for pair in nb[e] for o in pair if o != e][:2]
-    r = refine_marked(m, others, omega=0.0)
-    assert verify(r.mesh).ok
-    sizes = np.bincount(r.green[r.green >= 0])
-    assert 3 in sizes  # the triple of element e
+    # the other way round when face 1 is the longer one
+    y = np.array([[0.0, 0.0], [1.0, 0.5], [0.0, 4.0], [0.0, 2.0], [0.5, 0.25]])
+    counts, kids, _ = _split_rows(corners, mids, y)
+    np.testing.assert_array_equal(kids, [[0, 4, 3], [4, 1, 3], [1, 2, 3]])
+    assert (element_areas(y, kids) > 0).all()
+    # one split face: bisected from the opposite corner; three: red
+    counts, kids, green = _split_rows(np.array([[0, 1, 2], [0, 1, 2]]), np.array([[5, -1, -1], [5, 6, 7]]),
+                                      np.zeros((8, 2)))
+    assert counts.tolist() == [2, 4] and green.tolist() == [True, False]
+    np.testing.assert_array_equal(kids[:2], [[0, 1, 5], [0, 5, 2]])
 
 
 def test_refine_local_marks_centroids_in_circles():
@@ -309,14 +311,11 @@ def test_repeated_local_refinement_keeps_the_angle_bound():
     q0 = quality(m).min_angle
     spot = [(0.5, 0.45, 0.12)]
     r = refine_local(m, spot)
-    bare = r.mesh
     for _ in range(4):
         r = refine_local(r, spot)  # the RefineResult carries the green families
-        bare = refine_local(bare, spot).mesh  # a bare Mesh: greens are refined again
         assert verify(r.mesh).ok
     assert isinstance(r, RefineResult) and r.n_green > 0
-    assert quality(r.mesh).min_angle >= 0.4 * q0
-    assert quality(bare).min_angle < 0.4 * q0  # what the red-green rule prevents
+    assert quality(r.mesh).min_angle >= 0.5 * q0
 
 
 def test_green_family_of_a_marked_green_element_is_replaced_by_its_red_parent():
@@ -388,6 +387,273 @@ def test_removed_family_reusing_a_smoothed_midpoint_stays_valid():
         mesh = r.mesh if isinstance(r, RefineResult) else r
         r = refine_marked(r, rng.random(mesh.n_elements) < 0.5, omega=0.1)
         assert verify(r.mesh).ok
+
+
+# ------------------------------------------------------------------------------------------ provenance
+def _mapped_corners(parent_mesh, result):
+    """The children's corners through their parents' affine maps at ``parent_ref``."""
+    p = parent_mesh.nodes[parent_mesh.corners[result.parent]]  # (M', 3, 2)
+    ref = result.parent_ref
+    return (p[:, :1] + ref[..., :1] * (p[:, 1:2] - p[:, :1]) + ref[..., 1:] * (p[:, 2:3] - p[:, :1]))
+
+
+def _check_provenance(before, result, record=None):
+    mesh = before.mesh if isinstance(before, RefineResult) else before
+    out = result.mesh
+    assert result.parent.shape == (out.n_elements,) and result.parent.dtype == np.int64
+    assert result.parent_ref.shape == (out.n_elements, 3, 2)
+    assert result.parent.min() >= 0 and result.parent.max() < mesh.n_elements
+    scale = np.abs(mesh.nodes).max()
+    np.testing.assert_allclose(_mapped_corners(mesh, result), out.nodes[out.corners], rtol=0, atol=1e-13 * scale)
+    # areas add up: per input element, or per green family of the input when its members' children mix
+    green = before.green if isinstance(before, RefineResult) else np.full(mesh.n_elements, -1)
+    key = np.where(green >= 0, mesh.n_elements + green, np.arange(mesh.n_elements))
+    a_in = np.bincount(key, element_areas(mesh.nodes, mesh.corners), minlength=mesh.n_elements + green.max() + 1)
+    a_out = np.bincount(key[result.parent], element_areas(out.nodes, out.corners), minlength=a_in.size)
+    np.testing.assert_allclose(a_out, a_in, rtol=1e-12, atol=1e-15 * scale ** 2)
+    # unrefined elements are their own parents, at the identity
+    kept = (out.corners[:mesh.n_elements] == mesh.corners).all(axis=1)
+    np.testing.assert_array_equal(result.parent[:mesh.n_elements][kept], np.flatnonzero(kept))
+    np.testing.assert_array_equal(result.parent_ref[:mesh.n_elements][kept],
+                                  np.broadcast_to([[0, 0], [1, 0], [0, 1]], (int(kept.sum()), 3, 2)))
+
+
+def test_uniform_children_have_the_four_reference_triangles():
+    m = random_mesh(90, seed=7)
+    r = refine_uniform_result(m)
+    np.testing.assert_array_equal(r.parent, np.repeat(np.arange(m.n_elements), 4))
+    red = np.array([[[0, 0], [.5, 0], [0, .5]], [[1, 0], [.5, .5], [.5, 0]], [[0, 1], [0, .5], [.5, .5]],
+                    [[.5, 0], [.5, .5], [0, .5]]])
+    np.testing.assert_array_equal(r.parent_ref.reshape(-1, 4, 3, 2), np.broadcast_to(red, (m.n_elements, 4, 3, 2)))
+    _check_provenance(m, r)
+    assert not r.parent_ref.flags.writeable and not r.parent.flags.writeable
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(8, 60), seed=st.integers(0, 10_000), frac=st.floats(0.05, 0.8))
+def test_parent_maps_reproduce_the_children_through_removed_families(n, seed, frac):
+    # three cycles with omega = 0 and no curves: every child is the affine image of its parent_ref, also
+    # children of removed green families (parent: the member holding the centroid)
+    rng = np.random.default_rng(seed)
+    r = random_mesh(n, seed=seed)
+    for _ in range(3):
+        mesh = r.mesh if isinstance(r, RefineResult) else r
+        new = refine_marked(r, rng.random(mesh.n_elements) < frac, omega=0.0)
+        _check_provenance(r, new)
+        r = new
+
+
+def test_parent_maps_of_edge_refinement_and_a_removed_family():
+    m = square_grid(4)
+    r = refine_marked(m, [9], omega=0.0)
+    fam = int(r.green[r.green >= 0][0])
+    r2 = refine_marked(r, [int(np.flatnonzero(r.green == fam)[0])], omega=0.0)
+    _check_provenance(r, r2)
+    # a child of a removed family that reaches outside the member holding its centroid
+    outside = (r2.parent_ref.sum(axis=2) > 1 + 1e-12) | (r2.parent_ref < -1e-12).any(axis=2)
+    assert outside.any()
+    topo = mesh_edges(m)
+    e = refine_edges(m, topo.edges[::3])
+    _check_provenance(m, e)
+
+
+# ---------------------------------------------------------------------------------------- angles hold
+def _top_quarter(mesh, kind, rng, at):
+    c = mesh.nodes[mesh.corners].mean(axis=1)
+    if kind == "random":
+        indicator = rng.random(mesh.n_elements)
+    else:  # smooth, peaked at a point
+        indicator = np.exp(-np.hypot(c[:, 0] - at[0], c[:, 1] - at[1]) / 0.05)
+    return np.argsort(-indicator, kind="stable")[: int(np.ceil(0.25 * mesh.n_elements))]
+
+
+def _conforming(mesh):
+    """No hanging node: every one-sided edge is a boundary face (or paired periodically); no inverted element."""
+    topo = mesh_edges(mesh)
+    one = set(topo.keys[topo.second < 0].tolist())
+    faces = np.concatenate(list(mesh.boundaries.values()))
+    keys = set((faces.min(axis=1) * mesh.n_nodes + faces.max(axis=1)).tolist())
+    return (element_areas(mesh.nodes, mesh.corners) > 0).all() and (one == keys or mesh.periodic)
+
+
+@pytest.mark.parametrize("kind", ["random", "peaked"])
+def test_five_cycles_of_the_top_quarter_keep_half_the_angle_on_a_right_angled_grid(kind):
+    m = square_grid(12)
+    q0 = quality(m).min_angle
+    rng = np.random.default_rng(3)
+    r = m
+    for _ in range(5):
+        mesh = r.mesh if isinstance(r, RefineResult) else r
+        r = refine_marked(r, _top_quarter(mesh, kind, rng, (0.3, 0.4)), omega=0.1)
+        assert verify(r.mesh).ok and _conforming(r.mesh)
+        assert quality(r.mesh).min_angle >= 0.5 * q0
+    assert quality(r.mesh).min_angle >= 0.85 * q0  # measured: 39.9 and 43.4 of 45 degrees
+
+
+@pytest.mark.parametrize("kind", ["random", "peaked"])
+def test_five_cycles_of_the_top_quarter_keep_half_the_angle_on_the_preset(preset, kind):
+    curves = dict(preset.curves)
+    q0 = quality(preset.mesh).min_angle
+    rng = np.random.default_rng(4)
+    r = preset.mesh
+    for _ in range(5):
+        mesh = r.mesh if isinstance(r, RefineResult) else r
+        r = refine_marked(r, _top_quarter(mesh, kind, rng, (-0.19, -0.10)), omega=0.1, curves=curves)
+        assert verify(r.mesh).ok and _conforming(r.mesh)
+        assert quality(r.mesh).min_angle >= 0.5 * q0
+        assert _max_distance(r.mesh, curves) <= 1e-12
+
+
+def test_one_pass_on_a_right_angled_grid_keeps_45_degrees():
+    m = square_grid(12)
+    spot = [(0.5, 0.5, 0.2)]
+    exact = refine_local(m, spot, omega=0.0)
+    assert quality(exact.mesh).min_angle == pytest.approx(45.0, abs=1e-9)  # the old 2-split closure: 18.4
+    angles = triangle_angles(exact.mesh.nodes, exact.mesh.corners)
+    assert np.isclose(np.sort(angles, axis=1), [45, 45, 90]).all()  # every child a right isosceles triangle
+    smoothed = refine_local(m, spot)
+    assert quality(smoothed.mesh).min_angle >= 0.95 * 45.0 and verify(smoothed.mesh).ok
+
+
+# ------------------------------------------------------------------------------------------- periodic
+def _side_faces(mesh, axis, value):
+    """One-sided edges with both nodes at coordinate ``value`` along ``axis``."""
+    topo = mesh_edges(mesh)
+    e = topo.edges[topo.second < 0]
+    on = np.isclose(mesh.nodes[e, axis], value).all(axis=1)
+    return e[on]
+
+
+def _check_periodic_file(mesh, tmp_path, name):
+    path = tmp_path / f"{name}.gri"
+    write_gri(mesh, path)
+    back = read_gri(path)
+    rep = verify(back)
+    assert rep.ok, rep.format()
+    for _, pairs in back.periodic:
+        d = back.nodes[pairs[:, 0]] - back.nodes[pairs[:, 1]]
+        assert np.allclose(np.abs(d), np.abs(d[0]), atol=1e-12)  # one translation per group
+    return back
+
+
+def test_local_refinement_carries_splits_across_a_periodic_boundary(tmp_path):
+    m = periodic_strip(6)
+    c = m.nodes[m.corners].mean(axis=1)
+    r = refine_marked(m, np.flatnonzero(c[:, 0] < 0.1)[:3], omega=0.1)  # only next to the left side
+    left, right = _side_faces(r.mesh, 0, 0.0), _side_faces(r.mesh, 0, 1.0)
+    assert len(left) == len(right) > 6  # the right side split as often as the left
+    pairs = r.mesh.periodic[0][1]
+    new = np.isin(pairs, r.new_nodes).any(axis=1)
+    assert new.any() and np.isin(pairs[new], r.new_nodes).all()  # new midpoints paired with new midpoints
+    np.testing.assert_allclose(r.mesh.nodes[pairs[:, 0], 1], r.mesh.nodes[pairs[:, 1], 1], atol=1e-15)
+    assert len(pairs) == np.unique(left).size  # every node of the left side has its image
+    _check_periodic_file(r.mesh, tmp_path, "strip")
+    # with the periodic faces in boundary groups (as some users write them): the same counts on both sides
+    grouped = Mesh(m.nodes, m.corners, {**m.boundaries, "PeriodicLeft": _side_faces(m, 0, 0.0),
+                                         "PeriodicRight": _side_faces(m, 0, 1.0)}, m.periodic)
+    rg = refine_marked(grouped, np.flatnonzero(c[:, 0] > 0.9)[:2], omega=0.1)
+    b = rg.mesh.boundaries
+    assert len(b["PeriodicLeft"]) == len(b["PeriodicRight"]) > 6
+    _check_periodic_file(rg.mesh, tmp_path, "grouped")
+
+
+def test_marked_refinement_of_a_torus_corner(tmp_path):
+    m = square_grid(6, x_periodic=True, y_periodic=True, seed=5)
+    c = m.nodes[m.corners].mean(axis=1)
+    r = m
+    for k in range(3):  # repeatedly at the corner where four copies meet
+        mesh = r.mesh if isinstance(r, RefineResult) else r
+        c = mesh.nodes[mesh.corners].mean(axis=1)
+        near = np.minimum(c, 1 - c).max(axis=1) < 0.2
+        r = refine_marked(r, near, omega=0.1)
+        back = _check_periodic_file(r.mesh, tmp_path, f"torus{k}")
+        assert verify(back).n_boundary_faces == 0  # every face is paired
+        for axis in (0, 1):
+            assert len(_side_faces(r.mesh, axis, 0.0)) == len(_side_faces(r.mesh, axis, 1.0))
+
+
+# -------------------------------------------------------------------------------------- edge refinement
+def test_refine_edges_splits_exactly_the_given_edges():
+    m = lattice_mesh(8)
+    topo = mesh_edges(m)
+    rng = np.random.default_rng(2)
+    chosen = rng.random(topo.n_edges) < 0.2
+    r = refine_edges(m, chosen)
+    assert verify(r.mesh).ok and r.split_edges == chosen.sum() and r.marked == chosen.sum()
+    # the split edges are exactly the chosen ones: every other edge is still an edge of the output
+    still = np.isin(topo.edges[:, 0] * r.mesh.n_nodes + topo.edges[:, 1], mesh_edges(r.mesh).keys)
+    np.testing.assert_array_equal(still, ~chosen)
+    # every element by its count of split edges: 1 -> 2 children, 2 -> 3, 3 -> 4
+    k = chosen[topo.elem_edges].sum(axis=1)
+    np.testing.assert_array_equal(np.bincount(r.parent, minlength=m.n_elements), np.array([1, 2, 3, 4])[k])
+    # two split edges: the element is first bisected at the longer one (the larger angle is split)
+    e = int(np.flatnonzero(k == 2)[0])
+    kids = r.mesh.corners[r.parent == e]
+    faces = topo.elem_edges[e]
+    split_faces = np.flatnonzero(chosen[faces])
+    length = np.hypot(*(m.nodes[m.corners[e][(split_faces + 1) % 3]] - m.nodes[m.corners[e][(split_faces + 2) % 3]]).T)
+    longer = split_faces[np.argmax(length)]
+    opposite = m.corners[e][longer]
+    mid = r.mesh.n_nodes - r.split_edges + np.searchsorted(np.flatnonzero(chosen), faces[longer])
+    assert any({opposite, mid} <= set(kid) for kid in kids.tolist())  # the diagonal from the larger angle
+    # node pairs (either direction) give the same result; bad input is named
+    pairs = topo.edges[chosen][:, ::-1]
+    np.testing.assert_array_equal(refine_edges(m, pairs).mesh.corners, r.mesh.corners)
+    with pytest.raises(InputError, match="one entry per edge"):
+        refine_edges(m, chosen[:-1])
+    a, b = m.corners[0][0], m.corners[-1][0]
+    if match_pair(topo, a, b) < 0:
+        with pytest.raises(InputError, match=rf"\({a}, {b}\) \(0-based nodes\) is not an edge"):
+            refine_edges(m, [[a, b]])
+
+
+def match_pair(topo, a, b):
+    from airfoilmesh.topology import match_faces
+
+    return int(match_faces(topo, np.array([[a, b]]), topo.n_nodes)[0])
+
+
+def test_refine_edges_smooths_k_times_snaps_walls_and_pairs_periodic_partners():
+    m = annulus_mesh()
+    topo = mesh_edges(m)
+    length = np.hypot(*(m.nodes[topo.edges[:, 0]] - m.nodes[topo.edges[:, 1]]).T)
+    long = length > np.quantile(length, 0.7)
+    r0 = refine_edges(m, long, curves=ANNULUS_CURVES)
+    r3 = refine_edges(m, long, omega=0.3, curves=ANNULUS_CURVES, iterations=3)
+    r1 = refine_edges(m, long, omega=0.3, curves=ANNULUS_CURVES, iterations=1)
+    for r in (r0, r1, r3):
+        assert verify(r.mesh).ok and _max_distance(r.mesh, ANNULUS_CURVES) < 1e-12
+    np.testing.assert_array_equal(r3.mesh.corners, r0.mesh.corners)
+    on_wall = np.unique(np.concatenate(list(r0.mesh.boundaries.values())))
+    moved = np.flatnonzero((r3.mesh.nodes != r0.mesh.nodes).any(axis=1))
+    assert moved.size and np.isin(moved, r3.new_nodes).all() and not np.isin(moved, on_wall).any()
+    # more sweeps move further towards the neighbours' mean
+    assert np.abs(r3.mesh.nodes - r0.mesh.nodes).sum() > np.abs(r1.mesh.nodes - r0.mesh.nodes).sum()
+    # a periodic edge given alone brings its partner
+    strip = periodic_strip(4)
+    left = _side_faces(strip, 0, 0.0)[:1]
+    rp = refine_edges(strip, left)
+    assert rp.split_edges == 2 and len(_side_faces(rp.mesh, 0, 1.0)) == 5 and verify(rp.mesh).ok
+
+
+def test_refine_edges_keeps_untouched_families_and_forgets_split_ones():
+    m = square_grid(5)
+    r = refine_marked(m, [12], omega=0.0)
+    topo = mesh_edges(r.mesh)
+    member = int(np.flatnonzero(r.green >= 0)[0])
+    edge = topo.elem_edges[member][0]
+    r2 = refine_edges(r, topo.nodes_of(np.array([edge])))
+    assert verify(r2.mesh).ok
+    on_edge = topo.elems_of(np.array([edge])).ravel()
+    hit = set(r.green[on_edge[on_edge >= 0]].tolist()) - {-1}
+    before = [tuple(sorted(p)) for p in r.green_parents.tolist()]
+    after = {tuple(sorted(p)) for p in r2.green_parents.tolist()}
+    for f, parent in enumerate(before):
+        assert (parent in after) == (f not in hit)  # families with a split member are forgotten, the rest kept
+    # the new 1- and 2-split elements are green families, removed by a later refine_marked as usual
+    assert len(after - set(before)) >= 1
+    r3 = refine_marked(r2, np.flatnonzero(r2.green >= 0)[:1], omega=0.0)
+    assert verify(r3.mesh).ok
 
 
 # ---------------------------------------------------------------------------------------------- guards

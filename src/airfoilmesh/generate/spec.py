@@ -116,15 +116,16 @@ class MeshSpec:
     elements: int | None = PRESET_ELEMENTS
     tolerance: float = 0.03
     # The preset's sizes are those of the seed's mesh as its Table 1 tells them: 1,554 triangles of which
-    # about 1 in 10 lie in the four refinement spots (local refinement adds 530). Most of the count is in
-    # an even box around the airfoil; the leading edges (28 degrees of turn per span) and the narrow
-    # slat gap (a ball just wider than the gap, ~3 cells across it) are finer, but not so fine that the
-    # spots hold twice the seed's share.
+    # about 1 in 12 lie in the four refinement spots (local refinement adds 530; its longest-edge closure
+    # adds about 4.3 elements per marked one). Most of the count is in an even box reaching half a chord
+    # round the airfoil; the leading edges (28 degrees of turn per span) and the narrow slat gap (a ball
+    # just wider than the gap, ~3 cells across it) are finer, but not so fine that the spots hold more than
+    # the seed's share.
     wall_size: float = 0.04
     box: tuple[float, float, float, float] | None = None
-    box_margin: float = 0.25
+    box_margin: float = 0.5
     box_size: float = 0.065
-    gap_size: float = 0.010
+    gap_size: float = 0.0085
     gap_radius: float = 0.02
     gaps: tuple[tuple[float, float, float], ...] | None = None
     wall_angle: float = 28.0

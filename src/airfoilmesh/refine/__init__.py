@@ -1,9 +1,10 @@
-"""Refinement and smoothing: uniform and red-green local refinement with snapping, relaxation smoothing."""
+"""Refinement and smoothing: uniform, red-green local (longest-edge closure) and edge refinement with snapping,
+relaxation smoothing; curved meshes stay curved."""
 
-from .redgreen import (RefineResult, check_curves, elements_in_circles, refine_local, refine_marked,
+from .redgreen import (RefineResult, check_curves, elements_in_circles, refine_edges, refine_local, refine_marked,
                        refine_uniform, refine_uniform_result)
 from .smooth import MIN_AREA_FRACTION, GuardedMove, SmoothResult, check_omega, guarded_move, neighbour_mean, smooth
 
-__all__ = ["refine_uniform", "refine_uniform_result", "refine_local", "refine_marked", "RefineResult",
+__all__ = ["refine_uniform", "refine_uniform_result", "refine_local", "refine_marked", "refine_edges", "RefineResult",
            "elements_in_circles", "check_curves", "smooth", "SmoothResult", "guarded_move", "GuardedMove",
            "neighbour_mean", "check_omega", "MIN_AREA_FRACTION"]
