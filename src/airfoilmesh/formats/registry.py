@@ -77,7 +77,8 @@ def known_formats() -> str:
     """The known formats and extensions, for messages."""
     parts = []
     for f in FORMATS.values():
-        ext = "/".join(f.extensions) if f.extensions else ("a folder" if f.folder else "--format only")
+        ext = "/".join(f.extensions) if f.extensions else (
+            "a folder: an existing one or a path ending in /" if f.folder else "--format only")
         parts.append(f"{f.name} ({ext})")
     return ", ".join(parts)
 

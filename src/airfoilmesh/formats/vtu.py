@@ -424,9 +424,6 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
     path = r.path
     xyz = np.concatenate(pts) if len(pts) > 1 else pts[0]
     n = xyz.shape[0]
-    if xyz.shape[1] == 3 and n and np.ptp(xyz[:, 2]) > 1e-12 * max(1.0, float(np.abs(xyz[:, :2]).max())):
-        r.fail(f"point z coordinates range over [{xyz[:, 2].min():.6g}, {xyz[:, 2].max():.6g}]; expected a planar "
-               "mesh (all points at one z)")
     nodes = np.ascontiguousarray(xyz[:, :2], dtype=np.float64)
     if not np.isfinite(nodes).all():
         r.fail("a point coordinate is not finite; expected finite numbers")
@@ -461,6 +458,10 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
         dim = "a 3D cell" if t in (10, 11, 12, 13, 14, 24, 25, 71, 72, 73, 74) else "not a triangle"
         r.fail(f"found {int((ctype == t).sum())} {name} cell(s) (VTK type {t}, {dim}); expected triangles, with "
                "lines as boundaries")
+
+    if xyz.shape[1] == 3 and n and np.ptp(xyz[:, 2]) > 1e-12 * max(1.0, float(np.abs(xyz[:, :2]).max())):
+        r.fail(f"point z coordinates range over [{xyz[:, 2].min():.6g}, {xyz[:, 2].max():.6g}]; expected a planar "
+               "mesh (all points at one z)")
 
     # triangles: element groups by element_group if given, else runs of one order
     tri = np.flatnonzero(kind == 3)

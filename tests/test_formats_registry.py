@@ -1,0 +1,204 @@
+"""read/write by extension and ``airfoilmesh convert``: every format round-trips .gri -> X -> .gri, and every bad
+input of issue 14 part 5 exits 2 with one line and writes nothing."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import random_mesh
+from formats_cases import assert_same_mesh, high_order, square
+
+import airfoilmesh as am
+from airfoilmesh import InputError, read_gri, write_gri
+from airfoilmesh.cli import main
+from airfoilmesh.formats.registry import FORMATS, format_of
+
+# format -> output name, whether faces come back in their order, how periodic pairs come back
+TARGETS = {
+    "gri": ("out.gri", True, "exact"),
+    "msh": ("out.msh", True, "exact"),
+    "msh-binary": ("out.msh", True, "exact"),
+    "msh22": ("out.msh", True, "exact"),
+    "su2": ("out.su2", False, None),
+    "vtu": ("out.vtu", True, "exact"),
+    "openfoam": ("case/", False, "unordered"),
+}
+
+
+def convert(*args) -> int:
+    return main(["convert", *map(str, args)])
+
+
+@pytest.mark.parametrize("fmt", list(TARGETS))
+@pytest.mark.parametrize("case", ["course", "random", "periodic"])
+def test_gri_to_format_to_gri(tmp_path, capsys, test_gri, fmt, case):
+    m = {"course": lambda: read_gri(test_gri), "random": lambda: random_mesh(300, seed=11),
+         "periodic": lambda: square(6)}[case]()
+    src = write_gri(m, tmp_path / "in.gri")
+    ref = read_gri(src)  # what the .gri holds (faces with the domain on their left)
+    name, faces_exact, periodic = TARGETS[fmt]
+    out = tmp_path / name
+    assert convert(src, out, "--format", fmt) == 0
+    assert convert(tmp_path / name.rstrip("/"), tmp_path / "back.gri", "--from", fmt) == 0
+    back = read_gri(tmp_path / "back.gri")
+    if periodic is None:  # SU2 holds no periodic pairs (a warning says so)
+        assert back.periodic == ()
+        back = back.replace(periodic=list(ref.periodic))
+    assert_same_mesh(ref, back, faces_exact=faces_exact, periodic=periodic)
+
+
+def test_high_order_through_the_formats_that_hold_it(tmp_path):
+    m = high_order(random_mesh(150, seed=2), 3, split=40)
+    src = write_gri(m, tmp_path / "q3.gri")
+    ref = read_gri(src)
+    for fmt in ("msh", "msh-binary", "msh22", "vtu"):
+        out = tmp_path / f"q3.{'vtu' if fmt == 'vtu' else 'msh'}"
+        am.write(ref, out, fmt)
+        assert_same_mesh(ref, am.read(out), faces_exact=False)
+
+
+def test_python_api_dispatches_on_the_extension(tmp_path):
+    m = random_mesh(100, seed=1)
+    for suffix in (".gri", ".msh", ".su2", ".vtu"):
+        path = am.write(m, tmp_path / f"m{suffix}")
+        assert_same_mesh(m, am.read(path), faces_exact=False)
+    case = am.write(m, str(tmp_path / "foam") + "/")
+    assert case.name == "polyMesh"
+    assert format_of(tmp_path / "foam").name == "openfoam"  # an existing folder
+    assert_same_mesh(m, am.read(tmp_path / "foam"), faces_exact=False)
+
+
+def test_extensions_and_names_are_registered_once():
+    exts = [e for f in FORMATS.values() for e in f.extensions]
+    assert len(exts) == len(set(exts))
+    assert set(FORMATS) == {"gri", "msh", "msh-binary", "msh22", "su2", "vtu", "openfoam"}
+
+
+# ------------------------------------------------------------------------------------------ bad input
+def one_line_error(capsys, status: int) -> str:
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err.count("\n") == 1 and err.startswith("airfoilmesh: error: "), err
+    return err
+
+
+def test_unknown_extension_lists_the_known_ones(tmp_path, capsys, test_gri):
+    err = one_line_error(capsys, convert(test_gri, tmp_path / "out.stl"))
+    for name in ("gri (.gri)", "msh (.msh)", "su2 (.su2)", "vtu (.vtu)", "openfoam (a folder", "msh-binary"):
+        assert name in err
+    assert not list(tmp_path.iterdir())
+    err = one_line_error(capsys, convert(tmp_path / "in.xyz", tmp_path / "out.gri"))
+    assert "'.xyz' is not a known mesh format" in err
+    err = one_line_error(capsys, convert(test_gri, tmp_path / "o.msh", "--format", "stl"))
+    assert "--format 'stl' is not a known format" in err
+
+
+@pytest.mark.parametrize("wrong", [".msh", ".su2", ".vtu"])
+def test_content_not_matching_its_extension(tmp_path, capsys, test_gri, wrong):
+    bad = tmp_path / f"really_gri{wrong}"
+    bad.write_bytes(test_gri.read_bytes())
+    err = one_line_error(capsys, convert(bad, tmp_path / "out.gri"))
+    assert "the content is a .gri file" in err and "as its extension says" in err
+    assert not (tmp_path / "out.gri").exists()
+    # and a .gri whose content is a .msh file
+    msh = am.write(read_gri(test_gri), tmp_path / "m.msh")
+    fake = tmp_path / "fake.gri"
+    fake.write_bytes(msh.read_bytes())
+    err = one_line_error(capsys, convert(fake, tmp_path / "out.su2"))
+    assert "the content is a Gmsh .msh file, not a .gri file" in err
+    assert not (tmp_path / "out.su2").exists()
+
+
+def test_msh_with_quads(tmp_path, capsys):
+    import gmsh
+
+    gmsh.initialize(readConfigFiles=False, interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("q")
+    gmsh.model.occ.addRectangle(0, 0, 0, 1, 1)
+    gmsh.model.occ.synchronize()
+    gmsh.model.mesh.setRecombine(2, 1)
+    gmsh.model.mesh.generate(2)
+    gmsh.write(str(tmp_path / "quads.msh"))
+    gmsh.finalize()
+    err = one_line_error(capsys, convert(tmp_path / "quads.msh", tmp_path / "out.gri"))
+    assert "quadrangle element(s)" in err and "expected triangles" in err
+    assert not (tmp_path / "out.gri").exists()
+
+
+def test_su2_with_3d_elements(tmp_path, capsys):
+    (tmp_path / "tet.su2").write_text("NDIME= 2\nNELEM= 1\n10 0 1 2 3\nNPOIN= 4\n0 0\n1 0\n0 1\n1 1\nNMARK= 0\n")
+    err = one_line_error(capsys, convert(tmp_path / "tet.su2", tmp_path / "out.gri"))
+    assert "tet.su2:3: found a tetrahedron (SU2 type 10, a 3D element)" in err
+    (tmp_path / "vol.su2").write_text("NDIME= 3\nNELEM= 0\nNPOIN= 0\nNMARK= 0\n")
+    err = one_line_error(capsys, convert(tmp_path / "vol.su2", tmp_path / "out.gri"))
+    assert "found NDIME= 3; expected 2" in err
+    assert not (tmp_path / "out.gri").exists()
+
+
+def test_unnamed_physical_groups_warn_once(tmp_path, capsys):
+    m = random_mesh(100, seed=3)
+    text = am.write(m, tmp_path / "m.msh", "msh22").read_text()
+    # take the names of two groups out of $PhysicalNames
+    head, rest = text.split("$PhysicalNames\n")
+    names, tail = rest.split("$EndPhysicalNames\n")
+    lines = names.splitlines()
+    kept = [ln for ln in lines[1:] if not ln.startswith(("1 1 ", "1 3 "))]
+    (tmp_path / "unnamed.msh").write_text(head + "$PhysicalNames\n" + "\n".join([str(len(kept)), *kept]) +
+                                          "\n$EndPhysicalNames\n" + tail)
+    assert convert(tmp_path / "unnamed.msh", tmp_path / "out.gri") == 0
+    err = capsys.readouterr().err
+    assert err.count("airfoilmesh: warning:") == 1 and "Group1, Group3" in err
+    assert list(read_gri(tmp_path / "out.gri").boundaries) == ["Group1", "Right", "Group3", "Left"]
+
+
+def test_strict_refuses_and_writes_nothing(tmp_path, capsys):
+    src = write_gri(high_order(random_mesh(60), 2), tmp_path / "q2.gri")
+    for out in (tmp_path / "o.su2", f"{tmp_path}/case/"):
+        err = one_line_error(capsys, convert(src, out, "--strict"))
+        assert "curved elements" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["q2.gri"]
+    assert convert(src, tmp_path / "o.su2") == 0
+    err = capsys.readouterr().err
+    assert err.count("airfoilmesh: warning:") == 1 and "written with their corners" in err
+
+
+def test_output_checked_before_reading(tmp_path, capsys, test_gri):
+    err = one_line_error(capsys, convert(test_gri, tmp_path / "missing" / "o.su2"))
+    assert "does not exist" in err
+    (tmp_path / "afile").write_text("x")
+    err = one_line_error(capsys, convert(test_gri, tmp_path / "afile", "--format", "openfoam"))
+    assert "is a file" in err
+
+
+def test_convert_subprocess(tmp_path, test_gri):
+    r = subprocess.run([sys.executable, "-m", "airfoilmesh", "convert", str(test_gri), str(tmp_path / "t.vtu")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == str(tmp_path / "t.vtu") and r.stderr == ""
+    r = subprocess.run([sys.executable, "-m", "airfoilmesh", "convert", str(test_gri), str(tmp_path / "t.obj")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+
+
+def test_write_keeps_the_mesh_unchanged(tmp_path):
+    m = high_order(square(4), 2)
+    before = (m.nodes.copy(), m.elements.copy(), {k: v.copy() for k, v in m.boundaries.items()})
+    for fmt, out in (("msh", "a.msh"), ("vtu", "a.vtu"), ("su2", "a.su2"), ("openfoam", "case")):
+        with pytest.warns(UserWarning) if fmt in ("su2", "openfoam") else _nothing():
+            am.write(m, tmp_path / out, fmt)
+    assert np.array_equal(m.nodes, before[0]) and np.array_equal(m.elements, before[1])
+    assert all(np.array_equal(m.boundaries[k], v) for k, v in before[2].items())
+
+
+class _nothing:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def test_api_errors_are_input_errors(tmp_path):
+    with pytest.raises(InputError, match="not a known mesh format"):
+        am.write(random_mesh(20), tmp_path / "x.dat")
