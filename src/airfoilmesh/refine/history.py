@@ -550,14 +550,16 @@ def _short_rows(parent1: np.ndarray, ref: np.ndarray, d: int, lo: int, hi: int) 
     for i in range(0, k, _ROWS):
         blk = ref[i : i + _ROWS]
         if g == 6:
-            code = (blk @ weights - offset.sum()).astype(np.int64)
-            out64[i : i + _ROWS, wi // 8 :] = np.take(table64, code, axis=0)
+            with np.errstate(invalid="ignore"):
+                code = (blk @ weights - offset.sum()).astype(np.int64)
+            out64[i : i + _ROWS, wi // 8 :] = np.take(table64, code, axis=0, mode="clip")  # clip: long rows
         else:
-            n = (blk * 2.0**d).astype(np.int64) - base
+            with np.errstate(invalid="ignore"):
+                n = (blk * 2.0**d).astype(np.int64) - base
             rows = out[i : i + _ROWS]
             for c in range(6):
                 at = wi + pad + c * wf
-                rows[:, at : at + wf] = np.take(one, n[:, c], axis=0)
+                rows[:, at : at + wf] = np.take(one, n[:, c], axis=0, mode="clip")
     return out
 
 
@@ -584,22 +586,21 @@ def parent_map_text(pm: ParentMap) -> memoryview:
         short[:] = False
     if short.all():
         return memoryview(_short_rows(parent + 1, ref, d, lo, hi)).cast("B")
-    if not short.any() or np.count_nonzero(~short) > k // 4:
+    if not short.any():
         return memoryview(_long_rows(parent + 1, ref + 0.0)).cast("B")  # + 0.0: no "-0.0" in the file
-    # Mostly exact halves and quarters, some other values: the two kinds of line, kept in element order.
-    si, li = np.flatnonzero(short), np.flatnonzero(~short)
-    sb = memoryview(_short_rows(parent[si] + 1, ref[si], d, lo, hi)).cast("B")
+    # Both kinds of line, kept in element order: runs of short lines (made for every row, the few long ones
+    # then left out) and of long lines, joined.
+    sb = memoryview(_short_rows(parent + 1, ref, d, lo, hi)).cast("B")
+    li = np.flatnonzero(~short)
     lb = memoryview(_long_rows(parent[li] + 1, ref[li] + 0.0)).cast("B")
-    ws, wl = len(sb) // si.size, len(lb) // li.size
-    # Runs of short lines between the long ones: the short lines before long line j are those with si < li[j].
-    before = np.searchsorted(si, li)
-    pieces, s0 = [], 0
-    for j, s1 in enumerate(before.tolist()):
-        if s1 > s0:
-            pieces.append(sb[s0 * ws : s1 * ws])
-        pieces.append(lb[j * wl : (j + 1) * wl])
-        s0 = s1
-    pieces.append(sb[s0 * ws :])
+    ws, wl = len(sb) // k, len(lb) // li.size
+    change = np.flatnonzero(short[1:] != short[:-1]) + 1
+    start = np.concatenate([[0], change])
+    length = np.diff(np.concatenate([start, [k]]))
+    longs_before = start - np.cumsum(short)[start] + short[start]
+    pieces = []
+    for is_short, s0, r, n in zip(short[start].tolist(), start.tolist(), longs_before.tolist(), length.tolist()):
+        pieces.append(sb[s0 * ws : (s0 + n) * ws] if is_short else lb[r * wl : (r + n) * wl])
     return memoryview(b"".join(pieces))
 
 
