@@ -110,6 +110,39 @@ class Op:
     memory: bool = True
 
 
+def _ours_adapt(fresh: Callable[[], Mesh], curves: dict, tmp: Path) -> list[Op]:
+    """The adaptation loop: one cycle (25 % marked by a smooth indicator peaked at the wall, the history
+    updated), reading a one-value-per-element indicator file, writing the parent map, reading and checking a
+    history."""
+    from .formats.gri import write_gri
+    from .formats.textio import float_table
+    from .refine.adapt import adapt, read_indicator
+    from .refine.history import find_history, write_history, write_parent_map
+
+    m0 = fresh()
+    c = m0.nodes[m0.corners].mean(axis=1)
+    indicator = np.exp(-np.hypot(c[:, 0] - WALL_RADIUS, c[:, 1]))
+    ind_file = tmp / "indicator.txt"
+    ind_file.write_bytes(float_table(indicator))
+    done = {}
+
+    def cycle():  # made once, for the rows that time what comes after a cycle
+        if not done:
+            done["r"] = adapt(fresh(), indicator, fraction=0.25, curves=curves)
+            write_gri(done["r"].mesh, tmp / "adapted.gri")
+            write_history(tmp / "adapted.gri", done["r"].history)
+        return done["r"]
+
+    return [
+        Op("adapt cycle 25%", "airfoilmesh", fresh, lambda m: adapt(m, indicator, fraction=0.25, curves=curves)),
+        Op("indicator read", "airfoilmesh", fresh, lambda m: read_indicator(ind_file, m)),
+        Op("parent map write", "airfoilmesh", lambda: cycle().parents,
+           lambda p: write_parent_map(tmp / "adapted.parents.txt", p)),
+        Op("history read", "airfoilmesh", lambda: cycle().mesh,
+           lambda m: find_history(tmp / "adapted.gri", m)),
+    ]
+
+
 def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
     from .formats.gri import read_gri, write_gri
     from .refine import refine_marked, refine_uniform
@@ -134,6 +167,7 @@ def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
         Op("connectivity", "airfoilmesh", fresh, connectivity),
         Op("file write", "airfoilmesh .gri", fresh, lambda m: write_gri(m, gri)),
         Op("file read", "airfoilmesh .gri", written, read_gri),
+        *_ours_adapt(fresh, curves, tmp),
     ]
 
 
