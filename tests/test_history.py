@@ -6,6 +6,7 @@ from __future__ import annotations
 import io
 import tempfile
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -124,10 +125,8 @@ def test_tampered_arrays_are_not_trusted(mesh):
         "parent": lambda p: p + 10**6,
     }
     for name, change in cases.items():
-        fields = {k: getattr(h, k) for k in History.__dataclass_fields__}
-        fields[name] = change(getattr(h, name))
         with pytest.raises(HistoryError, match="does not fit"):
-            check_history(History(**fields), m)
+            check_history(replace(h, **{name: change(getattr(h, name))}), m)
 
 
 @pytest.mark.parametrize("content", [b"", b"not a zip at all", b"PK\x03\x04garbage"])

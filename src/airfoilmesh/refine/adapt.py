@@ -25,8 +25,8 @@ import numpy as np
 from ..errors import InputError, quote
 from ..mesh import Mesh
 from ..topology import connectivity, match_faces
-from .history import (History, ParentMap, advance_history, check_history, identity_parent_map, mesh_fingerprint,
-                      start_history)
+from .history import (History, ParentMap, advance_history, check_history, identity_parent_map, start_history,
+                      unchanged_history)
 from .redgreen import RefineResult, refine_marked
 
 __all__ = ["adapt", "AdaptResult", "transfer", "transfer_nodal", "read_indicator", "mark", "face_elements",
@@ -479,16 +479,14 @@ def adapt(mesh: Mesh, indicator: Any, fraction: float | None = None, threshold: 
         history = start_history(mesh)
     elif not isinstance(history, History):
         raise InputError(f"history must be a History, got {type(history).__name__}")
-    elif history.mesh != mesh_fingerprint(mesh) or history.n_elements != mesh.n_elements:
+    elif not history.belongs_to(mesh):
         check_history(history, mesh)  # raises, naming the fingerprints
     marked = mark(values, fraction, threshold)
     if faces:
         marked = face_elements(mesh, marked)
     m = mesh.n_elements
     if not marked.any():
-        same = History(history.mesh, history.green, history.green_parents, history.green_midpoints,
-                       identity_parent_map(m).parent, history.origin, history.cycles + 1, history.mesh,
-                       history.first, m, history.first_elements)
+        same = unchanged_history(history)
         return AdaptResult(mesh, identity_parent_map(m), same, marked, None)
     result = refine_marked(history.refine_input(mesh), marked, omega=omega, curves=curves)
     parents = ParentMap(result.parent, result.parent_ref, m)

@@ -43,7 +43,7 @@ import hashlib
 import io
 import os
 import zipfile
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +54,7 @@ from ..mesh import Mesh
 from .redgreen import RefineResult
 
 __all__ = ["History", "HistoryError", "ParentMap", "mesh_fingerprint", "start_history", "advance_history",
-           "history_path", "history_bytes", "write_history", "read_history", "find_history", "check_history",
+           "unchanged_history", "history_path", "history_bytes", "write_history", "read_history", "find_history", "check_history",
            "parents_path", "parent_map_text", "parent_map_bytes", "write_parent_map", "read_parent_map", "identity_parent_map"]
 
 FORMAT = "airfoilmesh-history"
@@ -100,14 +100,31 @@ def mesh_fingerprint(mesh: Mesh) -> str:
 
 
 # ----------------------------------------------------------------------------------------------- history
+class _Print:
+    """The fingerprint of a mesh, computed when first asked from the mesh it was made for (a cycle in memory
+    never needs it: it checks that it has the mesh itself)."""
+
+    __slots__ = ("_value", "_mesh")
+
+    def __init__(self, value: str | Mesh):
+        self._value, self._mesh = (value, None) if isinstance(value, str) else (None, value)
+
+    @property
+    def value(self) -> str:
+        if self._value is None:
+            self._value, self._mesh = mesh_fingerprint(self._mesh), None
+        return self._value
+
+    def of(self, mesh: Mesh) -> bool:
+        return self._mesh is mesh or self.value == mesh_fingerprint(mesh)
+
+
 @dataclass(frozen=True, eq=False)
 class History:
     """The refinement history of a mesh: its green families and where every element comes from.
 
     Attributes
     ----------
-    mesh : str
-        Fingerprint (:func:`mesh_fingerprint`) of the mesh this history belongs to.
     green : (M,) int64
         Green family of every element (0-based), or -1.
     green_parents : (F, 3) int64
@@ -120,23 +137,36 @@ class History:
         0-based element of the first mesh each element comes from.
     cycles : int
         Adaptation cycles since the first mesh.
-    previous, first : str
-        Fingerprints of the previous mesh (the first mesh's own, for the first) and of the first mesh.
     previous_elements, first_elements : int
-        Their element counts.
+        The element counts of the previous mesh (this mesh's own, for the first) and of the first mesh.
+    mesh, previous, first : str (properties)
+        Fingerprints (:func:`mesh_fingerprint`) of the mesh this history belongs to, of the previous mesh and
+        of the first mesh.
     """
 
-    mesh: str
     green: np.ndarray
     green_parents: np.ndarray
     green_midpoints: np.ndarray
     parent: np.ndarray
     origin: np.ndarray
     cycles: int
-    previous: str
-    first: str
     previous_elements: int
     first_elements: int
+    _mesh: _Print
+    _previous: _Print
+    _first: _Print
+
+    @property
+    def mesh(self) -> str:
+        return self._mesh.value
+
+    @property
+    def previous(self) -> str:
+        return self._previous.value
+
+    @property
+    def first(self) -> str:
+        return self._first.value
 
     @property
     def n_elements(self) -> int:
@@ -146,29 +176,28 @@ class History:
     def n_families(self) -> int:
         return int(self.green_parents.shape[0])
 
+    def belongs_to(self, mesh: Mesh) -> bool:
+        """Whether this is the history of ``mesh``: made for it, or of a mesh with its fingerprint."""
+        return self.n_elements == mesh.n_elements and self._mesh.of(mesh)
+
     def refine_input(self, mesh: Mesh) -> RefineResult:
         """``mesh`` with this history's green families, as the input :func:`~airfoilmesh.refine.refine_marked`
         takes to replace a marked green element by its parent family (the history is checked against
         ``mesh`` first)."""
-        _check_fingerprint(self, mesh, None)
-        extra = {}
-        names = {f.name for f in fields(RefineResult)}
-        if "parent" in names:  # the provenance of refinement: here every element is its own parent
-            extra["parent"] = np.arange(mesh.n_elements, dtype=np.int64)
-        if "parent_ref" in names:
-            extra["parent_ref"] = np.broadcast_to(CORNERS, (mesh.n_elements, 3, 2))
+        if not self.belongs_to(mesh):
+            _check_fingerprint(self, mesh, None)
         return RefineResult(mesh, self.green, self.green_parents, self.green_midpoints,
-                            new_nodes=np.zeros(0, dtype=np.int64), **extra)
+                            new_nodes=np.zeros(0, dtype=np.int64))
 
 
 def start_history(mesh: Mesh) -> History:
     """The history of a mesh that has no refinement behind it: no green family, every element its own
     parent and origin."""
     m = mesh.n_elements
-    fp = mesh_fingerprint(mesh)
     ident = _frozen(np.arange(m, dtype=np.int64))
     none = _frozen(np.zeros((0, 3), dtype=np.int64))
-    return History(fp, _frozen(np.full(m, -1, dtype=np.int64)), none, none, ident, ident, 0, fp, fp, m, m)
+    fp = _Print(mesh)
+    return History(_frozen(np.full(m, -1, dtype=np.int64)), none, none, ident, ident, 0, m, m, fp, fp, fp)
 
 
 def advance_history(history: History, result: RefineResult, parent: np.ndarray | None = None) -> History:
@@ -188,11 +217,17 @@ def advance_history(history: History, result: RefineResult, parent: np.ndarray |
     mesh = result.mesh
     if parent.shape != (mesh.n_elements,):
         raise InputError(f"parent map of {parent.shape} for a mesh of {mesh.n_elements} elements")
-    return History(mesh_fingerprint(mesh), _frozen(np.asarray(result.green, dtype=np.int64)),
+    return History(_frozen(np.asarray(result.green, dtype=np.int64)),
                    _frozen(np.asarray(result.green_parents, dtype=np.int64)),
                    _frozen(np.asarray(result.green_midpoints, dtype=np.int64)), _frozen(parent),
-                   _frozen(history.origin[parent]), history.cycles + 1, history.mesh, history.first,
-                   history.n_elements, history.first_elements)
+                   _frozen(history.origin[parent]), history.cycles + 1, history.n_elements,
+                   history.first_elements, _Print(mesh), history._mesh, history._first)
+
+
+def unchanged_history(history: History) -> History:
+    """The history of a cycle that refined nothing: the same mesh, every element its own parent."""
+    return replace(history, parent=_frozen(np.arange(history.n_elements, dtype=np.int64)),
+                   cycles=history.cycles + 1, previous_elements=history.n_elements, _previous=history._mesh)
 
 
 def history_path(gri_path: str | os.PathLike) -> Path:
@@ -282,9 +317,10 @@ def read_history(path: str | os.PathLike, mesh: Mesh, mesh_path: str | os.PathLi
         if a.dtype.kind not in "iu" or a.ndim != ndim or (ndim == 2 and a.shape[1] != 3):
             want = "(n,)" if ndim == 1 else "(n, 3)"
             raise HistoryError(f"{path}: {k!r} is a {a.dtype} array of shape {a.shape}; expected integers of shape {want}")
-    h = History(str(arrays["mesh"]), *(_frozen(arrays[k].astype(np.int64)) for k in _INT_ARRAYS),
-                cycles=int(arrays["cycles"]), previous=str(arrays["previous"]), first=str(arrays["first"]),
-                previous_elements=int(arrays["previous_elements"]), first_elements=int(arrays["first_elements"]))
+    h = History(*(_frozen(arrays[k].astype(np.int64)) for k in _INT_ARRAYS), cycles=int(arrays["cycles"]),
+                previous_elements=int(arrays["previous_elements"]), first_elements=int(arrays["first_elements"]),
+                _mesh=_Print(str(arrays["mesh"])), _previous=_Print(str(arrays["previous"])),
+                _first=_Print(str(arrays["first"])))
     check_history(h, mesh, path, mesh_path)
     return h
 
