@@ -14,7 +14,8 @@ per MB and vary run to run by up to 3x at 4M elements. ``keep_memory=False`` (``
 
 Peers (an optional extra, ``pip install '.[bench]'``): scikit-fem (connectivity, ``refined()``,
 ``refined(marked)``), Gmsh (``gmsh.model.mesh.refine()``, always installed), meshio (Gmsh 2.2 ASCII ``.msh``
-and ``.vtu`` write + read). A peer that is missing is reported as such; one that passes the time cap at a
+and ``.vtu`` write + read against our ``.gri``; Gmsh 4.1 binary ``.msh``, ``.su2`` (read only: its writer fails)
+and ``.vtu`` against our own of the same format). Our METIS partition into 64 parts has no peer row. A peer that is missing is reported as such; one that passes the time cap at a
 size is skipped at larger sizes and marked so.
 """
 
@@ -145,6 +146,7 @@ def _ours_adapt(fresh: Callable[[], Mesh], curves: dict, tmp: Path) -> list[Op]:
 
 def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
     from .formats.gri import read_gri, write_gri
+    from .partition import partition
     from .refine import refine_marked, refine_uniform
     from .topology import connectivity
 
@@ -168,7 +170,39 @@ def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
         Op("file write", "airfoilmesh .gri", fresh, lambda m: write_gri(m, gri)),
         Op("file read", "airfoilmesh .gri", written, read_gri),
         *_ours_adapt(fresh, curves, tmp),
+        *_ours_formats(fresh, tmp),
+        Op(f"partition {PARTITION_PARTS} parts", "airfoilmesh", fresh, lambda m: partition(m, PARTITION_PARTS)),
     ]
+
+
+PARTITION_PARTS = 64
+
+
+def _format_ops():
+    """(label, suffix, our writer, our reader, meshio's write options or None) of the formats timed against
+    meshio; meshio reads the .su2 we write (its SU2 writer fails on a mesh of triangles: TypeError in 5.3)."""
+    from .formats.msh import read_msh, write_msh
+    from .formats.su2 import read_su2, write_su2
+    from .formats.vtu import read_vtu, write_vtu
+
+    return [(".msh (4.1 binary)", ".msh", lambda m, p: write_msh(m, p, "4.1", True), read_msh,
+             {"file_format": "gmsh", "binary": True}),
+            (".su2", ".su2", write_su2, read_su2, None),
+            (".vtu", ".vtu", write_vtu, read_vtu, {})]
+
+
+def _ours_formats(fresh: Callable[[], Mesh], tmp: Path) -> list[Op]:
+    ops = []
+    for label, suffix, write, read, _ in _format_ops():
+        path = tmp / f"ours{suffix}"
+
+        def written(write=write, path=path):
+            write(fresh(), path)
+            return path
+
+        ops += [Op(f"write {label}", "airfoilmesh", fresh, lambda m, write=write, path=path: write(m, path)),
+                Op(f"read {label}", "airfoilmesh", written, read)]
+    return ops
 
 
 def _peers(mesh: Mesh, marked: np.ndarray, tmp: Path) -> list[Op]:
@@ -211,6 +245,29 @@ def _peers(mesh: Mesh, marked: np.ndarray, tmp: Path) -> list[Op]:
 
             ops += [Op("file write", label, mio, lambda m, path=path, kw=kw: _quiet(meshio.write, path, m, **kw)),
                     Op("file read", label, written, meshio.read)]
+        ops += _meshio_formats(meshio, mio, mesh, tmp)
+    return ops
+
+
+def _meshio_formats(meshio, mio: Callable, mesh: Mesh, tmp: Path) -> list[Op]:
+    """meshio on the formats of :func:`_format_ops`: its write and read of each (its read of our .su2)."""
+    ops = []
+    for label, suffix, our_write, _, kw in _format_ops():
+        path = tmp / f"meshio{suffix}"
+        if kw is None:
+            def ours_written(path=path, our_write=our_write):
+                our_write(Mesh(mesh.nodes, mesh.elements, dict(mesh.boundaries)), path)
+                return path
+
+            ops.append(Op(f"read {label}", "meshio", ours_written, lambda p: _quiet(meshio.read, p)))
+            continue
+
+        def written(path=path, kw=kw):
+            _quiet(meshio.write, path, mio(), **kw)
+            return path
+
+        ops += [Op(f"write {label}", "meshio", mio, lambda m, path=path, kw=kw: _quiet(meshio.write, path, m, **kw)),
+                Op(f"read {label}", "meshio", written, lambda p: _quiet(meshio.read, p))]
     return ops
 
 
