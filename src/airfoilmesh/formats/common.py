@@ -13,7 +13,6 @@ import numpy as np
 
 from ..errors import InputError
 from ..mesh import Mesh, corner_columns
-from ..topology import match_faces, mesh_edges
 
 __all__ = ["FormatError", "boundary_half_edges", "face_node_columns", "linear_mesh", "safe_name"]
 
@@ -46,19 +45,46 @@ def boundary_half_edges(mesh: Mesh) -> dict[str, np.ndarray]:
     """The half-edge of every boundary face, per group: ``h = 3 * elem + j`` runs from corner j to corner j+1
     of element ``elem``, so the face is oriented with the domain on its left (0-based).
 
+    Found without the mesh's edge topology: only the element edges whose two nodes are on faces are looked up
+    among the faces (a few thousand among millions), block by block.
+
     Raises
     ------
     InputError
-        If a face is not an edge of the mesh (a malformed mesh: the .gri reader rejects it).
+        If a face is not an edge of an element.
     """
-    topo = mesh_edges(mesh)
-    out = {}
-    for name, faces in mesh.boundaries.items():
-        ids = match_faces(topo, faces, mesh.n_nodes)
-        if (ids < 0).any():
-            a, b = faces[int(np.flatnonzero(ids < 0)[0])]
+    if not mesh.boundaries:
+        return {}
+    corners = np.asarray(mesh.corners)
+    faces = np.concatenate(list(mesh.boundaries.values())) if mesh.boundaries else np.zeros((0, 2), np.int64)
+    base = np.int64(max(mesh.n_nodes, 1))
+    keys = np.minimum(faces[:, 0], faces[:, 1]) * base + np.maximum(faces[:, 0], faces[:, 1])
+    uniq, inverse = np.unique(keys, return_inverse=True)
+    half = np.full(uniq.size, -1, dtype=np.int64)
+    on_face = np.zeros(mesh.n_nodes, dtype=bool)
+    on_face[faces.ravel()] = True
+    step = 1 << 16
+    for i in range(0, corners.shape[0], step):
+        c = corners[i : i + step]
+        flag = np.take(on_face, c)
+        for j in range(3):
+            cand = np.flatnonzero(flag[:, j] & flag[:, (j + 1) % 3])
+            if cand.size == 0 or uniq.size == 0:
+                continue
+            a, b = c[cand, j], c[cand, (j + 1) % 3]
+            k = np.minimum(a, b) * base + np.maximum(a, b)
+            pos = np.minimum(np.searchsorted(uniq, k), uniq.size - 1)
+            hit = uniq[pos] == k
+            half[pos[hit]] = 3 * (i + cand[hit]) + j  # an edge of two elements: either (the check is verify's)
+    h = half[inverse.ravel()]
+    out, start = {}, 0
+    for name, f in mesh.boundaries.items():
+        mine = h[start : start + len(f)]
+        start += len(f)
+        if (mine < 0).any():
+            a, b = f[int(np.flatnonzero(mine < 0)[0])]
             raise InputError(f"boundary face ({a}, {b}) (0-based) of group {name!r} is not an edge of the mesh")
-        out[name] = topo.first[ids]
+        out[name] = mine
     return out
 
 
@@ -363,3 +389,42 @@ def checked_groups(path: str, named: list[tuple[str, np.ndarray]], corners: np.n
         notes.append(f"{path}: {inside} {what}(s) lie inside the domain (embedded curves); left out of the boundary "
                      "groups")
     return out
+
+
+def format_uints(values: np.ndarray) -> np.ndarray:
+    """Non-negative integers as right-aligned ASCII columns, (K, width) uint8 (a transposed view).
+
+    Arithmetic on whole columns of digits (one divide by 10 per digit), where :func:`textio.format_ints`
+    gathers digit pairs from a table and blanks by boolean masks: about three times faster on millions of
+    indices, which is most of an SU2 or OpenFOAM file.
+    """
+    v = np.asarray(values).ravel()
+    k = v.size
+    if k and int(v.min()) < 0:
+        raise ValueError("format_uints takes non-negative integers")
+    top = int(v.max()) if k else 0
+    width = len(str(top))
+    x = v.astype(np.uint32 if top < 2**32 else np.uint64)
+    out = np.empty((width, k), dtype=np.uint8)  # column-major: each digit column is contiguous
+    q = np.empty_like(x)
+    for c in range(width - 1, -1, -1):
+        np.floor_divide(x, 10, out=q)
+        d = x - q * 10
+        d += 48
+        out[c] = d
+        x, q = q, x
+    orig = v.astype(np.uint64, copy=False)
+    for c in range(width - 1):  # leading zeros become spaces (the last column always shows a digit)
+        blank = orig < 10 ** (width - 1 - c)
+        if not blank.any():
+            break
+        out[c][blank] = 32
+    return out.T
+
+
+def uint_table(a: np.ndarray) -> bytes:
+    """A (K, C) non-negative int array as K text lines of right-aligned columns (as ``textio.int_table``)."""
+    a = np.asarray(a)
+    if a.ndim == 1:
+        a = a[:, None]
+    return join_columns([format_uints(a[:, i]) for i in range(a.shape[1])]) if len(a) else b""

@@ -37,13 +37,15 @@ from .common import (
     corner_view,
     counter_clockwise,
     face_node_columns,
+    format_uints,
     join_columns,
     parse_numbers,
     scan_lines,
     text_column,
+    uint_table,
 )
 from .nodeorder import gri_from_recursive, line_order, recursive_from_gri
-from .textio import atomic_write, format_floats, format_ints, int_table
+from .textio import atomic_write, format_floats
 
 __all__ = ["read_msh", "write_msh", "msh_bytes", "TRIANGLE_TYPES", "LINE_TYPES"]
 
@@ -121,15 +123,19 @@ class _Layout:
             blocks.append((2, g + 1, _TRIANGLE_OF_ORDER[q], elems if q == 1 else elems[:, recursive_from_gri(q)]))
         # boundary lines at the order of their element, in the direction the face is stored
         starts = np.cumsum([0] + [len(g) for g in mesh.element_groups])
-        group_of_elem_order = np.repeat(np.array(mesh.orders, dtype=np.int64), np.diff(starts))
-        half = boundary_half_edges(mesh) if n_groups else {}
+        curved = mesh.order > 1
+        order_of_elem = np.repeat(np.array(mesh.orders, dtype=np.int64), np.diff(starts)) if curved else None
+        half = boundary_half_edges(mesh) if n_groups and curved else {}  # only curved faces need their element
         self.curve_nodes = []
         for c, name in enumerate(self.names):
             faces = mesh.boundaries[name]
-            h = half[name]
-            elem, j = np.divmod(h, 3)
-            q_of = group_of_elem_order[elem]
-            reverse = faces[:, 0] != _corner_node(mesh, starts, elem, j)
+            if not curved:
+                blocks.append((1, c + 1, _LINE_OF_ORDER[1], faces))
+                self.curve_nodes.append(faces.ravel())
+                continue
+            elem, j = np.divmod(half[name], 3)
+            q_of = order_of_elem[elem]
+            reverse = faces[:, 0] != np.asarray(mesh.corners)[elem, j]
             nodes_seen = [faces.ravel()]
             for q in sorted(set(q_of.tolist())) or [1]:
                 sel = np.flatnonzero(q_of == q)
@@ -172,8 +178,16 @@ class _Layout:
             yield len(self.names) + i + 1, [], nodes
 
     def surfaces(self):
-        for g, elems in enumerate(self.mesh.element_groups):
-            yield g + 1, [1], elems.ravel()
+        """(tag, physical tags, nodes) of every surface entity; one element group's nodes are all the nodes
+        used (a mask, not a gather of every element's nodes)."""
+        groups = self.mesh.element_groups
+        for g, elems in enumerate(groups):
+            if len(groups) == 1:
+                yield g + 1, [1], np.arange(self.mesh.n_nodes)
+                continue
+            used = np.zeros(self.mesh.n_nodes, dtype=bool)
+            used[elems.ravel()] = True
+            yield g + 1, [1], np.flatnonzero(used)
 
     def box(self, nodes: np.ndarray) -> list[float]:
         if nodes.size == 0:
@@ -187,11 +201,6 @@ class _Layout:
         lines += [f'1 {c + 1} "{_quoted(name)}"' for c, name in enumerate(self.names)]
         lines.append(f'2 1 "{DOMAIN_NAME}"')
         return ("$PhysicalNames\n" + "\n".join(lines) + "\n$EndPhysicalNames\n").encode()
-
-
-def _corner_node(mesh: Mesh, starts: np.ndarray, elem: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Corner j (0..2) of each element ``elem`` (0-based, across groups)."""
-    return np.asarray(mesh.corners)[elem, j]
 
 
 def _face_nodes(mesh: Mesh, starts: np.ndarray, elem: np.ndarray, j: np.ndarray, q: int) -> np.ndarray:
@@ -234,7 +243,7 @@ def _msh41_ascii(lay: _Layout) -> bytes:
     out.append(("$Entities\n" + "\n".join(ent) + "\n$EndEntities\n").encode())
     out.append(f"$Nodes\n1 {n} {min(n, 1)} {n}\n2 1 0 {n}\n".encode())
     if n:
-        out.append(int_table(np.arange(1, n + 1)))
+        out.append(uint_table(np.arange(1, n + 1)))
         out.append(_floats_xyz(mesh.nodes))
     out.append(b"$EndNodes\n")
     m = lay.n_elements
@@ -243,7 +252,7 @@ def _msh41_ascii(lay: _Layout) -> bytes:
     for dim, ent_tag, etype, conn in lay.blocks:
         out.append(f"{dim} {ent_tag} {etype} {len(conn)}\n".encode())
         if len(conn):
-            out.append(int_table(np.column_stack([np.arange(tag, tag + len(conn)), conn + 1])))
+            out.append(uint_table(np.column_stack([np.arange(tag, tag + len(conn)), conn + 1])))
         tag += len(conn)
     out.append(b"$EndElements\n")
     if lay.links:
@@ -256,7 +265,7 @@ def _msh41_ascii(lay: _Layout) -> bytes:
             out.append(("\n".join(per) + "\n").encode())
             per = []
             if len(pairs):
-                out.append(int_table(pairs + 1))
+                out.append(uint_table(pairs + 1))
         out.append(b"$EndPeriodic\n")
     return b"".join(out)
 
@@ -305,7 +314,7 @@ def _msh22_ascii(lay: _Layout) -> bytes:
     out = [b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n", lay.physical_names()]
     out.append(f"$Nodes\n{n}\n".encode())
     if n:
-        out.append(join_columns([format_ints(np.arange(1, n + 1)), format_floats(mesh.nodes[:, 0]).reshape(n, 24),
+        out.append(join_columns([format_uints(np.arange(1, n + 1)), format_floats(mesh.nodes[:, 0]).reshape(n, 24),
                                  format_floats(mesh.nodes[:, 1]).reshape(n, 24), text_column(b"0", n)]))
     out.append(b"$EndNodes\n")
     out.append(f"$Elements\n{lay.n_elements}\n".encode())
@@ -317,7 +326,7 @@ def _msh22_ascii(lay: _Layout) -> bytes:
             head = np.empty((k, 5), dtype=np.int64)
             head[:, 0] = np.arange(tag, tag + k)
             head[:, 1:] = [etype, 2, phys, ent_tag]
-            out.append(int_table(np.column_stack([head, conn + 1])))
+            out.append(uint_table(np.column_stack([head, conn + 1])))
         tag += k
     out.append(b"$EndElements\n")
     if lay.links:
@@ -325,7 +334,7 @@ def _msh22_ascii(lay: _Layout) -> bytes:
         for dim, slave, master, affine, pairs in lay.links:
             out.append(f"{dim} {slave} {master}\nAffine {' '.join(repr(v) for v in affine)}\n{len(pairs)}\n".encode())
             if len(pairs):
-                out.append(int_table(pairs + 1))
+                out.append(uint_table(pairs + 1))
         out.append(b"$EndPeriodic\n")
     return b"".join(out)
 

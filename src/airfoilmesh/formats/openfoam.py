@@ -41,12 +41,13 @@ from ..topology import match_faces, mesh_edges
 from .common import (
     FormatError,
     counter_clockwise,
+    format_uints,
     join_columns,
     linear_mesh,
     safe_name,
     text_column,
 )
-from .textio import check_output_folder, format_floats, format_ints
+from .textio import check_output_folder, format_floats
 
 __all__ = ["write_openfoam", "read_openfoam", "PolyMesh", "polymesh", "check_polymesh", "PolyMeshReport"]
 
@@ -367,7 +368,7 @@ def _header(cls: str, obj: str, note: str | None = None) -> bytes:
 
 
 def _label_list(a: np.ndarray) -> bytes:
-    text = join_columns([format_ints(a)]) if a.size else b""
+    text = join_columns([format_uints(a)]) if a.size else b""
     return f"{a.size}\n(\n".encode() + text + b")\n"
 
 
@@ -387,7 +388,7 @@ def _files(pm: PolyMesh) -> dict[str, bytes]:
         for a, b in zip(np.concatenate([[0], runs + 1]), np.concatenate([runs + 1, [sel.size]])):
             f = pm.faces[sel[a:b], :k]
             parts.append((int(sel[a]), join_columns([text_column(f"{k}(".encode(), len(f)),
-                                                     *(format_ints(f[:, i]) for i in range(k)),
+                                                     *(format_uints(f[:, i]) for i in range(k)),
                                                      text_column(b")", len(f))])))
     faces = b"".join(t for _, t in sorted(parts))
     bnd = [f"{len(pm.patches)}", "("]

@@ -30,6 +30,7 @@ from .common import (
     boundary_half_edges,
     counter_clockwise,
     fixed_width_ints,
+    format_uints,
     join_columns,
     linear_mesh,
     parse_numbers,
@@ -37,7 +38,7 @@ from .common import (
     scan_lines,
     text_column,
 )
-from .textio import atomic_write, format_floats, format_ints
+from .textio import atomic_write, format_floats
 
 __all__ = ["read_su2", "write_su2", "su2_bytes"]
 
@@ -66,7 +67,7 @@ def su2_bytes(mesh: Mesh, strict: bool = False, notes: list[str] | None = None) 
     # the element and point indices are implied by the order (SU2's legacy trailing index is left out)
     out = [b"NDIME= 2\n", f"NELEM= {m}\n".encode()]
     if m:
-        out.append(join_columns([text_column(b"5", m), *(format_ints(elems[:, k]) for k in range(3))]))
+        out.append(join_columns([text_column(b"5", m), *(format_uints(elems[:, k]) for k in range(3))]))
     out.append(f"NPOIN= {n}\n".encode())
     if n:
         out.append(join_columns([format_floats(lin.nodes[:, 0]), format_floats(lin.nodes[:, 1])]))
@@ -83,7 +84,7 @@ def su2_bytes(mesh: Mesh, strict: bool = False, notes: list[str] | None = None) 
                 a = flat[h]
                 b = flat[3 * e + (j + 1) % 3]  # domain on the left: corner j to corner j+1
                 out.append(join_columns([text_column(b"3", len(h)),
-                                         format_ints(a), format_ints(b)]))
+                                         format_uints(a), format_uints(b)]))
     return b"".join(out)
 
 

@@ -115,6 +115,8 @@ def _lines(mesh: Mesh) -> list[tuple[int, int, np.ndarray]]:
     order_of_elem = np.repeat(np.array(mesh.orders, dtype=np.int64), np.diff(starts))
     corners = np.asarray(mesh.corners)
     out = []
+    if mesh.order == 1:  # straight faces: the lines are the faces as stored
+        return [(b + 1, VTK_LINE, faces) for b, faces in enumerate(mesh.boundaries.values())]
     half = boundary_half_edges(mesh) if mesh.boundaries else {}
     for b, (name, faces) in enumerate(mesh.boundaries.items()):
         h = half[name]
