@@ -385,3 +385,56 @@ def test_a_curved_mesh_adapted_stays_curved_and_valid(preset):
         assert 3 in mesh.orders
         assert jacobian_bounds(mesh).valid
     assert (element_areas(mesh.nodes, mesh.corners) > 0).all()
+
+
+# ------------------------------------------------------------------------------------------- more of the CLI
+def test_cli_face_indicator_as_edge_lines(tmp_path, capsys):
+    """The course's edge-based variant: 'n1 n2 value' per edge, the top faces' neighbours refined."""
+    from airfoilmesh import write_gri
+
+    mesh = random_mesh(200, seed=12)
+    write_gri(mesh, tmp_path / "m0.gri")
+    mesh = read_gri(tmp_path / "m0.gri")
+    edges = mesh_edges_of(mesh)
+    mid = mesh.nodes[edges].mean(axis=1)
+    value = np.exp(-20 * np.hypot(mid[:, 0] - 0.3, mid[:, 1] - 0.6))
+    (tmp_path / "e.txt").write_text("".join(f"{a} {b} {float(v)!r}\n" for (a, b), v in zip(edges[::-1] + 1,
+                                                                                           value[::-1])))
+    status, out, err = run(["adapt", tmp_path / "m0.gri", "--indicator", tmp_path / "e.txt", "--faces",
+                            "--fraction", "0.03", "-o", tmp_path / "m1.gri"], capsys)
+    assert status == 0, err
+    r = adapt(mesh, face_values(mesh, edges, value), fraction=0.03, faces=True)
+    assert (tmp_path / "m1.gri").read_bytes() == gri_bytes(r.mesh)
+    n_faces = math.ceil(0.03 * len(edges))
+    assert f"{r.n_marked} elements next to the marked faces marked by fraction 0.03" in out
+    assert n_faces / 3 <= r.n_marked <= 2 * n_faces  # an element has three faces, a face two elements
+
+
+def test_cli_npy_indicator_and_outputs_checked_first(tmp_path, capsys):
+    from airfoilmesh import write_gri
+
+    mesh = random_mesh(100, seed=13)
+    write_gri(mesh, tmp_path / "m0.gri")
+    np.save(tmp_path / "i.npy", np.arange(mesh.n_elements, dtype=float))
+    status, out, _ = run(["adapt", tmp_path / "m0.gri", "--indicator", tmp_path / "i.npy", "--fraction", "0.1",
+                          "-o", tmp_path / "m1.gri"], capsys)
+    assert status == 0
+    assert {p.name for p in tmp_path.iterdir()} == {"m0.gri", "i.npy", "m1.gri", "m1.history", "m1.parents.txt"}
+    r = adapt(read_gri(tmp_path / "m0.gri"), np.arange(mesh.n_elements, dtype=float), fraction=0.1)
+    assert np.flatnonzero(r.marked).tolist() == list(range(mesh.n_elements - r.n_marked, mesh.n_elements))
+    # an output folder that does not exist: exit 2 before anything is read or written
+    status, out, err = run(["adapt", tmp_path / "m0.gri", "--indicator", tmp_path / "i.npy", "--fraction", "0.1",
+                            "-o", tmp_path / "nowhere" / "m1.gri"], capsys)
+    assert status == 2 and len(err.splitlines()) == 1 and "does not exist" in err
+
+
+def test_bench_has_the_adaptation_rows(tmp_path):
+    from airfoilmesh.bench import _ours, bench_mesh
+
+    mesh, curves = bench_mesh(3000)
+    ops = {op.name: op for op in _ours(mesh, curves, np.arange(10), tmp_path)}
+    for name in ("adapt cycle 25%", "indicator read", "parent map write", "history read"):
+        op = ops[name]
+        result = op.run(op.setup())
+        assert result is not None or name == "parent map write"
+    assert (tmp_path / "adapted.parents.txt").exists()
