@@ -208,6 +208,7 @@ def _fails_cleanly(argv, folder, capsys) -> str:
     ["generate", "-o", "{dir}"],
     ["bench", "--sizes", "100", "--no-peers", "--json", "{dir}"],
     ["connectivity", "{mesh}", "-o", "{tables}"],
+    ["plot", "{mesh}", "-o", "{dir}"],
 ])
 def test_output_path_that_is_a_folder_is_named(command, tmp_path, capsys):
     mesh = tmp_path / "m.gri"

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 
 import gmsh
 import numpy as np
@@ -355,3 +357,13 @@ def test_write_generated(preset, tmp_path):
     assert list(curves) == ["Slat", "Main", "Flap"]
     idx = np.unique(preset.mesh.boundaries["Main"])
     assert curves["Main"].project(preset.mesh.nodes[idx])[2].max() <= 1e-12
+
+
+def test_gmsh_session_leaves_sigpipe_as_python_set_it():
+    """Gmsh resets SIGPIPE to its default at the C level (a write to a closed pipe ends the process silently);
+    the session puts Python's handler back, so `airfoilmesh ... | head` gets a BrokenPipeError it can handle."""
+    code = ("import os; from airfoilmesh.generate import generate_preset; generate_preset(elements=1000); "
+            "r, w = os.pipe(); os.close(r)\n"
+            "try:\n    os.write(w, b'x')\nexcept BrokenPipeError:\n    print('BrokenPipeError')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert (out.returncode, out.stdout.strip()) == (0, "BrokenPipeError")

@@ -32,6 +32,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
 def handler(args) -> int:
     """Run ``airfoilmesh plot``; return 0. Bad input raises :class:`~airfoilmesh.errors.InputError`."""
     from ..formats.gri import read_gri
+    from ..formats.textio import check_output_path
     from ..study.plot import check_window, compare_figure, mesh_figure
 
     window = None if args.window is None else check_window(args.window)
@@ -39,8 +40,7 @@ def handler(args) -> int:
     if suffix not in (".png", ".pdf", ".svg"):
         raise InputError(f"output {str(args.output)!r}: unknown suffix {args.output.suffix!r}; "
                          "expected .png, .pdf or .svg")
-    if not args.output.parent.is_dir():
-        raise InputError(f"output {str(args.output)!r}: the folder {str(args.output.parent)!r} does not exist")
+    check_output_path(args.output)  # before any drawing: a folder or a missing folder fails at once
     mesh = read_gri(args.mesh)
     if args.compare is None:
         written = mesh_figure(mesh, args.output, window=window, title=args.title, groups=args.groups,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import signal
 from collections.abc import Iterator, Mapping
 from typing import Any
 
@@ -41,7 +42,11 @@ def _gmsh_session(lines: list[str]) -> Iterator[tuple[Any, _Log]]:
     if gmsh.isInitialized():
         raise RuntimeError("a Gmsh session is already open in this process; finalize it before generate()")
     # No config files (the same inputs mesh the same everywhere), no SIGINT handler change.
+    sigpipe = _sigpipe_handler()
     gmsh.initialize(readConfigFiles=False, interruptible=False)
+    # Gmsh resets SIGPIPE to its default (end the process silently); Python ignores it so that a write to a
+    # closed pipe (`airfoilmesh run | head`, a dead worker) raises BrokenPipeError instead. Put it back.
+    _set_sigpipe(sigpipe)
     try:
         gmsh.option.setNumber("General.Terminal", 0)  # quiet: the log goes to `lines` instead
         gmsh.logger.start()
@@ -60,6 +65,21 @@ def _gmsh_session(lines: list[str]) -> Iterator[tuple[Any, _Log]]:
             gmsh.logger.stop()
     finally:
         gmsh.finalize()
+        _set_sigpipe(sigpipe)
+
+
+def _sigpipe_handler():
+    try:
+        return signal.getsignal(signal.SIGPIPE)
+    except (AttributeError, ValueError):  # no SIGPIPE (Windows)
+        return None
+
+
+def _set_sigpipe(handler) -> None:
+    if handler is None:
+        return
+    with contextlib.suppress(ValueError):  # not the main thread: Gmsh could not have changed it either
+        signal.signal(signal.SIGPIPE, handler)
 
 
 def _build(gmsh, model: _Model) -> None:

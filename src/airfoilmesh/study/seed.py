@@ -418,13 +418,6 @@ def _worker_count(workers: int | None) -> int:
     return workers
 
 
-def _ignore_sigpipe() -> None:
-    """Ignore SIGPIPE again, as Python does at start-up: Gmsh sets it back to its default (end the process),
-    so that a write to a worker that has died (Ctrl-C, a crash) would kill this process silently."""
-    with contextlib.suppress(AttributeError, ValueError):  # no SIGPIPE (Windows), or not the main thread
-        signal.signal(signal.SIGPIPE, signal.SIG_IGN)
-
-
 #: The figures step may take this long, plus :data:`_TIMEOUT_PER_ELEMENT` per element drawn, before it fails.
 _TIMEOUT_BASE = 120.0
 _TIMEOUT_PER_ELEMENT = 1e-4
@@ -459,7 +452,6 @@ class _FigurePool:
     def _kill(self) -> None:
         # ProcessPoolExecutor has no way to stop a running task (terminate_workers came in Python 3.14), and
         # shutdown() would wait for it: end the processes themselves.
-        _ignore_sigpipe()
         for process in list((getattr(self._pool, "_processes", None) or {}).values()):
             with contextlib.suppress(Exception):
                 process.kill()
@@ -476,7 +468,6 @@ class _FigurePool:
         TimeoutError
             If the figures are not all drawn within ``timeout`` seconds (default: see :func:`run_study`).
         """
-        _ignore_sigpipe()
         if timeout is None:
             timeout = _TIMEOUT_BASE + _TIMEOUT_PER_ELEMENT * sum(t.cost for t in tasks)
         order = sorted(range(len(tasks)), key=lambda i: -tasks[i].cost)
