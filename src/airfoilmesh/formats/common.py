@@ -240,11 +240,6 @@ def text_column(text: bytes, k: int) -> np.ndarray:
     return np.broadcast_to(np.frombuffer(text, dtype=np.uint8), (k, len(text)))
 
 
-_BYTE_KIND = np.zeros(256, dtype=np.uint8)
-_BYTE_KIND[32] = 1
-_BYTE_KIND[48:58] = 2
-
-
 def fixed_width_ints(data: bytes, start: int, n: int) -> tuple[np.ndarray, int] | None:
     """Parse ``n`` lines of right-aligned non-negative integer columns of one fixed width (as our writers and
     :func:`textio.int_table` write them) starting at byte ``start``, without a per-number parse.
@@ -269,33 +264,34 @@ def fixed_width_ints(data: bytes, start: int, n: int) -> tuple[np.ndarray, int] 
     body = a[:, :-1]
     if body.shape[1] and body[0, -1] == 13:  # CRLF
         body = body[:, :-1]
-    kind = _BYTE_KIND[body]  # 1: space, 2: digit, 0: anything else
-    if not kind.all():
+    cols = np.ascontiguousarray(body.T)  # (width, n): each column of the text contiguous
+    digit = cols - np.uint8(48)  # wraps below '0': a digit is <= 9
+    is_digit = digit <= 9
+    space = cols == 32
+    if not (is_digit | space).all():
         return None
-    sep = (kind == 1).all(axis=0)
-    cols = np.flatnonzero(~sep)
-    if cols.size == 0:
+    sep = space.all(axis=1)
+    at = np.flatnonzero(~sep)
+    if at.size == 0:
         return None
-    breaks = np.flatnonzero(np.diff(cols) > 1)
-    first_col = np.concatenate([[cols[0]], cols[breaks + 1]])
-    last_col = np.concatenate([cols[breaks], [cols[-1]]])
+    breaks = np.flatnonzero(np.diff(at) > 1)
+    first_col = np.concatenate([[at[0]], at[breaks + 1]])
+    last_col = np.concatenate([at[breaks], [at[-1]]])
     if (last_col - first_col >= 18).any():
         return None
-    # right-aligned: the last column of a token is a digit on every line, and no space follows a digit inside it
-    if not (kind[:, last_col] == 2).all():
+    # right-aligned: a token's last column is a digit on every line, and inside a token no space follows a digit
+    if not is_digit[last_col].all():
         return None
-    steps = kind[:, 1:] < kind[:, :-1]  # a digit (2) followed by a space (1)
-    inner = np.ones(steps.shape[1], dtype=bool)
-    inner[last_col[last_col < steps.shape[1]]] = False
-    if steps[:, inner].any():
-        return None
-    digits = body & 0x0F  # a space's low bits are 0
+    for s_, e_ in zip(first_col, last_col):
+        if e_ > s_ and (is_digit[s_:e_] & space[s_ + 1 : e_ + 1]).any():
+            return None
+    digit[space] = 0
     out = np.empty((n, first_col.size), dtype=np.int64)
-    for t, (s, e) in enumerate(zip(first_col, last_col)):
-        v = digits[:, s].astype(np.int64)
-        for c in range(s + 1, e + 1):
+    for t, (s_, e_) in enumerate(zip(first_col, last_col)):
+        v = digit[s_].astype(np.int64)
+        for c in range(s_ + 1, e_ + 1):
             v *= 10
-            v += digits[:, c]
+            v += digit[c]
         out[:, t] = v
     return out, end
 
