@@ -435,3 +435,14 @@ def test_readme_command_table_matches_the_parser():
         options = set(re.findall(r"(?<![\w-])(--?[a-z][\w-]*)", row))
         assert options <= known, (row, options - known)
     assert listed == set(commands)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("[mesh]\nwall_size = true\n", "mesh.wall_size must be a finite number, got true"),
+    ("[mesh]\nalgorithm = false\n", "got false"),
+])
+def test_config_booleans_read_as_the_config_writes_them(text, expected, tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(text)
+    err = _fails_cleanly(["generate", "--config", str(cfg), "-o", str(tmp_path / "o.gri")], tmp_path, capsys)
+    assert expected in err and "True" not in err and "False" not in err

@@ -16,8 +16,10 @@ def quote(value: object, limit: int = QUOTE_LIMIT) -> str:
     """``repr(value)`` for an error message: non-printable characters escaped, at most ``limit`` characters.
 
     Whatever a user's file holds (binary junk, terminal escapes, a megabyte on one line), the message stays
-    one readable line.
+    one readable line. Booleans read as a config file writes them (``true``, ``false``), not as Python's.
     """
+    if isinstance(value, bool):
+        return "true" if value else "false"
     text = repr(value[: limit + 1] if isinstance(value, (str, bytes)) else value)  # never the whole of a huge value
     return text if len(text) <= limit else f"{text[: limit - 3]}..."
 
