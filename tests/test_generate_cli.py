@@ -122,3 +122,66 @@ def test_generate_prints_the_count_it_reached(tmp_path, capsys):
     mesh = read_gri(out)
     assert captured.err.splitlines() == [f"airfoilmesh: coarse mesh with Gmsh: {mesh.n_elements:,} elements, "
                                          f"{mesh.n_nodes:,} nodes (asked for 1,554 ± 3%)"]
+
+
+# --------------------------------------------------------------------------- generate --order / [mesh] order
+def _on_curves(mesh, curves, q):
+    """Largest distance to its curve of a wall-edge node (corners and high-order nodes of curved faces)."""
+    from airfoilmesh import highorder as ho
+
+    group = mesh.element_groups[0]
+    fn = ho.face_nodes(q)
+    worst = 0.0
+    for name, curve in curves.items():
+        faces = mesh.boundaries[name]
+        # the wall faces' elements are in the order-q group: find each face among its elements' faces
+        ends = group[:, fn[:, [0, -1]]]                                     # (M, 3, 2)
+        key = {tuple(sorted(e)): (m, f) for m, row in enumerate(ends.tolist()) for f, e in enumerate(row)}
+        nodes = [group[m, fn[f]] for m, f in (key[tuple(sorted(a))] for a in faces.tolist())]
+        worst = max(worst, float(curve.project(mesh.nodes[np.concatenate(nodes)])[2].max()))
+    return worst
+
+
+def test_generate_order_curves_the_walls(tmp_path, capsys):
+    from airfoilmesh.highorder import jacobian_bounds
+
+    out = tmp_path / "c3.gri"
+    assert main(["generate", "--order", "3", "--elements", "800", "-o", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert sorted(os.listdir(tmp_path)) == ["c3.geo", "c3.geom.json", "c3.gri"]
+    mesh = read_gri(out)
+    curves = read_sidecar(tmp_path / "c3.geom.json")
+    assert mesh.orders == (3, 1)
+    walls = sum(len(mesh.boundaries[n]) for n in curves)
+    assert len(mesh.element_groups[0]) >= walls  # every element on a wall is of order 3
+    assert _on_curves(mesh, curves, 3) <= 1e-12
+    assert jacobian_bounds(mesh).valid
+    assert verify(mesh).ok
+    assert "walls curved to order 3" in captured.err and "min scaled Jacobian" in captured.err
+
+
+def test_config_mesh_order(tmp_path):
+    text = "[mesh]\nelements = 800\norder = 2\n"
+    (tmp_path / "q2.toml").write_text(text)
+    out = tmp_path / "q2.gri"
+    assert main(["generate", "--config", str(tmp_path / "q2.toml"), "-o", str(out)]) == 0
+    mesh = read_gri(out)
+    assert mesh.orders == (2, 1)
+    assert _on_curves(mesh, read_sidecar(tmp_path / "q2.geom.json"), 2) <= 1e-12
+    # --order wins over the config
+    assert main(["generate", "--config", str(tmp_path / "q2.toml"), "--order", "1", "-o", str(out)]) == 0
+    assert read_gri(out).orders == (1,)
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--order", "5"], "--order '5': expected the geometric order 1, 2, 3 or 4"),
+    (["--order", "two"], "--order 'two'"),
+    (["--config", "{cfg}"], "mesh.order = 0; expected the geometric order 1, 2, 3 or 4"),
+])
+def test_bad_order_exit_2_nothing_written(tmp_path, capsys, argv, fragment):
+    (tmp_path / "bad.toml").write_text("[mesh]\norder = 0\n")
+    argv = [a.format(cfg=tmp_path / "bad.toml") for a in argv]
+    assert main(["generate", *argv, "-o", str(tmp_path / "x.gri")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and fragment in err[0], err
+    assert os.listdir(tmp_path) == ["bad.toml"]

@@ -8,6 +8,7 @@ Every key is checked: an unknown key or a value of the wrong type is a :class:`C
 half_width = 100.0
 [mesh]
 elements = 1554            # and any other MeshSpec field: wall_size, box, box_size, gap_size, algorithm, ...
+order = 1                  # geometric order of the wall elements, 1..4 (generate curves the walls for q > 1)
 [[element]]
 name = "Main"
 naca = "2412"              # or: file = "main.txt"  or: circle = { center = [0, 0], radius = 0.5 }
@@ -20,6 +21,7 @@ omega_compare = 0.25
 uniform_levels = 3
 spots = [{ name = "slat LE", x = -0.19, y = -0.10, r = 0.04 }]   # default: LE, gaps, TE
 windows = { airfoil = [-0.4, 1.5, -0.5, 0.4] }
+order = 3                  # the curved meshes coarse_q3.gri and local_q3.gri (1: none)
 ```
 """
 
@@ -44,6 +46,7 @@ from .geometry.presets import THREE_ELEMENT
 __all__ = ["Config", "Spot", "StudySpec", "load_config", "preset_config", "config_toml", "default_spots"]
 
 _NUMBER = (int, float)
+_MAX_ORDER = 4  # as airfoilmesh.curving.MAX_ORDER (a config is read without loading the curving code)
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,9 @@ class StudySpec:
         Uniform refinements after the local one (the seed's 3).
     windows : mapping of str to (x0, x1, y0, y1)
         Extra figure windows; the airfoil close-up window is computed when not given as ``airfoil``.
+    order : int
+        Geometric order q of the curved copies of the coarse and local meshes (``coarse_q3.gri``,
+        ``local_q3.gri`` for q = 3); 1 writes none.
     """
 
     spots: tuple[Spot, ...] | None = None
@@ -80,17 +86,22 @@ class StudySpec:
     omega_compare: float | None = 0.25
     uniform_levels: int = 3
     windows: Mapping[str, tuple[float, float, float, float]] = field(default_factory=dict)
+    order: int = 3
 
 
 @dataclass(frozen=True)
 class Config:
-    """A loaded configuration: the placed elements, the mesh spec, the study, and the TOML text used."""
+    """A loaded configuration: the placed elements, the mesh spec, the study, and the TOML text used.
+
+    ``order`` is ``[mesh] order``: the geometric order q (1..4) that ``generate`` curves the walls to.
+    """
 
     elements: tuple[AirfoilElement, ...]
     spec: MeshSpec
     study: StudySpec
     source: str
     path: Path | None = None
+    order: int = 1
 
 
 # --------------------------------------------------------------------------------------------- checks
@@ -197,10 +208,11 @@ def _mesh_spec(doc: Mapping) -> MeshSpec:
     mesh = doc.get("mesh", {})
     if not isinstance(mesh, Mapping):
         raise ConfigError(f"mesh = {quote(mesh)}; expected a table")
-    known = [k for k in fields if k != "farfield_half_width"]
+    known = [k for k in fields if k != "farfield_half_width"] + ["order"]
     _unknown(mesh, known, "mesh.")
     for key, value in mesh.items():
-        kwargs[key] = value
+        if key != "order":  # not Gmsh's business: generate curves the mesh Gmsh made
+            kwargs[key] = value
     try:
         return MeshSpec(**kwargs)
     except ConfigError as exc:
@@ -209,12 +221,19 @@ def _mesh_spec(doc: Mapping) -> MeshSpec:
         raise ConfigError(f"mesh: {exc}") from None
 
 
+def _order(table: Mapping, where: str, default: int) -> int:
+    q = _get(table, "order", where, int, default)
+    if not 1 <= q <= _MAX_ORDER:
+        raise ConfigError(f"{where}order = {q}; expected the geometric order 1, 2, 3 or 4")
+    return q
+
+
 def _study(doc: Mapping) -> StudySpec:
     s = doc.get("study", {})
     if not isinstance(s, Mapping):
         raise ConfigError(f"study = {quote(s)}; expected a table")
     where = "study."
-    _unknown(s, ("spots", "omega", "omega_compare", "uniform_levels", "windows"), where)
+    _unknown(s, ("spots", "omega", "omega_compare", "uniform_levels", "windows", "order"), where)
     spots = None
     if "spots" in s:
         raw = _get(s, "spots", where, list)
@@ -255,7 +274,8 @@ def _study(doc: Mapping) -> StudySpec:
             raise ConfigError(f"study.windows.{_name(name)} = {quote(win)}; expected [x0, x1, y0, y1] with x0 < x1, "
                               "y0 < y1")
         windows[name] = box
-    return StudySpec(spots, omega, None if omega_compare is None else float(omega_compare), levels, windows)
+    return StudySpec(spots, omega, None if omega_compare is None else float(omega_compare), levels, windows,
+                     _order(s, where, StudySpec.order))
 
 
 def parse_config(text: str, path: Path | None = None) -> Config:
@@ -280,12 +300,13 @@ def parse_config(text: str, path: Path | None = None) -> Config:
             if dup:
                 raise ConfigError(f"element name {quote(sorted(dup)[0])} is used twice; names must be unique")
         spec = _mesh_spec(doc)
+        order = _order(doc.get("mesh", {}), "mesh.", 1)
         study = _study(doc)
     except InputError as exc:
         if path is None or str(path) in str(exc):
             raise
         raise type(exc)(f"{where}{exc}") from None
-    return Config(elements, spec, study, text, path)
+    return Config(elements, spec, study, text, path, order)
 
 
 def load_config(path: str | os.PathLike) -> Config:
@@ -315,6 +336,7 @@ def config_toml(spec: MeshSpec | None = None) -> str:
             lines.append(f"# {f.name} = (automatic)")
         else:
             lines.append(f"{f.name} = {_toml_value(value)}")
+    lines.append("order = 1                # geometric order of the wall elements, 1..4 (generate curves them)")
     for name, code, chord, le, angle in THREE_ELEMENT:
         lines += ["", "[[element]]", f'name = "{name}"', f'naca = "{code}"', f"chord = {chord!r}",
                   f"leading_edge = [{le[0]!r}, {le[1]!r}]",
@@ -322,6 +344,7 @@ def config_toml(spec: MeshSpec | None = None) -> str:
     s = StudySpec()
     lines += ["", "[study]", f"omega = {s.omega!r}", f"omega_compare = {s.omega_compare!r}",
               f"uniform_levels = {s.uniform_levels}",
+              f"order = {s.order}                  # curved copies coarse_q{s.order}.gri, local_q{s.order}.gri (1: none)",
               "# spots = [[x, y, r], ...]     (default: leading edge, gaps between elements, trailing edge)"]
     return "\n".join(lines) + "\n"
 

@@ -94,6 +94,9 @@ def _args_generate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--elements", type=int, metavar="N", help="target element count (within 3 %%)")
     p.add_argument("--farfield", type=float, metavar="HALF_WIDTH", help="far-field square half width (chords)")
     p.add_argument("--algorithm", metavar="A", help="Gmsh 2D algorithm: number or name (default 5, Delaunay)")
+    p.add_argument("--order", metavar="Q",
+                   help="geometric order 1 to 4 of the elements on the airfoil walls, their edge nodes on the "
+                        "true curves (default: the config's [mesh] order, 1)")
     p.add_argument("-o", "--output", type=Path, default=Path("coarse.gri"), metavar="OUT.gri",
                    help="mesh file to write (default coarse.gri); OUT.geo and OUT.geom.json go beside it")
     p.add_argument("--print-config", action="store_true", help="print the preset's config TOML and exit")
@@ -108,9 +111,11 @@ def _cmd_generate(args) -> int:
     if args.print_config:
         sys.stdout.write(config_toml())
         return 0
+    order = None if args.order is None else _order(args.order)
     for path in (args.output, args.output.with_suffix(".geo"), sidecar_path(args.output)):
         check_output_path(path)
     cfg = load_config(args.config) if args.config else preset_config()
+    order = cfg.order if order is None else order
     changes = {}
     if args.elements is not None:
         changes["elements"] = args.elements
@@ -120,12 +125,36 @@ def _cmd_generate(args) -> int:
         changes["algorithm"] = int(args.algorithm) if args.algorithm.isdigit() else args.algorithm
     spec = cfg.spec.replace(**changes) if changes else cfg.spec
     result = generate(cfg.elements, spec)
+    asked = f"asked for {spec.elements:,} ± {spec.tolerance:.0%}" if spec.elements else "sizes as given"
+    counts = (f"airfoilmesh: coarse mesh with Gmsh: {result.mesh.n_elements:,} elements, {result.mesh.n_nodes:,} "
+              f"nodes ({asked})")
+    if order > 1:
+        result, curved = _curved(result, order)
+        counts += "\n" + curved
     for path in write_generated(result, args.output):
         print(path)
-    asked = f"asked for {spec.elements:,} ± {spec.tolerance:.0%}" if spec.elements else "sizes as given"
-    print(f"airfoilmesh: coarse mesh with Gmsh: {result.mesh.n_elements:,} elements, {result.mesh.n_nodes:,} "
-          f"nodes ({asked})", file=sys.stderr)
+    print(counts, file=sys.stderr)
     return 0
+
+
+def _order(text: str) -> int:
+    if text.strip() not in ("1", "2", "3", "4"):
+        raise InputError(f"--order {text!r}: expected the geometric order 1, 2, 3 or 4")
+    return int(text)
+
+
+def _curved(result, order: int):
+    """The generated mesh with its walls curved to ``order`` (airfoilmesh.curving), and a line saying so."""
+    import dataclasses
+
+    from ..curving import curve_result
+
+    c = curve_result(result.mesh, result.curves, order)
+    fixes = f", {c.fixed} fixed by relaxing {c.relaxed} elements round them" if c.fixed else ""
+    line = (f"airfoilmesh: walls curved to order {order}: {len(c.mesh.element_groups[0]):,} elements of order "
+            f"{order}, {c.mesh.n_nodes:,} nodes; det J > 0 certified, min scaled Jacobian "
+            f"{c.min_scaled_jacobian:.3f}{fixes}")
+    return dataclasses.replace(result, mesh=c.mesh), line
 
 
 def _args_run(p: argparse.ArgumentParser) -> None:
