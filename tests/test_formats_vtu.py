@@ -116,14 +116,22 @@ def test_vtk_evaluates_a_lagrange_cell_where_we_map_it(tmp_path):
 # ------------------------------------------------------------------------------------------ cell data
 def test_cell_data_are_the_project_s_measures(tmp_path):
     meshio = pytest.importorskip("meshio")
-    m = random_mesh(300, seed=8)
+    m0 = random_mesh(300, seed=8)
+    m = m0.replace(nodes=m0.nodes * 123.456 + 1e3)  # awkward coordinates: closure errors of rounding, not 0
     mm = meshio.read(write_vtu(m, tmp_path / "q.vtu"))
     data = {k: np.concatenate(v) for k, v in mm.cell_data.items()}
     n = m.n_elements
     assert np.allclose(data["area"][:n], element_areas(m.nodes, m.corners), rtol=1e-13)
     assert np.allclose(data["min_angle"][:n], triangle_angles(m.nodes, m.corners).min(axis=1), rtol=1e-12)
     assert np.allclose(data["aspect_ratio"][:n], aspect_ratios(m.nodes, m.corners), rtol=1e-12)
-    assert np.array_equal(data["closure_error"][:n], closure_error(m))
+    # each face's n l is the connectivity's, bit for bit; the three are added in another order
+    from airfoilmesh.verify import closure_vectors
+
+    _, perimeter = closure_vectors(m)
+    ref, ours = closure_error(m), data["closure_error"][:n]
+    assert (ref > 0).mean() > 0.1 and (ours > 0).mean() > 0.1  # rounding, not zeros
+    assert (ours == ref).mean() > 0.8  # most sums come out bit for bit the same
+    assert (np.abs(ours - ref) <= 4 * np.finfo(float).eps * perimeter).all()
     assert np.isnan(data["area"][n:]).all() and (data["element_group"][:n] == 1).all()
     assert (data["boundary_group"][:n] == 0).all() and (data["element_group"][n:] == 0).all()
 

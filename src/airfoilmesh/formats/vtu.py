@@ -5,7 +5,8 @@ Written: the nodes as points (z = 0), every element as a cell (``VTK_TRIANGLE`` 
 then every boundary face as a line cell (``VTK_LINE`` = 3 beside an order-1 element, ``VTK_LAGRANGE_CURVE`` = 68
 with the face's edge nodes beside a curved one), group by group. Cell data: ``area`` (curved elements: the
 integral of det J), ``min_angle`` (degrees, of the corner triangle), ``aspect_ratio`` (R / 2r), ``closure_error``
-(:func:`airfoilmesh.verify.closure_error`; curved elements: |sum of the integrals of n ds|), ``element_group``
+(|sum of n l| over the element's faces, as :func:`airfoilmesh.verify.closure_error` computes each term;
+curved elements: |sum of the integrals of n ds|), ``element_group``
 (1-based; 0 on lines) and ``boundary_group`` (1-based; 0 on triangles); the quality values are NaN on lines. Field
 data: each boundary group's name as an array ``[group number, 1]`` (meshio's ``field_data`` convention of
 ``[tag, dim]``), each periodic group as ``periodic:<k>:<type>``, its node pairs (0-based, two components). The
@@ -60,17 +61,23 @@ _CELL_KIND[[VTK_TRIANGLE, VTK_QUADRATIC_TRIANGLE, VTK_LAGRANGE_TRIANGLE]] = 3
 
 
 # =============================================================================================== writing
-def _triangle_quality(nodes: np.ndarray, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Area, smallest angle (degrees) and aspect ratio R / (2r) of every corner triangle, in one pass block by
-    block (the definitions of :mod:`airfoilmesh.quality`, whose whole-mesh temporaries cost five times more at a
-    million elements).
+def _triangle_quality(nodes: np.ndarray, corners: np.ndarray) -> dict[str, np.ndarray]:
+    """Area, smallest angle (degrees), aspect ratio R / (2r) and closure error of every corner triangle, in one
+    pass block by block (the definitions of :mod:`airfoilmesh.quality`, whose whole-mesh temporaries cost five
+    times more at a million elements).
 
-    The smallest angle is the one opposite the shortest edge a: ``atan2(4A, b^2 + c^2 - a^2)``.
+    The smallest angle is the one opposite the shortest edge a: ``atan2(4A, b^2 + c^2 - a^2)``. The closure
+    error is |sum of n l| over the element's faces with each face's unit normal and length computed as the
+    connectivity computes them (coordinates scaled by a power of two): on a mesh without periodic faces each
+    term is bit for bit :func:`airfoilmesh.verify.closure_error`'s, only added in another order.
     """
+    from ..topology import _coordinate_scale
+
+    scale = _coordinate_scale(nodes)
     x = np.ascontiguousarray(nodes[:, 0])
     y = np.ascontiguousarray(nodes[:, 1])
     m = corners.shape[0]
-    area, angle, ratio = np.empty(m), np.empty(m), np.empty(m)
+    out = {k: np.empty(m) for k in ("area", "min_angle", "aspect_ratio", "closure_error")}
     step = 1 << 15
     for i in range(0, m, step):
         c = corners[i : i + step]
@@ -79,34 +86,42 @@ def _triangle_quality(nodes: np.ndarray, corners: np.ndarray) -> tuple[np.ndarra
         # squared length of the edge opposite corner k
         l2 = [(px[(k + 2) % 3] - px[(k + 1) % 3]) ** 2 + (py[(k + 2) % 3] - py[(k + 1) % 3]) ** 2 for k in range(3)]
         a2 = 0.5 * ((px[1] - px[0]) * (py[2] - py[0]) - (px[2] - px[0]) * (py[1] - py[0]))
-        area[i : i + step] = a2
+        out["area"][i : i + step] = a2
         shortest = np.minimum(np.minimum(l2[0], l2[1]), l2[2])
         total = l2[0] + l2[1] + l2[2]
+        sx = np.zeros(len(c))
+        sy = np.zeros(len(c))
         with np.errstate(divide="ignore", invalid="ignore"):
-            angle[i : i + step] = np.degrees(np.arctan2(4.0 * np.abs(a2), total - 2.0 * shortest))
+            out["min_angle"][i : i + step] = np.degrees(np.arctan2(4.0 * np.abs(a2), total - 2.0 * shortest))
             ln = [np.sqrt(v) for v in l2]
             s = 0.5 * (ln[0] + ln[1] + ln[2])
             r = ln[0] * ln[1] * ln[2] * s / (8.0 * a2 * a2)
-        ratio[i : i + step] = np.where(a2 != 0, r, np.inf)
-    return area, angle, ratio
+            for j in range(3):  # half-edge j: corner j to corner j+1
+                dx = (px[(j + 1) % 3] - px[j]) / scale
+                dy = (py[(j + 1) % 3] - py[j]) / scale
+                length = np.hypot(dx, dy)
+                scaled = length * scale
+                sx += (dy / length) * scaled
+                sy += -(dx / length) * scaled
+        out["aspect_ratio"][i : i + step] = np.where(a2 != 0, r, np.inf)
+        out["closure_error"][i : i + step] = np.hypot(sx, sy)
+    return out
 
 
 def _cell_data(mesh: Mesh) -> dict[str, np.ndarray]:
     """Per element: area, min angle, aspect ratio, closure error (curved groups: their curved area and closure)."""
     from ..highorder import curved_areas, curved_closure
-    from ..verify import closure_error
 
-    area, angle, ratio = _triangle_quality(mesh.nodes, np.asarray(mesh.corners))
-    closure = closure_error(mesh)
+    data = _triangle_quality(mesh.nodes, np.asarray(mesh.corners))
     start = 0
     for g, q in zip(mesh.element_groups, mesh.orders):
         if q > 1 and len(g):
             X = mesh.nodes[g]
-            area[start : start + len(g)] = curved_areas(X)
+            data["area"][start : start + len(g)] = curved_areas(X)
             sums, _ = curved_closure(X)
-            closure[start : start + len(g)] = np.hypot(sums[:, 0], sums[:, 1])
+            data["closure_error"][start : start + len(g)] = np.hypot(sums[:, 0], sums[:, 1])
         start += len(g)
-    return {"area": area, "min_angle": angle, "aspect_ratio": ratio, "closure_error": closure}
+    return data
 
 
 def _lines(mesh: Mesh) -> list[tuple[int, int, np.ndarray]]:
@@ -440,10 +455,11 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
         type_all.append(t)
         start += c.size
         conn_all.append(c)
-    cstart = np.concatenate(starts_all)
-    size = np.concatenate(sizes_all)
-    ctype = np.concatenate(type_all)
-    flat = np.concatenate(conn_all) if len(conn_all) > 1 else conn_all[0]
+
+    def joined(parts):
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    cstart, size, ctype, flat = joined(starts_all), joined(sizes_all), joined(type_all), joined(conn_all)
     if flat.size and (flat.min() < 0 or flat.max() >= n):
         r.fail(f"a cell refers to point {int(flat.min() if flat.min() < 0 else flat.max())}, outside 0..{n - 1}")
     egroup = _cell_array(cdata, "element_group", ctype.size)
@@ -470,15 +486,23 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
     if tri.size == 0:
         r.fail("the file has no triangles; expected a 2D triangular mesh")
     k = size[tri]
-    q = np.rint((np.sqrt(8 * k + 1) - 3) / 2).astype(np.int64)
-    bad = (q < 1) | ((q + 1) * (q + 2) // 2 != k) | ((ctype[tri] == VTK_TRIANGLE) & (k != 3)) | (
-        (ctype[tri] == VTK_QUADRATIC_TRIANGLE) & (k != 6))
+    if (k == 3).all():  # straight triangles: no square roots
+        q = np.ones(tri.size, dtype=np.int64)
+        bad = ctype[tri] == VTK_QUADRATIC_TRIANGLE
+    else:
+        q = np.rint((np.sqrt(8 * k + 1) - 3) / 2).astype(np.int64)
+        bad = (q < 1) | ((q + 1) * (q + 2) // 2 != k) | ((ctype[tri] == VTK_TRIANGLE) & (k != 3)) | (
+            (ctype[tri] == VTK_QUADRATIC_TRIANGLE) & (k != 6))
     if bad.any():
         i = int(tri[np.flatnonzero(bad)[0]])
         r.fail(f"cell {i} (a triangle, VTK type {int(ctype[i])}) has {int(size[i])} points; expected (q+1)(q+2)/2")
-    key = (egroup[tri] if egroup is not None else np.zeros(tri.size, np.int64)) * 64 + q
-    runs = np.flatnonzero(np.diff(key)) + 1
-    bounds = np.concatenate([[0], runs, [tri.size]])
+    g = egroup[tri] if egroup is not None else None
+    if tri[-1] == tri.size - 1 and (q == q[0]).all() and (g is None or (g == g[0]).all()):
+        bounds = np.array([0, tri.size])  # one order, the triangles first: one group (without a key to sort)
+    else:
+        key = (g if g is not None else np.zeros(tri.size, np.int64)) * 64 + q
+        runs = np.flatnonzero(np.diff(key)) + 1
+        bounds = np.concatenate([[0], runs, [tri.size]])
     elements, orders = [], []
     for a, b in zip(bounds[:-1], bounds[1:]):
         order = int(q[a])
@@ -497,7 +521,8 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
     for e, order in zip(elements, orders):
         c = e if order == 1 else e[:, list(corner_columns(order))]
         fixed.append(counter_clockwise(path, nodes, e, np.ascontiguousarray(c), reflect_permutation(order), notes))
-    corners = np.concatenate([f if o == 1 else f[:, list(corner_columns(o))] for f, o in zip(fixed, orders)])
+    corner_parts = [f if o == 1 else f[:, list(corner_columns(o))] for f, o in zip(fixed, orders)]
+    corners = corner_parts[0] if len(corner_parts) == 1 else np.concatenate(corner_parts)
 
     # lines -> boundary groups
     lin = np.flatnonzero(kind == 2)
