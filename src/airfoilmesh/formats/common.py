@@ -424,3 +424,33 @@ def uint_table(a: np.ndarray) -> bytes:
     if a.ndim == 1:
         a = a[:, None]
     return join_columns([format_uints(a[:, i]) for i in range(a.shape[1])]) if len(a) else b""
+
+
+def atomic_write_parts(path, parts: list) -> "os.PathLike":
+    """:func:`textio.atomic_write` for data in pieces (bytes or memoryviews of arrays), written one after
+    another without joining them: a binary mesh file is not copied once more in memory."""
+    import contextlib
+    import tempfile
+    from pathlib import Path
+
+    from .textio import check_output_path
+
+    path = check_output_path(path)
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        with os.fdopen(fd, "wb") as f:
+            for part in parts:
+                f.write(part)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.errno is not None:
+            raise type(exc)(exc.errno, exc.strerror, str(path)) from None
+        raise
+    return Path(path)

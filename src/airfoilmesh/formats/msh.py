@@ -32,6 +32,7 @@ import numpy as np
 from ..mesh import Mesh
 from .common import (
     FormatError,
+    atomic_write_parts,
     boundary_half_edges,
     checked_groups,
     corner_view,
@@ -270,7 +271,7 @@ def _msh41_ascii(lay: _Layout) -> bytes:
     return b"".join(out)
 
 
-def _msh41_binary(lay: _Layout) -> bytes:
+def _msh41_binary(lay: _Layout) -> list:
     mesh = lay.mesh
     n = mesh.n_nodes
     out = [b"$MeshFormat\n4.1 1 8\n", struct.pack("<i", 1), b"\n$EndMeshFormat\n", lay.physical_names()]
@@ -284,10 +285,10 @@ def _msh41_binary(lay: _Layout) -> bytes:
             ent.append(struct.pack("<Q", 0))
     out += [b"$Entities\n", *ent, b"\n$EndEntities\n"]
     out += [b"$Nodes\n", struct.pack("<4Q", 1, n, min(n, 1), n), struct.pack("<iiiQ", 2, 1, 0, n),
-            np.arange(1, n + 1, dtype="<u8").tobytes()]
+            memoryview(np.arange(1, n + 1, dtype="<u8")).cast("B")]
     xyz = np.zeros((n, 3), dtype="<f8")
     xyz[:, :2] = mesh.nodes
-    out += [xyz.tobytes(), b"\n$EndNodes\n"]
+    out += [memoryview(xyz).cast("B") if n else b"", b"\n$EndNodes\n"]
     m = lay.n_elements
     out += [b"$Elements\n", struct.pack("<4Q", len(lay.blocks), m, min(m, 1), m)]
     tag = 1
@@ -296,7 +297,7 @@ def _msh41_binary(lay: _Layout) -> bytes:
         data = np.empty((len(conn), conn.shape[1] + 1), dtype="<u8")
         data[:, 0] = np.arange(tag, tag + len(conn))
         np.add(conn, 1, out=data[:, 1:], casting="unsafe")
-        out.append(data.tobytes())
+        out.append(memoryview(data).cast("B") if data.size else b"")
         tag += len(conn)
     out.append(b"\n$EndElements\n")
     if lay.links:
@@ -305,7 +306,7 @@ def _msh41_binary(lay: _Layout) -> bytes:
             out += [struct.pack("<iiiQ", dim, slave, master, 16), struct.pack("<16d", *affine),
                     struct.pack("<Q", len(pairs)), (pairs + 1).astype("<u8").tobytes()]
         out.append(b"\n$EndPeriodic\n")
-    return b"".join(out)
+    return out
 
 
 def _msh22_ascii(lay: _Layout) -> bytes:
@@ -351,7 +352,7 @@ def msh_bytes(mesh: Mesh, version: str = "4.1", binary: bool = False) -> bytes:
     """
     lay = _Layout(mesh)
     if version == "4.1":
-        return _msh41_binary(lay) if binary else _msh41_ascii(lay)
+        return b"".join(_msh41_binary(lay)) if binary else _msh41_ascii(lay)
     if version == "2.2":
         if binary:
             raise ValueError("binary .msh is written in version 4.1 only")
@@ -361,6 +362,8 @@ def msh_bytes(mesh: Mesh, version: str = "4.1", binary: bool = False) -> bytes:
 
 def write_msh(mesh: Mesh, path: str | os.PathLike, version: str = "4.1", binary: bool = False) -> Path:
     """Write a mesh as a Gmsh ``.msh`` file (4.1 ASCII by default), atomically; returns the path."""
+    if version == "4.1" and binary:
+        return atomic_write_parts(path, _msh41_binary(_Layout(mesh)))  # the arrays' bytes, never joined
     return atomic_write(path, msh_bytes(mesh, version, binary))
 
 
@@ -902,7 +905,7 @@ def _build(src: _Source, raw: _Raw, version: str, notes: list[str]) -> Mesh:
 
     def index(a: np.ndarray, offset: int) -> np.ndarray:
         out = lookup(a)
-        if (out < 0).any():
+        if out.size and out.min() < 0:
             bad = int(a.ravel()[int(np.flatnonzero(out.ravel() < 0)[0])])
             src.fail(offset, f"an element refers to node {bad}, which is not in $Nodes") if offset >= 0 else \
                 src.fail_binary(f"an element refers to node {bad}, which is not in $Nodes")
@@ -951,8 +954,11 @@ def _tag_lookup(path: str, tags: np.ndarray):
     n = tags.size
     if n and tags[0] == 1 and tags[-1] == n and (n < 2 or bool((np.diff(tags) == 1).all())):
         def contiguous(a):
-            a = np.asarray(a, dtype=np.int64)
-            return np.where((a >= 1) & (a <= n), a - 1, -1)
+            out = np.asarray(a).astype(np.int64)  # a copy: tags 1..n are indices 0..n-1
+            out -= 1
+            if out.size and (out.min() < 0 or out.max() >= n):
+                out[(out < 0) | (out >= n)] = -1
+            return out
         return contiguous
     order = np.argsort(tags, kind="stable")
     s = tags[order]
