@@ -171,12 +171,12 @@ def test_bad_edge_lines(tmp_path):
                                              r"\(first at .*twice.txt:1\)"):
         read_indicator(tmp_path / "twice.txt", mesh, faces=True)
     (tmp_path / "short.txt").write_text("".join(lines.splitlines(keepends=True)[1:]))
-    with pytest.raises(IndicatorError, match=rf"found {len(edges) - 1} edge lines; expected {len(edges)}, one per face"):
+    with pytest.raises(IndicatorError,
+                       match=rf"found {len(edges) - 1} edge lines; expected {len(edges)}, one per face"):
         read_indicator(tmp_path / "short.txt", mesh, faces=True)
-    far = np.flatnonzero((mesh.corners != 0).all(axis=1))  # a node pair that is no edge: 1 and a far node
+    # a node pair that is no edge: node 1 and the first node that is not its neighbour
     other = int(np.setdiff1d(np.arange(mesh.n_nodes), np.concatenate([edges[edges[:, 0] == 0, 1],
                                                                       edges[edges[:, 1] == 0, 0], [0]]))[0])
-    assert far.size
     (tmp_path / "noedge.txt").write_text(f"1 {other + 1} 1.0\n" + lines)
     with pytest.raises(IndicatorError, match=rf"noedge.txt:1: \(1, {other + 1}\) \(1-based nodes\) is not an edge"):
         read_indicator(tmp_path / "noedge.txt", mesh, faces=True)
@@ -222,14 +222,14 @@ def test_transfer_of_constant_and_linear_fields_is_exact():
         rows = transfer(np.stack([const, 2 * const], axis=1), r)
         assert rows.shape == (r.mesh.n_elements, 2) and (rows[:, 1] == 5.5).all()
         # a linear field as p = 1 nodal values (the corners) goes over exactly through the affine maps
-        f = lambda xy: 0.3 + 1.7 * xy[..., 0] - 2.1 * xy[..., 1]  # noqa: E731
+        f = lambda xy: 0.3 + 1.7 * xy[..., 0] - 2.1 * xy[..., 1]
         nodal = f(before.nodes[before.corners])
         carried = transfer_nodal(nodal, r, 1)
         assert np.allclose(carried, f(r.mesh.nodes[r.mesh.corners]), rtol=0, atol=1e-12)
         # and a quadratic field at p = 2
         from airfoilmesh.highorder import lagrange, reference_nodes
 
-        g = lambda xy: xy[..., 0] ** 2 - 3 * xy[..., 0] * xy[..., 1] + 0.5  # noqa: E731
+        g = lambda xy: xy[..., 0] ** 2 - 3 * xy[..., 0] * xy[..., 1] + 0.5
         lam = lagrange(1, reference_nodes(2))
         xp = np.einsum("nk,ckd->cnd", lam, before.nodes[before.corners])
         xc = np.einsum("nk,ckd->cnd", lam, r.mesh.nodes[r.mesh.corners])
@@ -361,7 +361,8 @@ def test_a_history_of_another_mesh_exit_2(preset, tmp_path, capsys):
 
 def test_indicator_of_the_wrong_length_in_memory():
     mesh = random_mesh(60)
-    with pytest.raises(IndicatorError, match=f"the indicator has 3 values; expected {mesh.n_elements}, one per element"):
+    with pytest.raises(IndicatorError,
+                       match=f"the indicator has 3 values; expected {mesh.n_elements}, one per element"):
         adapt(mesh, np.ones(3), fraction=0.5)
     with pytest.raises(IndicatorError, match="expected finite numbers"):
         adapt(mesh, np.full(mesh.n_elements, np.nan), fraction=0.5)
@@ -425,7 +426,7 @@ def test_cli_npy_indicator_and_outputs_checked_first(tmp_path, capsys):
     # an output folder that does not exist: exit 2 before anything is read or written
     status, out, err = run(["adapt", tmp_path / "m0.gri", "--indicator", tmp_path / "i.npy", "--fraction", "0.1",
                             "-o", tmp_path / "nowhere" / "m1.gri"], capsys)
-    assert status == 2 and len(err.splitlines()) == 1 and "does not exist" in err
+    assert status == 2 and out == "" and len(err.splitlines()) == 1 and "does not exist" in err
 
 
 def test_bench_has_the_adaptation_rows(tmp_path):

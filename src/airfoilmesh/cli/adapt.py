@@ -81,6 +81,6 @@ def _cmd_adapt(args) -> int:
 
 
 COMMANDS = {
-    "adapt": (_args_adapt, _cmd_adapt, "one adaptation cycle: refine where an error indicator is largest, "
-                                       "write the mesh, its history and the parent map"),
+    "adapt": (_args_adapt, _cmd_adapt, ("one adaptation cycle: refine where an error indicator is largest, "
+                                        "write the mesh, its history and the parent map")),
 }

@@ -54,8 +54,9 @@ from ..mesh import Mesh
 from .redgreen import RefineResult
 
 __all__ = ["History", "HistoryError", "ParentMap", "mesh_fingerprint", "start_history", "advance_history",
-           "unchanged_history", "history_path", "history_bytes", "write_history", "read_history", "find_history", "check_history",
-           "parents_path", "parent_map_text", "parent_map_bytes", "write_parent_map", "read_parent_map", "identity_parent_map"]
+           "unchanged_history", "history_path", "history_bytes", "write_history", "read_history", "find_history",
+           "check_history", "parents_path", "parent_map_text", "parent_map_bytes", "write_parent_map",
+           "read_parent_map", "identity_parent_map"]
 
 FORMAT = "airfoilmesh-history"
 VERSION = 1
@@ -304,7 +305,8 @@ def read_history(path: str | os.PathLike, mesh: Mesh, mesh_path: str | os.PathLi
         raise HistoryError(f"{what} ({type(exc).__name__}: {exc}); expected a .npz archive") from None
     for k in _STR_SCALARS:
         if arrays[k].ndim != 0 or arrays[k].dtype.kind != "U":
-            raise HistoryError(f"{path}: {k!r} is a {arrays[k].dtype} array of shape {arrays[k].shape}; expected a string")
+            raise HistoryError(f"{path}: {k!r} is a {arrays[k].dtype} array of shape {arrays[k].shape}; "
+                               "expected a string")
     for k in _INT_SCALARS:
         if arrays[k].ndim != 0 or arrays[k].dtype.kind not in "iu":
             raise HistoryError(f"{path}: {k!r} is a {arrays[k].dtype} array of shape {arrays[k].shape}; "
@@ -316,7 +318,8 @@ def read_history(path: str | os.PathLike, mesh: Mesh, mesh_path: str | os.PathLi
         a = arrays[k]
         if a.dtype.kind not in "iu" or a.ndim != ndim or (ndim == 2 and a.shape[1] != 3):
             want = "(n,)" if ndim == 1 else "(n, 3)"
-            raise HistoryError(f"{path}: {k!r} is a {a.dtype} array of shape {a.shape}; expected integers of shape {want}")
+            raise HistoryError(f"{path}: {k!r} is a {a.dtype} array of shape {a.shape}; expected integers of "
+                               f"shape {want}")
     h = History(*(_frozen(arrays[k].astype(np.int64)) for k in _INT_ARRAYS), cycles=int(arrays["cycles"]),
                 previous_elements=int(arrays["previous_elements"]), first_elements=int(arrays["first_elements"]),
                 _mesh=_Print(str(arrays["mesh"])), _previous=_Print(str(arrays["previous"])),
