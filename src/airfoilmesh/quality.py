@@ -1,4 +1,5 @@
-"""Element quality: angles, aspect ratio, area ratio between neighbours, and their histograms."""
+"""Element quality: angles, aspect ratio, area ratio between neighbours, and their histograms; for curved
+(order > 1) elements the certified scaled Jacobian (min det J / max det J, :mod:`airfoilmesh.highorder`)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from .mesh import Mesh
 from .topology import element_areas, mesh_edges
 
 __all__ = ["quality", "QualityReport", "triangle_angles", "aspect_ratios", "neighbour_area_ratios",
-           "text_histogram", "plot_quality", "ANGLE_BINS", "ASPECT_BINS", "AREA_RATIO_BINS"]
+           "text_histogram", "plot_quality", "ANGLE_BINS", "ASPECT_BINS", "AREA_RATIO_BINS", "SCALED_JACOBIAN_BINS"]
 
 ANGLE_BINS = np.arange(0.0, 181.0, 10.0)
 """Histogram bins of the angles, degrees."""
@@ -18,6 +19,8 @@ ASPECT_BINS = np.array([1.0, 1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0, 100.0, np.inf]
 """Histogram bins of the aspect ratio (1 = equilateral)."""
 AREA_RATIO_BINS = np.array([1.0, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0, 100.0, np.inf])
 """Histogram bins of the largest area ratio to a neighbour."""
+SCALED_JACOBIAN_BINS = np.array([-np.inf, 0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99, 1.0])
+"""Histogram bins of the certified scaled Jacobian of curved elements (below 0: not certified valid)."""
 
 
 def _edge_lengths(nodes: np.ndarray, corners: np.ndarray) -> np.ndarray:
@@ -110,6 +113,11 @@ class QualityReport:
         Aspect ratio of each element.
     area_ratio : (M,) float64
         Largest area ratio of each element to a neighbour.
+    scaled_jacobian : (K,) float64 or None
+        The certified lower bound of min det J / max det J of each element of order > 1 (1 for one whose nodes
+        are straight), in element order; None on a straight mesh.
+    curved_elements : (K,) int64 or None
+        The 0-based elements ``scaled_jacobian`` is of.
     """
 
     min_angle: float
@@ -120,6 +128,15 @@ class QualityReport:
     angles: np.ndarray
     aspect: np.ndarray
     area_ratio: np.ndarray
+    scaled_jacobian: np.ndarray | None = None
+    curved_elements: np.ndarray | None = None
+
+    @property
+    def min_scaled_jacobian(self) -> float | None:
+        """The smallest certified scaled Jacobian of the curved elements (None on a straight mesh)."""
+        if self.scaled_jacobian is None:
+            return None
+        return float(self.scaled_jacobian.min()) if self.scaled_jacobian.size else float("nan")
 
     @property
     def n_elements(self) -> int:
@@ -127,9 +144,13 @@ class QualityReport:
 
     def summary(self) -> dict:
         """The scalar numbers, as a dict (JSON-friendly)."""
-        return {"elements": self.n_elements, "min_angle": self.min_angle, "median_angle": self.median_angle,
-                "max_angle": self.max_angle, "max_aspect_ratio": self.max_aspect_ratio,
-                "max_area_ratio": self.max_area_ratio}
+        d = {"elements": self.n_elements, "min_angle": self.min_angle, "median_angle": self.median_angle,
+             "max_angle": self.max_angle, "max_aspect_ratio": self.max_aspect_ratio,
+             "max_area_ratio": self.max_area_ratio}
+        if self.scaled_jacobian is not None:  # a straight mesh's summary is as it always was
+            d.update(curved_elements=int(self.scaled_jacobian.size), min_scaled_jacobian=self.min_scaled_jacobian,
+                     scaled_jacobian_histogram=_counts(self.scaled_jacobian, SCALED_JACOBIAN_BINS))
+        return d
 
     def format(self, width: int = 40) -> str:
         """The numbers and a text histogram of each measure, for a terminal."""
@@ -148,11 +169,17 @@ class QualityReport:
             "area ratio to the largest-differing neighbour",
             text_histogram(self.area_ratio, AREA_RATIO_BINS, width=width, fmt="{:g}"),
         ]
+        if self.scaled_jacobian is not None:
+            lines[4:4] = [f"scaled Jacobian   min {self.min_scaled_jacobian:.4f} over {self.scaled_jacobian.size} "
+                          "curved elements   (min det J / max det J, certified; 1 = straight)"]
+            lines += ["", "scaled Jacobian (curved elements)",
+                      text_histogram(self.scaled_jacobian, SCALED_JACOBIAN_BINS, width=width, fmt="{:g}")]
         return "\n".join(lines)
 
 
 def quality(mesh: Mesh) -> QualityReport:
-    """Angles, aspect ratios and neighbour area ratios of a mesh (its corner triangles).
+    """Angles, aspect ratios and neighbour area ratios of a mesh (its corner triangles); on a curved mesh also
+    the certified scaled Jacobian of its elements of order > 1.
 
     Parameters
     ----------
@@ -167,6 +194,14 @@ def quality(mesh: Mesh) -> QualityReport:
     aspect = aspect_ratios(nodes, corners)
     ratio = neighbour_area_ratios(mesh)
     empty = corners.shape[0] == 0
+    scaled = curved = None
+    if mesh.order > 1:
+        from .highorder import jacobian_bounds
+
+        starts = np.concatenate([[0], np.cumsum([len(g) for g in mesh.element_groups])])
+        high = [i for i, q in enumerate(mesh.orders) if q > 1]
+        curved = np.concatenate([np.arange(starts[i], starts[i + 1]) for i in high])
+        scaled = np.concatenate([jacobian_bounds(nodes[mesh.element_groups[i]]).scaled for i in high])
     return QualityReport(
         min_angle=float(angles.min()) if not empty else float("nan"),
         median_angle=float(np.median(angles)) if not empty else float("nan"),
@@ -176,7 +211,17 @@ def quality(mesh: Mesh) -> QualityReport:
         angles=angles,
         aspect=aspect,
         area_ratio=ratio,
+        scaled_jacobian=scaled,
+        curved_elements=curved,
     )
+
+
+def _counts(values: np.ndarray, bins: np.ndarray) -> list[dict]:
+    """``[{"from": lo, "to": hi, "count": n}, ...]``: the bins of :func:`text_histogram`, for JSON."""
+    idx = np.clip(np.searchsorted(bins, np.minimum(values, bins[-1]), side="right") - 1, 0, len(bins) - 2)
+    counts = np.bincount(idx, minlength=len(bins) - 1)
+    return [{"from": float(lo) if np.isfinite(lo) else None, "to": float(hi), "count": int(c)}
+            for lo, hi, c in zip(bins[:-1], bins[1:], counts)]
 
 
 def text_histogram(values: np.ndarray, bins: np.ndarray, width: int = 40, fmt: str = "{:g}") -> str:

@@ -1,18 +1,32 @@
-"""Verification: closure of every element (the seed's eq. 3), conformity and orientation."""
+"""Verification: closure of every element (the seed's eq. 3), conformity and orientation; on curved meshes also
+the certified det J, the wall nodes on their curves and the domain area.
+
+Curved (order q > 1) elements are checked with :mod:`airfoilmesh.highorder`: their closure is the sum over their
+faces of the integral of n ds (exact Gauss rules), their validity the certified lower bound of det J, and the sum
+of their areas (integrals of det J) is compared with the area the boundary encloses (a line integral over the
+curved boundary faces). Straight meshes get the straight checks only, unchanged.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
 from .mesh import Mesh
-from .topology import connectivity, match_faces, mesh_edges
+from .topology import FACE_OF_HALF_EDGE, connectivity, match_faces, mesh_edges
 
-__all__ = ["closure_vectors", "closure_error", "verify", "VerifyReport", "CLOSURE_TOLERANCE"]
+__all__ = ["closure_vectors", "closure_error", "verify", "VerifyReport", "CurvedReport", "WallReport",
+           "CLOSURE_TOLERANCE", "WALL_TOLERANCE", "AREA_TOLERANCE"]
 
 CLOSURE_TOLERANCE = 1e-14
 """The bar for closure: max |sum n l| / perimeter over the elements of a valid mesh."""
+WALL_TOLERANCE = 1e-12
+"""The bar for wall-edge nodes: distance to their curve / the size of their group (its largest extent)."""
+AREA_TOLERANCE = 1e-12
+"""The bar for the domain area: |sum of the element areas - the area the boundary encloses| / that area."""
 
 
 def closure_vectors(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
@@ -52,6 +66,106 @@ def closure_error(mesh: Mesh) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class WallReport:
+    """Wall-edge nodes (the corners and high-order nodes of the faces of curved groups) against their curves.
+
+    Attributes
+    ----------
+    groups : tuple of str
+        The groups checked (those with a curve).
+    nodes : int
+        Nodes checked.
+    max_distance : float
+        The largest distance of a node to its group's curve.
+    max_relative : float
+        The largest distance divided by the size of its group (its largest extent); the bar is
+        :data:`WALL_TOLERANCE`.
+    worst_group : str
+        The group of the largest relative distance ("" when none was checked).
+    """
+
+    groups: tuple[str, ...]
+    nodes: int
+    max_distance: float
+    max_relative: float
+    worst_group: str
+    tolerance: float = WALL_TOLERANCE
+
+    @property
+    def ok(self) -> bool:
+        return self.max_relative <= self.tolerance
+
+
+@dataclass(frozen=True)
+class CurvedReport:
+    """The checks of the curved (order > 1) elements of a mesh.
+
+    Attributes
+    ----------
+    orders : tuple of (int, int)
+        (order, elements) of each element group, in group order.
+    curved_elements : int
+        Elements of order > 1.
+    min_detj : float
+        The smallest certified lower bound of det J over them (det J of the map from the reference triangle:
+        2 x area for a straight element).
+    min_scaled_jacobian : float
+        The smallest certified lower bound of min det J / max det J over them (1 for straight elements).
+    worst_element : int
+        0-based element of ``min_scaled_jacobian`` (-1 when there is no curved element).
+    uncertified : int
+        Curved elements whose det J > 0 is not proven (``inverted`` of them proven to have det J <= 0).
+    inverted : int
+    first_uncertified : int
+        0-based element, -1 when every one is certified.
+    element_area : float
+        The sum of the element areas (curved: the integral of det J).
+    enclosed_area : float
+        The area the boundary encloses: the line integral of x dy over the boundary faces, each along its
+        element's face (exact Gauss rules on the curved ones).
+    wall : WallReport or None
+        None: not checked (no curves known).
+    """
+
+    orders: tuple[tuple[int, int], ...]
+    curved_elements: int
+    min_detj: float
+    min_scaled_jacobian: float
+    worst_element: int
+    uncertified: int
+    inverted: int
+    first_uncertified: int
+    element_area: float
+    enclosed_area: float
+    wall: WallReport | None = None
+    area_tolerance: float = AREA_TOLERANCE
+
+    @property
+    def certified(self) -> bool:
+        return self.uncertified == 0
+
+    @property
+    def area_relative(self) -> float:
+        scale = abs(self.enclosed_area)
+        return abs(self.element_area - self.enclosed_area) / scale if scale > 0 else float("inf")
+
+    @property
+    def area_ok(self) -> bool:
+        return self.area_relative <= self.area_tolerance
+
+    @property
+    def ok(self) -> bool:
+        return self.certified and self.area_ok and (self.wall is None or self.wall.ok)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["orders"] = [{"order": q, "elements": n} for q, n in self.orders]
+        d["wall"] = None if self.wall is None else dict(asdict(self.wall), ok=self.wall.ok)
+        d.update(certified=self.certified, area_relative=self.area_relative, area_ok=self.area_ok, ok=self.ok)
+        return d
+
+
+@dataclass(frozen=True)
 class VerifyReport:
     """What :func:`verify` found. ``ok`` is True when every check holds."""
 
@@ -73,6 +187,8 @@ class VerifyReport:
     unused_nodes: int
     reoriented_elements: int = 0  # clockwise in the file the mesh was read from (Mesh.reoriented_elements)
     tolerance: float = CLOSURE_TOLERANCE
+    curved: CurvedReport | None = None  # the curved checks, on a mesh of order > 1 (None: straight)
+    wall: WallReport | None = None      # wall nodes of a straight mesh, when curves were given
 
     @property
     def closed(self) -> bool:
@@ -90,10 +206,17 @@ class VerifyReport:
 
     @property
     def ok(self) -> bool:
-        return self.closed and self.conforming and self.oriented
+        extra = (self.curved is None or self.curved.ok) and (self.wall is None or self.wall.ok)
+        return self.closed and self.conforming and self.oriented and extra
 
     def to_dict(self) -> dict:
         d = asdict(self)
+        for key in ("curved", "wall"):  # a straight mesh's report is as it always was
+            value = getattr(self, key)
+            if value is None:
+                del d[key]
+            else:
+                d[key] = value.to_dict() if key == "curved" else dict(asdict(value), ok=value.ok)
         d.update(closed=self.closed, conforming=self.conforming, oriented=self.oriented, ok=self.ok)
         return d
 
@@ -103,12 +226,17 @@ class VerifyReport:
 
         n = self.reoriented_elements
         reoriented = f" (reoriented {n} clockwise element{'s' if n != 1 else ''} when read)" if n else ""
+        c = self.curved
+        orders = [] if c is None else [
+            "orders               " + ", ".join(f"{m} elements of order {q}" for q, m in c.orders)]
 
-        return "\n".join([
+        lines = [
             f"nodes                {self.n_nodes}",
             f"elements             {self.n_elements}",
+            *orders,
             f"faces                {self.n_interior_faces} interior, {self.n_boundary_faces} boundary",
-            f"closure |sum n l|    max {self.closure_max:.3e}, mean {self.closure_mean:.3e}",
+            (f"closure |sum n l|    max {self.closure_max:.3e}, mean {self.closure_mean:.3e}" if c is None else
+             f"closure |sum ∫n ds|  max {self.closure_max:.3e}, mean {self.closure_mean:.3e}"),
             f"  relative to perim. max {self.closure_max_relative:.3e} (bar {self.tolerance:.0e})"
             f"   {mark(self.closed)}",
             f"conformity           {self.nonmanifold_edges} edges in >2 elements, "
@@ -118,9 +246,31 @@ class VerifyReport:
             f"   {mark(self.conforming)}",
             f"orientation          {self.clockwise_elements} clockwise{reoriented}, smallest area "
             f"{self.min_area:.3e}   {mark(self.oriented)}",
+        ]
+        if c is not None:
+            where = f" (element {c.worst_element + 1})" if c.worst_element >= 0 else ""
+            bad = (f", first element {c.first_uncertified + 1}, {c.inverted} proven inverted"
+                   if c.uncertified else "")
+            lines += [
+                f"det J (certified)    min {c.min_detj:.3e} over {c.curved_elements} curved elements, "
+                f"{c.uncertified} not certified > 0{bad}   {mark(c.certified)}",
+                f"scaled Jacobian      min {c.min_scaled_jacobian:.4f}{where} (min det J / max det J, certified)",
+                f"domain area          elements {c.element_area:.15g}, enclosed by the boundary "
+                f"{c.enclosed_area:.15g}",
+                f"  relative difference {c.area_relative:.3e} (bar {c.area_tolerance:.0e})   {mark(c.area_ok)}",
+            ]
+        wall = self.wall if c is None else c.wall
+        if wall is not None:
+            lines.append(f"wall nodes on curves {wall.nodes} nodes of {', '.join(wall.groups)}: max distance "
+                         f"{wall.max_distance:.3e}, relative to the group's size {wall.max_relative:.3e} "
+                         f"(bar {wall.tolerance:.0e})   {mark(wall.ok)}")
+        elif c is not None:
+            lines.append("wall nodes on curves not checked (no curves: no sidecar beside the mesh, no --geometry)")
+        lines += [
             f"unused nodes         {self.unused_nodes}",
             f"verdict              {'PASS' if self.ok else 'FAIL'}",
-        ])
+        ]
+        return "\n".join(lines)
 
 
 def _hanging_nodes(nodes: np.ndarray, edges: np.ndarray) -> int:
@@ -151,12 +301,15 @@ def _hanging_nodes(nodes: np.ndarray, edges: np.ndarray) -> int:
     return count
 
 
-def verify(mesh: Mesh) -> VerifyReport:
-    """Check a mesh: closure of every element, conformity, orientation. Raises nothing.
+def verify(mesh: Mesh, curves: Mapping[str, Any] | None = None) -> VerifyReport:
+    """Check a mesh: closure of every element, conformity, orientation; curved elements too. Raises nothing.
 
     Parameters
     ----------
     mesh : Mesh
+    curves : mapping of str to curve, optional
+        Boundary group name -> ``BoundaryCurve``/``CircleCurve`` (e.g. :func:`~airfoilmesh.find_sidecar`): the
+        nodes of the faces of these groups are checked against them (on a straight mesh, only when given).
 
     Returns
     -------
@@ -164,10 +317,21 @@ def verify(mesh: Mesh) -> VerifyReport:
         ``ok`` is True when the max closure error relative to the element perimeter is at most
         :data:`CLOSURE_TOLERANCE`, every interior edge is shared by exactly two elements, every boundary edge
         is in exactly one group (no hanging node) and every element is counter-clockwise with positive area.
+        On a mesh of order > 1 (``curved``), the closure of a curved element is the sum over its faces of the
+        integral of n ds, and also: det J > 0 certified in every curved element, the sum of the element areas
+        equal to the area the boundary encloses (:data:`AREA_TOLERANCE`), and, when ``curves`` are given, every
+        wall-edge node on its curve (:data:`WALL_TOLERANCE`).
     """
     topo = mesh_edges(mesh)
     c = connectivity(mesh)
     sums, perimeter = closure_vectors(mesh)
+    curved_rows = _curved_rows(mesh)
+    if curved_rows:
+        sums, perimeter = sums.copy(), perimeter.copy()
+        from .highorder import curved_closure
+
+        for rows, g in curved_rows:
+            sums[rows], perimeter[rows] = curved_closure(mesh.nodes[g])
     err = np.hypot(sums[:, 0], sums[:, 1])
     with np.errstate(invalid="ignore", divide="ignore"):
         rel = np.where(perimeter > 0, err / perimeter, np.inf)
@@ -204,4 +368,103 @@ def verify(mesh: Mesh) -> VerifyReport:
         hanging_nodes=_hanging_nodes(mesh.nodes, topo.nodes_of(unmatched)),
         unused_nodes=int((~used).sum()),
         reoriented_elements=mesh.reoriented_elements,
+        curved=_curved_report(mesh, topo, c.area, curved_rows, curves) if curved_rows else None,
+        wall=_wall_report(mesh, topo, curves) if curves and not curved_rows else None,
     )
+
+
+# ------------------------------------------------------------------------------------------ curved elements
+def _group_starts(mesh: Mesh) -> np.ndarray:
+    return np.concatenate([[0], np.cumsum([len(g) for g in mesh.element_groups])])
+
+
+def _curved_rows(mesh: Mesh) -> list[tuple[slice, np.ndarray]]:
+    """(element rows, group array) of each element group of order > 1 (elements are numbered group by group)."""
+    starts = _group_starts(mesh)
+    return [(slice(starts[i], starts[i + 1]), g) for i, (g, q) in enumerate(zip(mesh.element_groups, mesh.orders))
+            if q > 1 and len(g)]
+
+
+def _boundary_elements(mesh: Mesh, topo, edges: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """Per element group: (order q, (K, n) node rows of the elements on these one-sided edges, (K,) the local
+    face of each on its edge). An element's face k runs counter-clockwise round it: the domain on its left."""
+    h = topo.first[edges]
+    elem, face = h // 3, FACE_OF_HALF_EDGE[h % 3]
+    starts = _group_starts(mesh)
+    group = np.searchsorted(starts, elem, side="right") - 1
+    out = []
+    for i, (g, q) in enumerate(zip(mesh.element_groups, mesh.orders)):
+        mine = group == i
+        if mine.any():
+            out.append((q, g[elem[mine] - starts[i]], face[mine]))
+    return out
+
+
+def _enclosed_area(mesh: Mesh, topo) -> float:
+    """The area the boundary encloses: the sum over the one-sided faces of the integral of x dy along each
+    (holes run clockwise, so they count negative), by highorder's face rule with q points (exact: degree 2q-1)."""
+    from .highorder import face_quadrature
+
+    origin = mesh.nodes.mean(axis=0) if mesh.n_nodes else np.zeros(2)  # small numbers: rounding stays small
+    total = 0.0
+    for q, elements, face in _boundary_elements(mesh, topo, np.flatnonzero(topo.second < 0)):
+        fq = face_quadrature(mesh.nodes[elements] - origin, q)
+        k = np.arange(len(face))
+        total += float((fq.points[k, face, :, 0] * fq.n_ds[k, face, :, 0]).sum())
+    return total
+
+
+def _curved_report(mesh: Mesh, topo, straight_area: np.ndarray, curved_rows, curves) -> CurvedReport:
+    from .highorder import curved_areas, jacobian_bounds
+
+    lower, scaled, certified, inverted, elems = [], [], [], [], []
+    area = straight_area.copy()
+    for rows, g in curved_rows:
+        X = mesh.nodes[g]
+        b = jacobian_bounds(X)
+        lower.append(b.lower)
+        scaled.append(b.scaled)
+        certified.append(b.certified)
+        inverted.append(b.inverted)
+        elems.append(np.arange(rows.start, rows.stop))
+        area[rows] = curved_areas(X)
+    lower, scaled, certified, inverted, elems = (np.concatenate(a) for a in (lower, scaled, certified, inverted,
+                                                                             elems))
+    worst = int(np.argmin(scaled))
+    bad = np.flatnonzero(~certified)
+    return CurvedReport(
+        orders=tuple((q, len(g)) for g, q in zip(mesh.element_groups, mesh.orders)),
+        curved_elements=int(elems.size),
+        min_detj=float(lower.min()),
+        min_scaled_jacobian=float(scaled[worst]),
+        worst_element=int(elems[worst]),
+        uncertified=int(bad.size),
+        inverted=int(inverted.sum()),
+        first_uncertified=int(elems[bad[0]]) if bad.size else -1,
+        element_area=float(area.sum()),
+        enclosed_area=_enclosed_area(mesh, topo),
+        wall=_wall_report(mesh, topo, curves) if curves else None,
+    )
+
+
+def _wall_report(mesh: Mesh, topo, curves: Mapping[str, Any]) -> WallReport:
+    """Every node of the faces of the groups with a curve, against that curve."""
+    from .highorder import face_nodes
+
+    worst, worst_rel, worst_group, count = 0.0, 0.0, "", 0
+    names = tuple(n for n in curves if n in mesh.boundaries and len(mesh.boundaries[n]))
+    for name in names:
+        ids = match_faces(topo, mesh.boundaries[name], mesh.n_nodes)
+        ids = ids[ids >= 0]  # faces that are no mesh edge are conformity's finding
+        nodes = np.unique(np.concatenate([elements[np.arange(len(face))[:, None], face_nodes(q)[face]].ravel()
+                                          for q, elements, face in _boundary_elements(mesh, topo, ids)]
+                                         + [mesh.boundaries[name].ravel()]))
+        xy = mesh.nodes[nodes]
+        size = float(np.ptp(xy, axis=0).max()) if len(xy) > 1 else 1.0
+        dist = float(curves[name].project(xy)[2].max())
+        rel = dist / size if size > 0 else dist
+        count += nodes.size
+        worst = max(worst, dist)
+        if rel >= worst_rel:
+            worst_rel, worst_group = rel, name
+    return WallReport(names, count, worst, worst_rel, worst_group)

@@ -49,13 +49,23 @@ def _cmd_info(args) -> int:
 def _args_verify(p: argparse.ArgumentParser) -> None:
     p.add_argument("mesh", type=Path, help="a .gri file")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--geometry", type=Path, metavar="FILE",
+                   help="curves of the boundary groups (a .geom.json sidecar or a generate .toml config): the "
+                        "wall-edge nodes are checked against them (a curved mesh uses the sidecar beside it "
+                        "when this is not given)")
 
 
 def _cmd_verify(args) -> int:
     from ..formats.gri import read_gri
     from ..verify import verify
 
-    report = verify(read_gri(args.mesh))
+    mesh = read_gri(args.mesh)
+    curves = None
+    if args.geometry is not None or mesh.order > 1:
+        from .refine import _curves
+
+        curves = _curves(args.mesh, args.geometry, mesh, warn=False)
+    report = verify(mesh, curves)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2))
     else:
@@ -222,7 +232,8 @@ COMMANDS = {
     "run": (_args_run, _cmd_run, "the seed's whole study: coarse mesh, local and uniform refinement, figures, report"),
     "generate": (_args_generate, _cmd_generate, "coarse mesh with Gmsh around the preset or a config's airfoil"),
     "info": (_args_info, _cmd_info, "nodes, elements per group and order, boundary groups, bounding box"),
-    "verify": (_args_verify, _cmd_verify, "closure, conformity and orientation; exit 1 if any check fails"),
+    "verify": (_args_verify, _cmd_verify, "closure, conformity, orientation (curved: det J, wall nodes, area); "
+                                          "exit 1 if any check fails"),
     "connectivity": (_args_connectivity, _cmd_connectivity, "write the seed's I2E, B2E, In, Bn, Area tables"),
 }
 from .plot import COMMANDS as _PLOT_COMMANDS; COMMANDS.update(_PLOT_COMMANDS)  # noqa: E402, E702
