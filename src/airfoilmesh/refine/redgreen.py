@@ -557,6 +557,7 @@ class _Plan:
     inner: np.ndarray               # new nodes inside the domain (smoothed)
     marked: int
     split_edges: int
+    uniform: bool = False           # every element red, child k of element e at 4 e + k
 
     @property
     def n_old(self) -> int:
@@ -913,30 +914,52 @@ def _straight(mesh: Mesh, record):
     return base, record
 
 
+def _new_families(plan: _Plan) -> tuple[np.ndarray, np.ndarray]:
+    """Parents and midpoints of the green families this refinement made (the last ones of the record)."""
+    k = len(plan.green_parents) - plan.new_families
+    return plan.green_parents[k:], plan.green_midpoints[k:]
+
+
+def _place(plan: _Plan, x: np.ndarray, curves: dict, w: float, iterations: int):
+    """Snap the new boundary nodes and smooth the new interior ones (both guarded on the corner triangles).
+
+    Returns the coordinates after snapping, after smoothing, the nodes whose snap and whose smoothing were
+    reduced (counts).
+    """
+    off_curve = 0
+    if curves:
+        x, _, off_curve = _snap(x, plan.corners, plan.base.boundaries, plan.face_mid, curves, plan.touched)
+    snapped = x
+    smoothed = 0
+    if w > 0 and iterations and plan.inner.size:
+        x, reduced = _smooth_new(x, plan.corners, plan.inner, plan.touched, w, iterations, *_new_families(plan))
+        smoothed = int(reduced.sum())
+    return snapped, x, off_curve, smoothed
+
+
+def _result(plan: _Plan, mesh: Mesh, off_curve: int, smoothed: int, order: np.ndarray | None = None) -> RefineResult:
+    """The RefineResult of a plan whose elements are ``mesh``'s, renumbered by ``order`` (output element i is the
+    plan's element ``order[i]``; None: the same numbering)."""
+    green, parent, code = plan.green, plan.parent, plan.ref_code
+    if order is not None:
+        green, parent, code = green[order], parent[order], code[order]
+    table, n = plan.ref_table, plan.n_old
+    return RefineResult(mesh, _frozen(green), _frozen(plan.green_parents), _frozen(plan.green_midpoints),
+                        new_nodes=np.arange(n, n + plan.split_edges, dtype=np.int64), marked=plan.marked,
+                        split_edges=plan.split_edges, guarded_nodes=off_curve + smoothed, off_curve_nodes=off_curve,
+                        lineage=lambda: (parent, table, code))
+
+
 def _finish(source: Mesh, plan: _Plan, curves: dict, w: float, iterations: int, what: str) -> RefineResult:
-    """Snap and smooth the plan's new nodes and make the result (curved meshes: :mod:`.curved`)."""
+    """Snap and smooth the plan's new nodes and make the result (curved meshes, or several element groups:
+    :mod:`.curved`)."""
     if source.orders != (1,):
         from .curved import finish_curved
 
         return finish_curved(source, plan, curves, w, iterations, what)
-    x = plan.x
-    off_curve = 0
-    if curves:
-        x, _, off_curve = _snap(x, plan.corners, plan.base.boundaries, plan.face_mid, curves, plan.touched)
-    smoothed = 0
-    if w > 0 and iterations and plan.inner.size:
-        k = plan.new_families
-        parents, pmids = plan.green_parents[len(plan.green_parents) - k:], plan.green_midpoints[len(plan.green_parents) - k:]
-        x, reduced = _smooth_new(x, plan.corners, plan.inner, plan.touched, w, iterations, parents, pmids)
-        smoothed = int(reduced.sum())
+    _, x, off_curve, smoothed = _place(plan, plan.x, curves, w, iterations)
     _report(what, off_curve, smoothed)
-    out = Mesh(_frozen(x), _frozen(plan.corners), plan.boundaries, plan.periodic)
-    parent, table, code = plan.parent, plan.ref_table, plan.ref_code
-    n = plan.n_old
-    return RefineResult(out, _frozen(plan.green), _frozen(plan.green_parents), _frozen(plan.green_midpoints),
-                        new_nodes=np.arange(n, n + plan.split_edges, dtype=np.int64), marked=plan.marked,
-                        split_edges=plan.split_edges, guarded_nodes=off_curve + smoothed, off_curve_nodes=off_curve,
-                        lineage=lambda: (parent, table, code))
+    return _result(plan, Mesh(_frozen(x), _frozen(plan.corners), plan.boundaries, plan.periodic), off_curve, smoothed)
 
 
 # ------------------------------------------------------------------------------------------ uniform
@@ -968,7 +991,8 @@ def _uniform_plan(base: Mesh, topo: EdgeTopology) -> _Plan:
     boundaries, face_mid, periodic = _boundaries(base, topo, mid_of_edge)
     return _Plan(base, topo, elements, new_x, boundaries, face_mid, periodic, mid_of_edge,
                  np.full(4 * m, -1, dtype=np.int64), *_NO_RECORD[1:], 0, np.repeat(np.arange(m), 4), _REF_TABLE,
-                 np.tile(_RED_CODES, m), np.arange(4 * m), n + np.flatnonzero(topo.second >= 0), m, e)
+                 np.tile(_RED_CODES, m), np.arange(4 * m), n + np.flatnonzero(topo.second >= 0), m, e,
+                 uniform=True)
 
 
 def refine_uniform_result(mesh: Mesh | RefineResult, curves: Mapping[str, Any] | None = None) -> RefineResult:

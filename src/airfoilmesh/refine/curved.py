@@ -1,0 +1,511 @@
+"""Refinement of curved (order-q) meshes: every child on its parent's map, new wall nodes on the true curve.
+
+Uniform, local, marked and edge refinement of a mesh whose element groups are of order q (2..4) and 1 give a mesh
+of the same orders. The rule, after the corners are refined as an order-1 mesh (:mod:`.redgreen`, which gives
+each child its parent and the child's corners in the parent's reference triangle, ``parent_ref``):
+
+- A child of an order-q parent is of order q: its nodes are the parent's map (:func:`airfoilmesh.highorder.lagrange`
+  of the parent's nodes) at the child's reference nodes carried into the parent's reference triangle, so the
+  children of a curved element tile it exactly, and a new corner node is the parent's map at the edge's middle,
+  on the curved edge (not at the chord's midpoint). A child of an order-1 parent stays of order 1.
+- Edge nodes are shared between the two children on an edge: they are numbered by the child mesh's edge
+  topology (:func:`airfoilmesh.topology.mesh_edges`), once per edge, never matched by coordinates.
+- New wall nodes (on the faces of curved boundary groups) are then projected onto their curve, and the inner
+  nodes of every wall edge are put on the curve evenly in the curve's parameter between the edge's two end
+  nodes (as :mod:`airfoilmesh.curving` places them, with its functions), their displacement blended into the
+  element (:func:`airfoilmesh.highorder.edge_blend`); so every level is on the true geometry, not on the parent's
+  interpolant.
+- Moving a corner (snapping, smoothing) moves the high-order nodes of its elements with it, by the linear
+  interpolation of the corners' moves (the same on both sides of an edge, so shared nodes stay shared).
+- Every order-q element is certified after each refinement (det J > 0 everywhere). A child that is its
+  parent's map (to rounding) inherits its parent's certificate: its map is the parent's composed with the affine
+  map A of its reference triangle, so ``min det J >= det A * (the parent's certified lower bound)``, less a
+  bound of what rounding can change; the parent's bound is known on a mesh this module made (cached on it), is
+  twice the area for an element at its straight positions, and is otherwise certified by
+  :func:`airfoilmesh.highorder.jacobian_bounds`, which also certifies every child that snapping, smoothing or a
+  wall moved (and those of removed green families, which reach outside the input element they are mapped
+  from). Where smoothing made a child invalid, the smoothing of its corners is undone; where snapping did, its
+  neighbourhood is relaxed as :func:`airfoilmesh.curving.curve` relaxes it (a relaxed order-1 neighbour joins
+  the first order-q group); an element nothing makes valid is an :class:`~airfoilmesh.errors.InputError` naming
+  it.
+
+Layout: element group g of the output holds the children of group g of the input, in the order of the order-1
+refinement (so the result's ``green``, ``parent`` and ``parent_ref`` follow that order, group by group). Nodes: the
+corner nodes first (the input's, then the new ones), then the edge nodes edge by edge and the interior nodes
+element by element, as :func:`airfoilmesh.curving.curve` numbers them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+
+from .. import highorder as ho
+from ..curving import (_assemble, _chord_points, _face_forward, _fix, _inner_order, _Lattice, _Overrides, _periodic,
+                       _straight_points, _Wall, _wall_edges)
+from ..errors import InputError, MeshError
+from ..mesh import Mesh, corner_columns
+from ..topology import FACE_OF_HALF_EDGE, mesh_edges
+from . import redgreen as rg
+
+__all__ = ["finish_curved"]
+
+_BLOCK = 1 << 14  # elements per block of the passes over all children (their temporaries stay in cache)
+
+
+# ---------------------------------------------------------------------------------------------- inputs
+def _orders(source: Mesh) -> tuple[np.ndarray, int]:
+    orders = np.array(source.orders, dtype=np.int64)
+    high = sorted(set(orders[orders > 1].tolist()))
+    if len(high) > 1:
+        raise MeshError(f"refinement keeps one curved order; this mesh has element groups of orders "
+                        f"{'/'.join(map(str, source.orders))}")
+    return orders, (high[0] if high else 1)
+
+
+def _group_order(source: Mesh, plan: rg._Plan) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The group of every output element (its parent's) and the output elements of each group, in plan order."""
+    sizes = [len(g) for g in source.element_groups]
+    group_of = np.repeat(np.arange(len(sizes)), sizes)[plan.parent]
+    order = np.argsort(group_of, kind="stable")
+    bounds = np.searchsorted(group_of[order], np.arange(len(sizes) + 1))
+    return group_of, [order[bounds[g]:bounds[g + 1]] for g in range(len(sizes))]
+
+
+def _parent_nodes(source: Mesh, orders: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The node coordinates (Mq, n, 2) of the input's order-q elements (groups in order) and the row there of
+    every input element (-1: order 1)."""
+    row_of = np.full(source.n_elements, -1, dtype=np.int64)
+    start, rows, blocks = 0, 0, []
+    for g, grp in enumerate(source.element_groups):
+        if orders[g] > 1:
+            row_of[start:start + len(grp)] = rows + np.arange(len(grp))
+            rows += len(grp)
+            blocks.append(source.nodes[grp])
+        start += len(grp)
+    return np.concatenate(blocks), row_of
+
+
+def _conforming(source: Mesh, topo, orders: np.ndarray) -> np.ndarray:
+    """(M,) bool: input elements every face of which shared with an order-q element shares its nodes too (the same
+    node ids, in reverse order), so that the two maps agree on it exactly."""
+    q = int(orders.max())
+    w = q + 1
+    faces = ho.face_nodes(q).ravel()
+    rows = np.full((source.n_elements, faces.size), -1, dtype=np.int64)  # each element's face nodes, face by face
+    start = 0
+    for g, grp in enumerate(source.element_groups):
+        if orders[g] > 1:
+            rows[start:start + len(grp)] = grp[:, faces]
+        start += len(grp)
+    two = np.flatnonzero(topo.second >= 0)
+    ea, eb = topo.first[two] // 3, topo.second[two] // 3
+    both = (rows[ea, 0] >= 0) & (rows[eb, 0] >= 0)
+    ea, eb, two = ea[both], eb[both], two[both]
+    fa, fb = FACE_OF_HALF_EDGE[topo.first[two] % 3], FACE_OF_HALF_EDGE[topo.second[two] % 3]
+    na = rows[ea[:, None], fa[:, None] * w + np.arange(w)]
+    nb = rows[eb[:, None], fb[:, None] * w + np.arange(w)[::-1]]
+    bad = ~(na == nb).all(axis=1)
+    ok = np.ones(source.n_elements, dtype=bool)
+    ok[ea[bad]] = False
+    ok[eb[bad]] = False
+    return ok
+
+
+# ------------------------------------------------------------------------------------------ the children
+def _mapped_reference_nodes(tri: np.ndarray, q: int) -> np.ndarray:
+    """(K, n, 2): the order-q reference nodes of children with reference corners tri (K, 3, 2), in their parent."""
+    r = ho.reference_nodes(q)
+    return tri[:, None, 0] + r[None, :, :1] * (tri[:, None, 1] - tri[:, None, 0]) + r[None, :, 1:] * (
+        tri[:, None, 2] - tri[:, None, 0])
+
+
+def _child_matrix(tri: np.ndarray, q: int) -> np.ndarray:
+    """(n, n): a child's nodes from its parent's, for a child of reference corners tri (3, 2)."""
+    return ho.lagrange(q, _mapped_reference_nodes(tri[None], q)[0])
+
+
+def _child_nodes(Xp: np.ndarray, parents: np.ndarray, codes: np.ndarray, table: np.ndarray, q: int,
+                 uniform: bool) -> np.ndarray:
+    """(K, n, 2) the parent's map at each child's reference nodes: one matrix per reference triangle of the
+    split patterns (a few dozen), one evaluation per child for the others (children of removed families). The
+    map is taken relative to the parent's first node, so its rounding is relative to the element's size.
+    ``uniform``: the children are the red ones of the rows of Xp, four by four."""
+    n = Xp.shape[1]
+    if uniform:
+        L = np.concatenate([_child_matrix(table[c], q) for c in rg._RED_CODES])  # (4 n, n)
+        X = np.empty((Xp.shape[0], 4 * n, 2))
+        for i in range(0, Xp.shape[0], _BLOCK):
+            P = Xp[i:i + _BLOCK]
+            np.matmul(L, P - P[:, :1], out=X[i:i + _BLOCK])
+            X[i:i + _BLOCK] += P[:, :1]
+        return X.reshape(-1, n, 2)
+    X = np.empty((parents.size, n, 2))
+    pattern = codes < rg._N_PATTERN_REFS
+    rows = np.flatnonzero(pattern)
+    order = rows[np.argsort(codes[rows], kind="stable")]
+    kinds, cuts = np.unique(codes[order], return_index=True)
+    cuts = np.append(cuts, order.size)
+    for k, code in enumerate(kinds):
+        sel = order[cuts[k]:cuts[k + 1]]
+        P = Xp[parents[sel]]
+        P0 = P[:, :1].copy()
+        P -= P0
+        X[sel] = np.matmul(_child_matrix(table[code], q), P)
+        X[sel] += P0
+    rest = np.flatnonzero(~pattern)
+    if rest.size:
+        pts = _mapped_reference_nodes(table[codes[rest]], q)  # (R, n, 2)
+        L = ho.lagrange(q, pts.reshape(-1, 2)).reshape(rest.size, n, n)
+        P = Xp[parents[rest]]
+        X[rest] = np.matmul(L, P - P[:, :1]) + P[:, :1]
+    return X
+
+
+def _move_with_corners(X: np.ndarray, bary: np.ndarray, corners: np.ndarray, before: np.ndarray,
+                       after: np.ndarray) -> np.ndarray:
+    """Move every element's nodes by the linear interpolation of its corners' moves (in place); returns the
+    elements that moved."""
+    at = (after != before).any(axis=1)
+    if not at.any():
+        return np.zeros(0, dtype=np.int64)
+    moved = np.flatnonzero(at[corners[:, 0]] | at[corners[:, 1]] | at[corners[:, 2]])
+    c = corners[moved]
+    X[moved] += np.matmul(bary, after[c] - before[c])
+    return moved
+
+
+def _put_walls(X: np.ndarray, lat: _Lattice, x: np.ndarray, corners: np.ndarray, ctopo, kid_of: np.ndarray,
+               wall: _Wall) -> np.ndarray:
+    """Set the inner nodes of every wall face onto the curve (``wall``'s placement) and blend the change into
+    the element's interior nodes (in place); returns the elements with a wall face."""
+    q = lat.q
+    h = ctopo.first[wall.edges]  # a wall edge is one-sided: its one half-edge
+    rows = kid_of[h // 3]
+    face = FACE_OF_HALF_EDGE[h % 3]
+    keep = rows >= 0
+    rows, face, disp = rows[keep], face[keep], wall.disp[keep]
+    for f in range(3):
+        r, dsp = rows[face == f], disp[face == f]
+        if r.size == 0:
+            continue
+        a, b = corners[r, (f + 1) % 3], corners[r, (f + 2) % 3]
+        dsp = np.take_along_axis(dsp, _inner_order(a < b, q)[..., None], axis=1)  # into face order
+        new = _chord_points(x, a, b, q) + dsp
+        cols = lat.face_cols[f]
+        change = new - X[r][:, cols]
+        X[r[:, None], cols[None, :]] = new
+        if lat.inner_cols.size:
+            X[r[:, None], lat.inner_cols[None, :]] += np.einsum("im,rmc->ric", lat.blend[f], change)
+    return np.unique(rows)
+
+
+def _face_values(X: np.ndarray, rows: np.ndarray, faces: np.ndarray, lat: _Lattice, forward: np.ndarray) -> np.ndarray:
+    """(R, q-1, 2) the inner nodes of face ``faces[r]`` of child ``rows[r]``, from its smaller to its larger node."""
+    cols = lat.face_cols[faces]  # (R, q-1) in face order
+    cols = np.where(forward[:, None], cols, cols[:, ::-1])
+    return np.take(X.reshape(-1, 2), rows[:, None] * X.shape[1] + cols, axis=0)
+
+
+def _assemble_children(X: np.ndarray, lat: _Lattice, x: np.ndarray, corners: np.ndarray, ee: np.ndarray,
+                       ctopo, kid_of: np.ndarray, prefer: np.ndarray):
+    """Nodes and connectivity of the order-q children (rows of X): corners ``x`` first, then the inner nodes of
+    every used edge (from the element of its first half-edge in the child mesh's edge topology, unless only the
+    other is ``prefer``-red or of order q; smaller to larger node), then each child's interior nodes.
+
+    Returns nodes, conn (K, n), the used edges (sorted) and their slot (E,).
+    """
+    q, k = lat.q, X.shape[0]
+    n0 = x.shape[0]
+    fwd = _face_forward(corners)
+    h1, h2 = ctopo.first, ctopo.second
+    k1 = kid_of[h1 // 3]
+    k2 = np.where(h2 >= 0, kid_of[np.maximum(h2, 0) // 3], -1)
+    use = (k1 >= 0) | (k2 >= 0)
+    used = np.flatnonzero(use)
+    slot = np.cumsum(use, dtype=np.int64) - 1
+    slot[~use] = -1
+    a, b = k1[used], k2[used]
+    # The edge's nodes from a child on its parent's map where there is one (the other is certified directly).
+    own = (a >= 0) & ((b < 0) | prefer[np.maximum(a, 0)] | ~prefer[np.maximum(b, 0)])
+    c = np.where(own, a, b)
+    f = FACE_OF_HALF_EDGE[np.where(own, h1[used], h2[used]) % 3]
+    edge_pos = _face_values(X, c, f, lat, fwd[c, f])
+    ni = lat.inner_cols.size
+    conn = np.empty((k, lat.bary.shape[0]), dtype=np.int64)
+    conn[:, list(corner_columns(q))] = corners
+    for g in range(3):
+        conn[:, lat.face_cols[g]] = n0 + slot[ee[:, g], None] * (q - 1) + _inner_order(fwd[:, g], q)
+    conn[:, lat.inner_cols] = n0 + used.size * (q - 1) + np.arange(k)[:, None] * ni + np.arange(ni)
+    nodes = np.concatenate([x, edge_pos.reshape(-1, 2), X[:, lat.inner_cols].reshape(-1, 2)])
+    return nodes, conn, used, slot
+
+
+# --------------------------------------------------------------------------------------------- validity
+@dataclass(frozen=True)
+class _Inherited:
+    """Constants of the bound of det J of an element within a small change of its nodes from a known map."""
+
+    t_norm: float   # max row sum of |T|: Bernstein coefficients of det J from its values at the degree-d lattice
+    c_g: float      # max over that lattice of sum |grad phi|: |x_xi| <= c_g max |X - X0|
+
+    @classmethod
+    @cache
+    def of(cls, q: int) -> _Inherited:
+        d = 2 * (q - 1)
+        G = ho.lagrange_gradients(q, ho.reference_nodes(d))
+        return cls(float(np.abs(ho._detj_tables(q).T).sum(axis=1).max()), float(np.abs(G).sum(axis=1).max()))
+
+    def lower(self, det: np.ndarray, size: np.ndarray, amax: np.ndarray, off: np.ndarray | float = 0.0) -> np.ndarray:
+        """Lower bounds of det J of elements whose nodes are within ``off`` (plus rounding), in every coordinate,
+        of a map whose det J is at least ``det``; ``size`` bounds max |X - X0| and ``amax`` max |X|:
+        ``det - t_norm c_g^2 (4 size e + 2 e^2)`` (each derivative moves by at most ``c_g e``, det J at the
+        lattice by the rest, and its Bernstein coefficients by ``t_norm`` times that)."""
+        e = off + 256 * np.finfo(float).eps * (amax + size)
+        size = size + e
+        return det - self.t_norm * self.c_g ** 2 * (4 * size * e + 2 * e * e)
+
+
+@dataclass(frozen=True)
+class _Bounds:
+    """Per order-q element of a mesh (its order-q groups in order): a certified lower bound of det J, and upper
+    bounds of max |X - X0| and of max |X| over its nodes (coordinates)."""
+
+    lower: np.ndarray
+    size: np.ndarray
+    amax: np.ndarray
+
+
+def _measured(X: np.ndarray, rows: np.ndarray, size: np.ndarray, amax: np.ndarray) -> None:
+    for i in range(0, rows.size, _BLOCK):
+        r = rows[i:i + _BLOCK]
+        P = X[r]
+        size[r] = np.abs(P - P[:, :1]).max(axis=(1, 2))
+        amax[r] = np.abs(P).max(axis=(1, 2))
+
+
+def _parent_bounds(source: Mesh, Xp: np.ndarray, q: int, lat: _Lattice) -> _Bounds:
+    """The input's :class:`_Bounds`: known on meshes this module made; else, for an element whose nodes are (to
+    rounding) at its straight positions, twice its area less the bound of that difference, and
+    :func:`airfoilmesh.highorder.jacobian_bounds` for the others."""
+    def build():
+        m = Xp.shape[0]
+        lower, size, amax = np.empty(m), np.empty(m), np.empty(m)
+        rule = _Inherited.of(q)
+        eps = np.finfo(float).eps
+        for i in range(0, m, _BLOCK):
+            P = Xp[i:i + _BLOCK]
+            j = slice(i, i + P.shape[0])
+            P0 = P[:, :1]
+            a, b = P[:, q] - P0[:, 0], P[:, -1] - P0[:, 0]
+            det = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+            straight = np.matmul(lat.bary[:, 1:], np.stack([a, b], axis=1)) + P0  # (B, n, 2)
+            size[j] = np.abs(P - P0).max(axis=(1, 2))
+            amax[j] = np.abs(P).max(axis=(1, 2))
+            lower[j] = rule.lower(det - 8 * eps * np.abs(det), size[j], amax[j], np.abs(P - straight).max(axis=(1, 2)))
+        rest = np.flatnonzero(~(lower > 0))
+        if rest.size:
+            lower[rest] = ho.jacobian_bounds(Xp[rest]).lower
+        return _Bounds(lower, size, amax)
+
+    return source._cached("refine_bounds", build)
+
+
+def _certify(X: np.ndarray, nodes: np.ndarray, conn: np.ndarray, direct: np.ndarray, parent: _Bounds,
+             prow: np.ndarray, codes: np.ndarray, table: np.ndarray, q: int) -> tuple[_Bounds, np.ndarray]:
+    """Certified :class:`_Bounds` of the children (rows of X) and their scaled-Jacobian bounds (1 where inherited).
+
+    A child that is its parent's map (to rounding: ``direct`` False) inherits the parent's certificate:
+    ``det J >= det A * lower``, less the bound of what rounding can change (:meth:`_Inherited.lower`, with the
+    child's extent bounded by the parent's through its node matrix). The others, and those this does not
+    certify, are certified by :func:`airfoilmesh.highorder.jacobian_bounds`.
+    """
+    k = conn.shape[0]
+    lower, size, amax = np.full(k, -np.inf), np.zeros(k), np.zeros(k)
+    scaled = np.ones(k)
+    inherit = np.flatnonzero(~direct & (parent.lower[prow] > 0))
+    if inherit.size:
+        kinds, inv = np.unique(codes[inherit], return_inverse=True)
+        spread, gain, det_a = np.empty(kinds.size), np.empty(kinds.size), np.empty(kinds.size)
+        for i, code in enumerate(kinds):
+            L = _child_matrix(table[code], q)
+            spread[i] = np.abs(L - L[:1]).sum(axis=1).max()  # |Xc - Xc0| <= spread max |Xp - Xp0| (rows sum to 1)
+            gain[i] = np.abs(L).sum(axis=1).max()             # |Xc| <= gain max |Xp|
+            r = table[code]
+            det_a[i] = (r[1, 0] - r[0, 0]) * (r[2, 1] - r[0, 1]) - (r[1, 1] - r[0, 1]) * (r[2, 0] - r[0, 0])
+        p = prow[inherit]
+        size[inherit] = spread[inv] * parent.size[p]
+        amax[inherit] = gain[inv] * parent.amax[p]
+        lower[inherit] = _Inherited.of(q).lower(det_a[inv] * parent.lower[p], size[inherit], amax[inherit])
+    rest = np.flatnonzero(~(lower > 0))
+    if rest.size:
+        b = ho.jacobian_bounds(nodes[conn[rest]])
+        lower[rest] = b.lower
+        scaled[rest] = b.scaled
+        _measured(X, rest, size, amax)
+    return _Bounds(lower, size, amax), scaled
+
+
+# ---------------------------------------------------------------------------------------------- fixing
+def _overrides(X: np.ndarray, lat: _Lattice, x: np.ndarray, corners: np.ndarray, ee: np.ndarray,
+               kids: np.ndarray, used: np.ndarray, slot: np.ndarray, nodes: np.ndarray) -> _Overrides:
+    """The high-order nodes of the children ``kids`` as :mod:`airfoilmesh.curving`'s placements: each used edge's
+    inner nodes and every child's interior nodes, as displacements from the straight positions."""
+    q = lat.q
+    ends = np.sort(np.stack([corners[:, 1], corners[:, 2]], axis=1), axis=1)  # placeholder shape
+    n0 = x.shape[0]
+    edge_pos = nodes[n0:n0 + used.size * (q - 1)].reshape(used.size, q - 1, 2)
+    ab = np.zeros((used.size, 2), dtype=np.int64)
+    for f in range(3):
+        e = ee[:, f]
+        lo = np.minimum(corners[:, (f + 1) % 3], corners[:, (f + 2) % 3])
+        hi = np.maximum(corners[:, (f + 1) % 3], corners[:, (f + 2) % 3])
+        ab[slot[e], 0], ab[slot[e], 1] = lo, hi
+    del ends
+    edge_disp = edge_pos - _chord_points(x, ab[:, 0], ab[:, 1], q)
+    interior = X[:, lat.inner_cols] - _straight_points(x, corners, lat.bary[lat.inner_cols])
+    return _Overrides(used, edge_disp, kids, interior)
+
+
+def _only_used(wall: _Wall, slot: np.ndarray) -> _Wall:
+    keep = slot[wall.edges] >= 0 if wall.edges.size else np.zeros(0, dtype=bool)
+    return _Wall(wall.edges[keep], wall.disp[keep], wall.group[keep], wall.names)
+
+
+def _invalid_error(cbase: Mesh, failed: np.ndarray, q: int, lower: float, what: str) -> InputError:
+    e = int(failed[0])
+    cx, cy = cbase.nodes[cbase.corners[e]].mean(axis=0)
+    more = f" ({failed.size - 1} more element(s) likewise)" if failed.size > 1 else ""
+    return InputError(f"{what}: element {e + 1} (1-based, of the refined corner mesh) at ({cx:.6g}, {cy:.6g}) cannot "
+                      f"be made valid at order {q} (certified min det J {lower:.3g}) even relaxing its neighbours"
+                      f"{more}; the curved input is too coarse there for its curve")
+
+
+@dataclass(frozen=True)
+class _Used:
+    """The used edges and their slots, as :func:`airfoilmesh.curving._periodic` reads them."""
+
+    used_edges: np.ndarray
+    slot: np.ndarray
+
+
+# -------------------------------------------------------------------------------------------- the result
+def finish_curved(source: Mesh, plan: rg._Plan, curves: dict, w: float, iterations: int, what: str) -> rg.RefineResult:
+    """Make the refinement of a curved mesh (or one of several element groups) from the plan of its corners; see
+    the module docstring."""
+    orders, q = _orders(source)
+    group_of, members = _group_order(source, plan)
+    if q == 1:  # several order-1 groups: the order-1 placement, the groups kept
+        _, x, off_curve, smoothed = rg._place(plan, plan.x, curves, w, iterations)
+        rg._report(what, off_curve, smoothed)
+        mesh = Mesh(rg._frozen(x), [plan.corners[g] for g in members], plan.boundaries, plan.periodic)
+        return rg._result(plan, mesh, off_curve, smoothed, np.concatenate(members))
+
+    lat = _Lattice.of(q)
+    cc = list(corner_columns(q))
+    is_q = orders[group_of] > 1
+    kids = np.flatnonzero(is_q)
+    corners = plan.corners[kids]
+    Xp, row_of = _parent_nodes(source, orders)
+    parent_of = plan.parent[kids]
+    prow = row_of[parent_of]
+    codes = plan.ref_code[kids]
+    X = _child_nodes(Xp, prow, codes, plan.ref_table, q, plan.uniform and kids.size == 4 * Xp.shape[0])
+
+    # Corners: the new ones on their parent's map (from one of their children, the others agree to rounding on a
+    # conforming input); the children of removed families follow their corners, and are certified directly.
+    x = np.array(plan.x, copy=True)
+    direct = (codes >= rg._N_PATTERN_REFS) | ~_conforming(source, plan.topo, orders)[parent_of]
+    source_of = np.full(x.shape[0], -1, dtype=np.int64)  # the child corner (3 k + j) each node is taken from
+    fam = np.flatnonzero(direct)
+    for rows in (fam, np.flatnonzero(~direct)):  # a node of both kinds of children: on an inherited child's map
+        source_of[corners[rows].ravel()] = (3 * rows[:, None] + np.arange(3)).ravel()
+    new = plan.n_old + np.flatnonzero(source_of[plan.n_old:] >= 0)
+    k, j = np.divmod(source_of[new], 3)
+    x[new] = X[k, np.array(cc)[j]]
+    X[fam] += np.matmul(lat.bary, x[corners[fam]] - X[fam][:, cc])
+
+    snapped, smoothed_x, off_curve, smoothed = rg._place(plan, x, curves, w, iterations)
+    direct[_move_with_corners(X, lat.bary, corners, x, snapped)] = True
+    cbase = Mesh(snapped, plan.corners, plan.boundaries, plan.periodic)
+    ctopo = mesh_edges(cbase)
+    ee = ctopo.elem_edges[kids]
+    kid_of = np.full(plan.corners.shape[0], -1, dtype=np.int64)
+    kid_of[kids] = np.arange(kids.size)
+    wall = (_wall_edges(cbase, ctopo, curves, q) if curves else
+            _Wall(np.zeros(0, np.int64), np.zeros((0, q - 1, 2)), np.zeros(0, np.int64), ()))
+    direct[_put_walls(X, lat, snapped, corners, ctopo, kid_of, wall)] = True
+    at = (smoothed_x != snapped).any(axis=1)
+    touched = np.flatnonzero(at[corners[:, 0]] | at[corners[:, 1]] | at[corners[:, 2]])
+    X_before = X[touched]  # before smoothing, to undo it where it makes an element invalid
+    _move_with_corners(X, lat.bary, corners, snapped, smoothed_x)
+    direct[touched] = True
+    x = smoothed_x
+
+    parent = _parent_bounds(source, Xp, q, lat)
+    while True:
+        nodes, conn, used, slot = _assemble_children(X, lat, x, corners, ee, ctopo, kid_of, ~direct)
+        bounds, scaled = _certify(X, nodes, conn, direct, parent, prow, codes, plan.ref_table, q)
+        bad = np.flatnonzero(~(bounds.lower > 0))
+        if bad.size == 0:
+            break
+        # Undo the smoothing of the corners of invalid elements (their state before it is snapping's).
+        back = np.unique(corners[bad])
+        back = back[(x[back] != snapped[back]).any(axis=1)]
+        if back.size == 0:
+            break
+        smoothed += back.size
+        x = x.copy()
+        x[back] = snapped[back]
+        X[touched] = X_before
+        _move_with_corners(X, lat.bary, corners, snapped, x)
+    in_q = np.zeros(plan.corners.shape[0], dtype=bool)
+    in_q[kids] = True
+    rows_q = kids
+    cmesh = Mesh(x, plan.corners, plan.boundaries, plan.periodic)
+    fixed = 0
+    if bad.size:  # snapping made them invalid: relax their neighbourhoods as curving does
+        over = _overrides(X, lat, x, corners, ee, kids, used, slot, nodes)
+        wall_used = _only_used(wall, slot)
+        cand = kids[bad]
+        in_q, over, fixed_set, _, failed = _fix(cmesh, ctopo, lat, in_q, wall_used, over, cand, scaled[bad],
+                                                np.ones(cand.size, dtype=bool))
+        if failed.size:
+            raise _invalid_error(cmesh, failed, q, float(bounds.lower[bad][np.isin(cand, failed)].min()), what)
+        fixed = len(fixed_set)
+        asm = _assemble(cmesh, ctopo, lat, in_q, wall_used, over)
+        b = ho.jacobian_bounds(asm.nodes[asm.conn])
+        if not b.valid:  # cannot happen: every accepted patch was certified as placed here
+            raise _invalid_error(cmesh, asm.elems[~b.certified], q, float(b.lower.min()), what)
+        nodes, conn, used, slot, rows_q = asm.nodes, asm.conn, asm.used_edges, asm.slot, asm.elems
+        size, amax = np.zeros(rows_q.size), np.zeros(rows_q.size)
+        _measured(asm.nodes[asm.conn], np.arange(rows_q.size), size, amax)
+        bounds = _Bounds(b.lower, size, amax)
+    rg._report(what, off_curve, smoothed)
+    if fixed:
+        rg.log.warning("%s: %d curved element(s) made invalid by putting new wall nodes on their curve were fixed "
+                       "by relaxing their neighbours", what, fixed)
+
+    # Groups: the children of group g in group g (relaxed order-1 elements join the first order-q group).
+    row_in = np.full(plan.corners.shape[0], -1, dtype=np.int64)
+    row_in[rows_q] = np.arange(rows_q.size)
+    promoted = in_q & ~is_q
+    first_q = int(np.flatnonzero(orders > 1)[0])
+    groups, order, q_rows = [], [], []
+    for g, elems in enumerate(members):
+        if orders[g] > 1:
+            if g == first_q and promoted.any():
+                elems = np.concatenate([elems, np.flatnonzero(promoted)])
+            groups.append(rg._frozen(conn[row_in[elems]]))
+            q_rows.append(row_in[elems])
+        else:
+            elems = elems[~promoted[elems]]
+            groups.append(rg._frozen(plan.corners[elems]))
+        order.append(elems)
+    periodic = _periodic(cmesh, ctopo, _Used(used, slot), q) if plan.periodic else []
+    mesh = Mesh(rg._frozen(nodes), groups if len(groups) > 1 else groups[0], plan.boundaries, periodic)
+    q_rows = np.concatenate(q_rows)
+    mesh._cached("refine_bounds", lambda: _Bounds(bounds.lower[q_rows], bounds.size[q_rows], bounds.amax[q_rows]))
+    return rg._result(plan, mesh, off_curve, smoothed, np.concatenate(order))
