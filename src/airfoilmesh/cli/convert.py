@@ -34,7 +34,7 @@ def _cmd_convert(args) -> int:
     from ..formats.registry import format_of, read
     from ..formats.textio import check_output_folder, check_output_path
 
-    out = format_of(args.output, args.format, writing=True)
+    out = format_of(args.output, args.format)
     target = Path(args.output)
     if out.folder:
         check_output_folder(target)

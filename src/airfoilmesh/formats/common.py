@@ -14,7 +14,8 @@ import numpy as np
 from ..errors import InputError
 from ..mesh import Mesh, corner_columns
 
-__all__ = ["FormatError", "boundary_half_edges", "face_node_columns", "linear_mesh", "safe_name"]
+__all__ = ["FormatError", "boundary_half_edges", "checked_groups", "counter_clockwise", "face_node_columns",
+           "fixed_width_ints", "format_uints", "linear_mesh", "safe_name", "scan_lines"]
 
 
 class FormatError(InputError):
@@ -143,12 +144,6 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9_.+\-]")
 def safe_name(name: str) -> str:
     """A group name as one plain token (letters, digits, ``_ . + -``; anything else becomes ``_``)."""
     return _UNSAFE.sub("_", name) or "_"
-
-
-def warn_once(notes: list[str]) -> None:
-    """Issue the notes of one write as one warning (nothing when there are none)."""
-    if notes:
-        warnings.warn("; ".join(notes), stacklevel=3)
 
 
 def corner_view(group: np.ndarray, q: int) -> np.ndarray:

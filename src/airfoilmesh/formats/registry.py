@@ -83,7 +83,7 @@ def known_formats() -> str:
     return ", ".join(parts)
 
 
-def format_of(path: str | os.PathLike, format: str | None = None, writing: bool = False) -> Format:
+def format_of(path: str | os.PathLike, format: str | None = None) -> Format:
     """The format of ``path``: ``format`` if given, else by extension (see the module docstring).
 
     Raises
@@ -184,5 +184,5 @@ def write(mesh, path: str | os.PathLike, format: str | None = None, *, strict: b
     Path
         The file (or folder) written.
     """
-    fmt = format_of(path, format, writing=True)
+    fmt = format_of(path, format)
     return fmt.write(mesh, path, **({"strict": strict} if fmt.lossy or fmt.name == "gri" else {}))
