@@ -1,0 +1,526 @@
+"""Meshes of a periodic blade passage, made with Gmsh: periodic curve pairs, uniform size or a sizing function.
+
+The passage (:class:`~airfoilmesh.geometry.passage.Passage`) is one Gmsh plane surface bounded by eight pieces
+(see :data:`~airfoilmesh.geometry.passage.PASSAGE_GROUPS`). The two walls are the blade spline sampled at the
+wall spacing, every sampled span its own Gmsh line with a transfinite count of 2 (so Gmsh adds no wall node and
+every wall node is a point of the spline; the top wall's nodes are the bottom blade's points shifted by the
+pitch). Each top periodic line is declared the periodic copy of its bottom line under the pitch translation
+(``gmsh.model.mesh.setPeriodic``), so Gmsh puts matching nodes on both; they are then set exactly: a top node
+is its bottom partner plus the translation (equal along the axial direction to the last bit, one pitch apart),
+nodes of straight sides exactly on their lines.
+
+The cell size is either uniform (the course's coarse mesh, no clustering: one ``MathEval`` field) or a
+:class:`~airfoilmesh.sizing.SizingFunction` handed to Gmsh as a background ``PostView`` on a grid over the
+passage. A target element count is met by scaling the size with one factor (``Mesh.MeshSizeFactor`` and the
+wall spacing), by the element-count search of :func:`airfoilmesh.generate.generate`.
+
+The ``.gri`` gets the groups in the documented order and the PeriodicGroup tail: one ``Translational`` group
+per pair of periodic lines (inlet, outlet), each pair ``(a, b)`` with node a on the top line the image of node
+b on the bottom line (corners included).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import numbers
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError, GeometryError, InputError, quote
+from ..geometry.passage import PASSAGE_GROUPS, PERIODIC_PAIRS, Passage, sample_between
+from ..mesh import Mesh
+from .spec import ALGORITHMS, MAX_ELEMENTS
+
+__all__ = ["PassageMeshSpec", "PassageResult", "generate_passage", "write_passage", "PASSAGE_ELEMENTS",
+           "MIN_PASSAGE_ELEMENTS", "SIZES"]
+
+logger = logging.getLogger("airfoilmesh.generate")
+
+#: The preset coarse mesh: the course asks for 1,000 to 1,500 elements.
+PASSAGE_ELEMENTS = 1250
+
+#: Fewest elements a passage mesh may be asked for (each wall keeps at least 8 spans).
+MIN_PASSAGE_ELEMENTS = 100
+
+#: How the cell size is set: the same everywhere, or by the sizing function.
+SIZES = ("uniform", "sizing")
+
+_GRID = 6000  # nodes of the background grid of a sizing-function mesh (its PostView)
+_MIN_WALL_SPANS = 8
+
+
+def _whole(name: str, value: Any, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not low <= value <= high:
+        raise ConfigError(f"mesh.{name} = {quote(value)}; expected a whole number from {low:,} to {high:,}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class PassageMeshSpec:
+    """What passage mesh to make.
+
+    Parameters
+    ----------
+    elements : int or None
+        Target element count (the size is scaled by one factor until the count is within ``tolerance``);
+        None meshes at ``cell_size`` (uniform) or at the sizing function as given (factor 1).
+    tolerance : float
+        Relative tolerance on the count (0.03 = 3 %).
+    size : str
+        ``"uniform"``: the same cell size everywhere, walls included (the course's coarse mesh); ``"sizing"``:
+        the sizing function h(d, x_b) given to :func:`generate_passage`.
+    cell_size : float or None
+        The uniform size when no target is given (default: the size of an equilateral mesh of
+        :data:`PASSAGE_ELEMENTS` elements of the passage's area).
+    algorithm : int or str
+        Gmsh ``Mesh.Algorithm`` (a number or a name of :data:`~airfoilmesh.generate.ALGORITHMS`); 6,
+        Frontal-Delaunay, gives the most even cells of a uniform mesh.
+    smoothing : int
+        Gmsh ``Mesh.Smoothing`` steps.
+    seed : int
+        Gmsh ``Mesh.RandomSeed`` (one thread: equal inputs, equal meshes).
+    """
+
+    elements: int | None = PASSAGE_ELEMENTS
+    tolerance: float = 0.03
+    size: str = "uniform"
+    cell_size: float | None = None
+    algorithm: int | str = 6
+    smoothing: int = 1
+    seed: int = 1
+
+    def __post_init__(self):
+        put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        if self.elements is not None:
+            put("elements", _whole("elements", self.elements, MIN_PASSAGE_ELEMENTS, MAX_ELEMENTS))
+        tol = self.tolerance
+        if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not 0 < tol < 0.5:
+            raise ConfigError(f"mesh.tolerance = {quote(tol)}; expected a relative tolerance > 0 and < 0.5")
+        put("tolerance", float(tol))
+        if self.size not in SIZES:
+            raise ConfigError(f"mesh.size = {quote(self.size)}; expected one of {', '.join(map(repr, SIZES))}")
+        if self.cell_size is not None:
+            h = self.cell_size
+            if isinstance(h, bool) or not isinstance(h, numbers.Real) or not math.isfinite(h) or h <= 0:
+                raise ConfigError(f"mesh.cell_size = {quote(h)}; expected a finite number > 0")
+            put("cell_size", float(h))
+        alg = self.algorithm
+        if isinstance(alg, str):
+            if alg.lower() not in ALGORITHMS:
+                raise ConfigError(f"mesh.algorithm = {quote(alg)}; expected one of {', '.join(ALGORITHMS)}")
+            alg = ALGORITHMS[alg.lower()]
+        if isinstance(alg, bool) or not isinstance(alg, numbers.Integral) or alg not in ALGORITHMS.values():
+            raise ConfigError(f"mesh.algorithm = {quote(self.algorithm)}; expected one of "
+                              f"{', '.join(f'{v} ({k})' for k, v in ALGORITHMS.items())}")
+        put("algorithm", int(alg))
+        put("smoothing", _whole("smoothing", self.smoothing, 0, 100))
+        put("seed", _whole("seed", self.seed, 0, 2**31 - 1))
+
+
+@dataclass(frozen=True)
+class PassageResult:
+    """What :func:`generate_passage` returns (the attributes :func:`~airfoilmesh.generate.write_generated` and
+    :func:`write_passage` write).
+
+    Attributes
+    ----------
+    mesh : Mesh
+        Nodes (N, 2), counter-clockwise triangles (M, 3) 0-based, the groups of
+        :data:`~airfoilmesh.geometry.passage.PASSAGE_GROUPS` (faces with the domain on their left), two
+        ``Translational`` periodic groups (inlet, outlet).
+    curves : mapping of str to BoundaryCurve
+        ``WallBottom`` and ``WallTop`` -> their splines (for snapping, the sidecar).
+    geo : str
+        The Gmsh ``.geo`` script of the final model.
+    log : tuple of str
+        Gmsh's log.
+    size_factor : float
+        The factor the size was scaled by.
+    history : tuple of (float, int)
+        (size factor, element count) of every mesh of the count search.
+    spec : PassageMeshSpec
+    passage : Passage
+    sizing : SizingFunction or None
+        The sizing function (``size = "sizing"``), without the factor.
+    """
+
+    mesh: Mesh
+    curves: Mapping[str, Any]
+    geo: str
+    log: tuple[str, ...]
+    size_factor: float
+    history: tuple[tuple[float, int], ...]
+    spec: PassageMeshSpec
+    passage: Passage
+    sizing: Any = None
+
+
+# ------------------------------------------------------------------------------------------------ model
+@dataclass(frozen=True)
+class _PassageModel:
+    """Everything Gmsh is told (the API build and the .geo script both read it).
+
+    Point tags are 1-based positions in ``points``; line ``k`` (1-based) runs ``lines[k - 1]``.
+    """
+
+    points: np.ndarray                       # (P, 2)
+    lines: tuple[tuple[int, int], ...]       # (start point, end point) of line 1, 2, ...
+    transfinite: tuple[int, ...]             # lines with no node added (wall spans)
+    loop: tuple[int, ...]                    # the boundary, signed line tags, counter-clockwise
+    groups: tuple[tuple[str, tuple[int, ...]], ...]
+    periodic: tuple[tuple[int, int], ...]    # (top line, bottom line)
+    translation: tuple[float, float]
+    size: float | None                       # the uniform size (MathEval field), or None: the view
+    view: np.ndarray | None                  # (T, 12) ST rows of the PostView background, or None
+    options: tuple[tuple[str, float], ...]
+    corner_tags: Mapping[str, int] = field(default_factory=dict)
+
+
+def _model(p: Passage, spec: PassageMeshSpec, factor: float, base_size: float | None, sizing, walls,
+           view: np.ndarray | None) -> _PassageModel:
+    blade = p.blade
+    t = p.translation
+    c = p.corners
+    if base_size is not None:
+        spacing = factor * base_size
+    else:
+        def spacing(xy):
+            return factor * sizing.at(xy, walls)
+    cap = min(p.t_le, blade.length - p.t_le) / _MIN_WALL_SPANS
+    if base_size is not None:
+        spacing = min(spacing, cap)
+        step = spacing
+    else:
+        def step(xy, inner=spacing):
+            return np.minimum(inner(xy), cap)
+    tb = sample_between(blade, p.t_le, 0.0, step)            # LE -> TE along the side facing +d
+    tt = sample_between(blade, blade.length, p.t_le, lambda xy: _shifted(step, xy, t))
+    wb = blade.evaluate(tb)
+    wt = blade.evaluate(tt) + t                              # the blade above: shifted points of the same spline
+    wb[0], wb[-1] = c["LE"], c["TE"]
+    wt[0], wt[-1] = c["TE_top"], c["LE_top"]
+    points = np.vstack([c["A"], c["A_top"], c["B"], c["B_top"], wb, wt])
+    nb, nt = len(wb), len(wt)
+    A, A_top, B, B_top = 1, 2, 3, 4
+    LE = 5
+    TE = 5 + nb - 1
+    TE_top = 5 + nb
+    LE_top = 5 + nb + nt - 1
+    lines = [(A, LE), (A_top, LE_top), (TE, B), (TE_top, B_top), (A_top, A), (B, B_top)]
+    wall_bottom = [len(lines) + 1 + i for i in range(nb - 1)]
+    lines += [(LE + i, LE + i + 1) for i in range(nb - 1)]
+    wall_top = [len(lines) + 1 + i for i in range(nt - 1)]
+    lines += [(TE_top + i, TE_top + i + 1) for i in range(nt - 1)]
+    loop = (1, *wall_bottom, 3, 6, -4, *wall_top, -2, 5)
+    groups = (("Inflow", (5,)), ("Outflow", (6,)), ("PeriodicBottomInlet", (1,)), ("PeriodicTopInlet", (2,)),
+              ("PeriodicBottomOutlet", (3,)), ("PeriodicTopOutlet", (4,)), ("WallBottom", tuple(wall_bottom)),
+              ("WallTop", tuple(wall_top)))
+    assert tuple(g for g, _ in groups) == PASSAGE_GROUPS
+    options = (
+        ("Mesh.Algorithm", float(spec.algorithm)),
+        ("Mesh.MeshSizeFactor", float(factor)),
+        # Sizes from the background field only (the wall spans are fixed by the transfinite lines).
+        ("Mesh.MeshSizeFromPoints", 0.0),
+        ("Mesh.MeshSizeExtendFromBoundary", 0.0),
+        ("Mesh.MeshSizeFromCurvature", 0.0),
+        # One thread and a fixed seed: the same inputs give the same mesh, node for node.
+        ("General.NumThreads", 1.0),
+        ("Mesh.MaxNumThreads1D", 1.0),
+        ("Mesh.MaxNumThreads2D", 1.0),
+        ("Mesh.RandomSeed", float(spec.seed)),
+        ("Mesh.Smoothing", float(spec.smoothing)),
+    )
+    corners = {"A": A, "A_top": A_top, "B": B, "B_top": B_top, "LE": LE, "TE": TE, "TE_top": TE_top,
+               "LE_top": LE_top}
+    return _PassageModel(points, tuple(lines), tuple(wall_bottom + wall_top), loop, groups, ((2, 1), (4, 3)),
+                         (float(t[0]), float(t[1])), base_size, view, options, MappingProxyType(corners))
+
+
+def _shifted(spacing, xy: np.ndarray, t: np.ndarray):
+    """The spacing at the points ``xy + t`` (the top wall is sampled on the bottom blade's spline)."""
+    return spacing(xy + t) if callable(spacing) else spacing
+
+
+def _affine(t: tuple[float, float]) -> list[float]:
+    return [1.0, 0.0, 0.0, t[0], 0.0, 1.0, 0.0, t[1], 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+
+
+def _build(gmsh, m: _PassageModel) -> None:
+    """Create the model in the (open, empty) Gmsh session."""
+    geo = gmsh.model.geo
+    for tag, (x, y) in enumerate(m.points.tolist(), start=1):
+        geo.addPoint(x, y, 0.0, tag=tag)
+    for tag, (a, b) in enumerate(m.lines, start=1):
+        geo.addLine(a, b, tag=tag)
+    for tag in m.transfinite:
+        geo.mesh.setTransfiniteCurve(tag, 2)
+    geo.addCurveLoop(list(m.loop), tag=1)
+    geo.addPlaneSurface([1], tag=1)
+    geo.synchronize()
+    for top, bottom in m.periodic:
+        gmsh.model.mesh.setPeriodic(1, [top], [bottom], _affine(m.translation))
+    for i, (name, tags) in enumerate(m.groups, start=1):
+        gmsh.model.addPhysicalGroup(1, list(tags), tag=i, name=name)
+    gmsh.model.addPhysicalGroup(2, [1], tag=len(m.groups) + 1, name="Domain")
+    f = gmsh.model.mesh.field
+    if m.view is None:
+        f.add("MathEval", 1)
+        f.setString(1, "F", repr(float(m.size)))
+    else:
+        view = gmsh.view.add("h")
+        gmsh.view.addListData(view, "ST", len(m.view), m.view.ravel().tolist())
+        f.add("PostView", 1)
+        f.setNumber(1, "ViewTag", view)
+    f.setAsBackgroundMesh(1)
+    for key, val in m.options:
+        gmsh.option.setNumber(key, val)
+
+
+def _view(p: Passage, sizing, walls) -> np.ndarray:
+    """(T, 12) rows ``x1 x2 x3 y1 y2 y3 z1 z2 z3 h1 h2 h3`` of a triangulated grid over the passage, h at its
+    nodes (the sizing function without the factor, which Gmsh applies)."""
+    box = p.boundary()
+    lo, hi = box.min(axis=0), box.max(axis=0)
+    span = hi - lo
+    g = math.sqrt(span[0] * span[1] / _GRID)
+    nx, ny = int(span[0] / g) + 2, int(span[1] / g) + 2
+    x = np.linspace(lo[0], hi[0], nx)
+    y = np.linspace(lo[1], hi[1], ny)
+    xy = np.stack(np.meshgrid(x, y), axis=-1).reshape(-1, 2)
+    h = sizing.at(xy, walls)
+    i, j = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1))
+    a = (j * nx + i).ravel()
+    tri = np.concatenate([np.stack([a, a + 1, a + 1 + nx], 1), np.stack([a, a + 1 + nx, a + nx], 1)])
+    rows = np.empty((len(tri), 12))
+    rows[:, 0:3] = xy[tri, 0]
+    rows[:, 3:6] = xy[tri, 1]
+    rows[:, 6:9] = 0.0
+    rows[:, 9:12] = h[tri]
+    return rows
+
+
+# -------------------------------------------------------------------------------------------- the mesh
+def _read_out(gmsh, m: _PassageModel):
+    """Nodes, triangles, faces per group and periodic pairs per periodic group, 0-based (not yet oriented)."""
+    from .session import _zero_based
+
+    node_tags, coords, _ = gmsh.model.mesh.getNodes()
+    node_tags = np.asarray(node_tags, dtype=np.int64)
+    coords = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
+    types = gmsh.model.mesh.getElementTypes(2)
+    if list(types) != [2]:
+        raise GeometryError(f"Gmsh made 2D elements of types {list(types)}, expected only 3-node triangles")
+    _, tri = gmsh.model.mesh.getElementsByType(2)
+    tri = np.asarray(tri, dtype=np.int64).reshape(-1, 3)
+    faces = {}
+    for name, tags in m.groups:
+        parts = [np.asarray(gmsh.model.mesh.getElementsByType(1, t)[1], dtype=np.int64) for t in tags]
+        faces[name] = np.concatenate(parts).reshape(-1, 2)
+    lines = dict(enumerate(m.lines, start=1))
+
+    def point_node(tag: int) -> int:
+        return int(gmsh.model.mesh.getNodes(0, tag)[0][0])
+
+    pairs = []
+    for top, bottom in m.periodic:
+        master, slaves, masters, _ = gmsh.model.mesh.getPeriodicNodes(1, top)
+        if master != bottom:
+            raise GeometryError(f"Gmsh made line {top} periodic with line {master}, expected line {bottom}")
+        ends = [(point_node(a), point_node(b)) for a, b in zip(lines[top], lines[bottom])]
+        both = np.concatenate([np.stack([np.asarray(slaves, dtype=np.int64), np.asarray(masters, dtype=np.int64)],
+                                        axis=1), np.array(ends, dtype=np.int64)])
+        pairs.append(np.unique(both, axis=0))
+    # The periodic pairs are node tags too: converted in the same one place as the faces.
+    keyed = dict(faces)
+    keyed.update({f"\0periodic{i}": pr for i, pr in enumerate(pairs)})
+    keyed["\0corners"] = np.array([[point_node(t) for t in m.corner_tags.values()]], dtype=np.int64).reshape(-1, 2)
+    nodes, tri0, out = _zero_based(node_tags, coords, tri, keyed)
+    periodic = [out[f"\0periodic{i}"] for i in range(len(pairs))]
+    return nodes, tri0, {k: out[k] for k in faces}, periodic, out["\0corners"].ravel()
+
+
+def _oriented(nodes: np.ndarray, tri: np.ndarray, faces: dict[str, np.ndarray]):
+    """Counter-clockwise triangles and faces with the domain on their left (by the triangles' half-edges)."""
+    p = nodes
+    a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
+    area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    if not (area2 != 0).all():
+        raise GeometryError(f"Gmsh made {int((area2 == 0).sum())} degenerate (zero-area) triangles")
+    tri = np.where((area2 < 0)[:, None], tri[:, [0, 2, 1]], tri)
+    n = len(p)
+    directed = np.sort(np.concatenate([tri[:, 0] * n + tri[:, 1], tri[:, 1] * n + tri[:, 2], tri[:, 2] * n + tri[:, 0]]))
+
+    def has(keys):
+        i = np.minimum(np.searchsorted(directed, keys), len(directed) - 1)
+        return directed[i] == keys
+
+    out = {}
+    for name, f in faces.items():
+        forward = has(f[:, 0] * n + f[:, 1])
+        backward = has(f[:, 1] * n + f[:, 0])
+        if not (forward ^ backward).all():
+            raise GeometryError(f"boundary {name!r} has faces that are not the edge of exactly one triangle")
+        out[name] = np.ascontiguousarray(np.where(forward[:, None], f, f[:, ::-1]))
+    return tri, out
+
+
+def _exact(nodes: np.ndarray, faces: dict[str, np.ndarray], pairs: list[np.ndarray], corners: np.ndarray,
+           p: Passage) -> np.ndarray:
+    """Nodes inside the straight sides exactly on their lines, and every top periodic node its bottom partner
+    plus the translation, to the last bit (Gmsh's copies are equal to rounding only). ``corners`` are the
+    nodes of the model's points, which keep the coordinates they were given."""
+    x = nodes.copy()
+    c = p.corners
+    fixed = np.zeros(len(x), dtype=bool)
+    fixed[corners] = True
+
+    def onto(group: str, origin: np.ndarray, direction: np.ndarray):
+        idx = np.unique(faces[group])
+        idx = idx[~fixed[idx]]
+        s = (x[idx] - origin) @ direction
+        x[idx] = origin + s[:, None] * direction
+
+    onto("PeriodicBottomInlet", c["A"], p.axial)
+    onto("PeriodicBottomOutlet", c["TE"], p.axial)
+    onto("Inflow", c["A"], p.direction)
+    onto("Outflow", c["B"], p.direction)
+    for pr in pairs:
+        x[pr[:, 0]] = x[pr[:, 1]] + p.translation
+    return x
+
+
+def generate_passage(passage: Passage, spec: PassageMeshSpec = PassageMeshSpec(), sizing: Any = None
+                     ) -> PassageResult:
+    """Mesh a blade passage with Gmsh.
+
+    Parameters
+    ----------
+    passage : Passage
+        From :func:`~airfoilmesh.geometry.passage.make_passage` or ``course_passage()``.
+    spec : PassageMeshSpec
+        Target count, uniform size or sizing function, algorithm.
+    sizing : SizingFunction, optional
+        The cell size wanted (``spec.size == "sizing"``); its factor is the starting point of the count search.
+
+    Returns
+    -------
+    PassageResult
+
+    Raises
+    ------
+    InputError
+        A ``size = "sizing"`` spec without a sizing function, or a target that is not met.
+    GeometryError
+        A passage Gmsh cannot mesh, or periodic lines that do not get matching nodes.
+    """
+    from . import _search
+    from .session import _gmsh_session
+    from ..sizing import SizingFunction, Walls
+
+    if not isinstance(passage, Passage):
+        raise InputError(f"passage must be a Passage, got {type(passage).__name__}")
+    if not isinstance(spec, PassageMeshSpec):
+        raise InputError(f"spec must be a PassageMeshSpec, got {type(spec).__name__}")
+    walls = Walls(passage.walls, axial=passage.axial)
+    view = None
+    if spec.size == "sizing":
+        if not isinstance(sizing, SizingFunction):
+            raise InputError("mesh.size = 'sizing' needs a sizing function ([sizing] in the config)")
+        base_size = None
+        start = sizing.factor
+        sizing = sizing.with_factor(1.0)
+        view = _view(passage, sizing, walls)
+    else:
+        area = passage.area()
+        base_size = spec.cell_size or math.sqrt(4 * area / (math.sqrt(3) * (spec.elements or PASSAGE_ELEMENTS)))
+        start = 1.0
+        sizing = None
+
+    log: list[str] = []
+    state: dict[str, Any] = {}
+    with _gmsh_session(log) as (gmsh, session_log):
+
+        def count_at(factor: float) -> int:
+            f = factor * start
+            model = _model(passage, spec, f, base_size, sizing, walls, view)
+            gmsh.clear()
+            _build(gmsh, model)
+            gmsh.model.mesh.generate(2)
+            state["model"], state["factor"] = model, f
+            n = len(gmsh.model.mesh.getElementsByType(2)[0])
+            session_log.note(f"size factor {f:.6g}: {n} triangles")
+            return n
+
+        if spec.elements is None:
+            history = [(1.0, count_at(1.0))]
+        else:
+            history = _search(count_at, spec.elements, spec.tolerance)
+            f, n = history[-1]
+            if abs(n - spec.elements) > spec.tolerance * spec.elements:
+                best = min(history, key=lambda fn: abs(fn[1] - spec.elements))
+                raise InputError(f"could not make {spec.elements} passage elements to within {spec.tolerance:.0%}: "
+                                 f"the closest was {best[1]} after {len(history)} meshes; ask for another count")
+        model = state["model"]
+        nodes, tri, faces, pairs, corner_nodes = _read_out(gmsh, model)
+    for line in log:
+        logger.debug("gmsh: %s", line)
+    tri, faces = _oriented(nodes, tri, faces)
+    for (bottom, top), pr in zip(PERIODIC_PAIRS, pairs):
+        nb, nt = len(faces[bottom]), len(faces[top])
+        if nb != nt or len(pr) != nb + 1:
+            raise GeometryError(f"Gmsh gave {bottom} {nb} faces and {top} {nt} ({len(pr)} node pairs); expected "
+                                "the same number on both periodic lines")
+    nodes = _exact(nodes, faces, pairs, corner_nodes, passage)
+    mesh = Mesh(nodes, tri, faces, [("Translational", pr) for pr in pairs])
+    history = tuple((float(f * start), int(n)) for f, n in history)
+    return PassageResult(mesh=mesh, curves=MappingProxyType(dict(passage.walls)), geo=_geo(model),
+                         log=tuple(log), size_factor=float(state["factor"]), history=history, spec=spec,
+                         passage=passage, sizing=sizing)
+
+
+def write_passage(result: PassageResult, gri_path: str | os.PathLike) -> list[Path]:
+    """Write ``OUT.gri``, ``OUT.geo`` and the sidecar ``OUT.geom.json`` of a passage mesh (each atomically)."""
+    from . import write_generated
+
+    return write_generated(result, gri_path)
+
+
+# ------------------------------------------------------------------------------------------- .geo text
+def _geo(m: _PassageModel) -> str:
+    """The model as a Gmsh ``.geo`` script (built-in kernel); open it in Gmsh and mesh 2D."""
+    from .geo import _fmt, _ranges
+
+    lines = ["// Made by airfoilmesh: one periodic blade passage (walls sampled on the blade spline, periodic",
+             "// lines matched by translation). Open in Gmsh and mesh in 2D (`gmsh -2 file.geo`).",
+             'SetFactory("Built-in");', ""]
+    lines += [f"Point({i}) = {{{_fmt(x)}, {_fmt(y)}, 0}};" for i, (x, y) in enumerate(m.points.tolist(), start=1)]
+    lines += [f"Line({i}) = {{{a}, {b}}};" for i, (a, b) in enumerate(m.lines, start=1)]
+    lines.append(f"Transfinite Curve {_ranges(m.transfinite)} = 2;  // no node added between wall samples")
+    lines.append("Curve Loop(1) = {" + ", ".join(map(str, m.loop)) + "};")
+    lines.append("Plane Surface(1) = {1};")
+    tx, ty = m.translation
+    for top, bottom in m.periodic:
+        lines.append(f"Periodic Curve {{{top}}} = {{{bottom}}} Translate {{{_fmt(tx)}, {_fmt(ty)}, 0}};")
+    for i, (name, tags) in enumerate(m.groups, start=1):
+        lines.append(f'Physical Curve("{name}", {i}) = {_ranges(tags)};')
+    lines.append(f'Physical Surface("Domain", {len(m.groups) + 1}) = {{1}};')
+    if m.view is None:
+        lines += ["Field[1] = MathEval;", f'Field[1].F = "{_fmt(m.size)}";']
+    else:
+        lines.append('View "h" {')
+        for r in m.view.tolist():
+            xyz = ", ".join(_fmt(v) for v in r[:9])
+            lines.append(f"ST({xyz}){{{_fmt(r[9])}, {_fmt(r[10])}, {_fmt(r[11])}}};")
+        lines += ["};", "Field[1] = PostView;", "Field[1].ViewIndex = 0;"]
+    lines.append("Background Field = 1;")
+    for key, val in m.options:
+        whole = float(val).is_integer() and key != "Mesh.MeshSizeFactor"
+        lines.append(f"{key} = {int(val) if whole else _fmt(val)};")
+    return "\n".join(lines) + "\n"
