@@ -351,20 +351,17 @@ def _certify(X: np.ndarray, nodes: np.ndarray, conn: np.ndarray, direct: np.ndar
 # ---------------------------------------------------------------------------------------------- fixing
 def _overrides(X: np.ndarray, lat: _Lattice, x: np.ndarray, corners: np.ndarray, ee: np.ndarray,
                kids: np.ndarray, used: np.ndarray, slot: np.ndarray, nodes: np.ndarray) -> _Overrides:
-    """The high-order nodes of the children ``kids`` as :mod:`airfoilmesh.curving`'s placements: each used edge's
-    inner nodes and every child's interior nodes, as displacements from the straight positions."""
-    q = lat.q
-    ends = np.sort(np.stack([corners[:, 1], corners[:, 2]], axis=1), axis=1)  # placeholder shape
-    n0 = x.shape[0]
+    """The high-order nodes of the children ``kids`` (rows of X; edge nodes as assembled in ``nodes``) as
+    :mod:`airfoilmesh.curving`'s placements: each used edge's inner nodes and every child's interior nodes, as
+    displacements from the straight positions."""
+    q, n0 = lat.q, x.shape[0]
     edge_pos = nodes[n0:n0 + used.size * (q - 1)].reshape(used.size, q - 1, 2)
-    ab = np.zeros((used.size, 2), dtype=np.int64)
+    ends = np.zeros((used.size, 2), dtype=np.int64)  # each used edge's nodes, smaller first
     for f in range(3):
-        e = ee[:, f]
-        lo = np.minimum(corners[:, (f + 1) % 3], corners[:, (f + 2) % 3])
-        hi = np.maximum(corners[:, (f + 1) % 3], corners[:, (f + 2) % 3])
-        ab[slot[e], 0], ab[slot[e], 1] = lo, hi
-    del ends
-    edge_disp = edge_pos - _chord_points(x, ab[:, 0], ab[:, 1], q)
+        a, b = corners[:, (f + 1) % 3], corners[:, (f + 2) % 3]
+        ends[slot[ee[:, f]], 0] = np.minimum(a, b)
+        ends[slot[ee[:, f]], 1] = np.maximum(a, b)
+    edge_disp = edge_pos - _chord_points(x, ends[:, 0], ends[:, 1], q)
     interior = X[:, lat.inner_cols] - _straight_points(x, corners, lat.bary[lat.inner_cols])
     return _Overrides(used, edge_disp, kids, interior)
 
