@@ -52,6 +52,8 @@ def high_order(mesh: Mesh, q: int, bend: float = 0.05, seed: int = 0, split: int
     first, second = topo.first // 3, np.where(topo.second >= 0, topo.second // 3, topo.first // 3)
     size = np.minimum(height[first], height[second])
     inner = topo.second >= 0
+    if split is not None:  # an edge next to a straight element stays straight, or the two would not meet
+        inner &= (first < split) & (second < split)
     edge_pts[inner] += bend * size[inner, None, None] * rng.uniform(-1, 1, (int(inner.sum()), q - 1, 2))
     n_edge = topo.n_edges * (q - 1)
     n_int = (q - 1) * (q - 2) // 2
