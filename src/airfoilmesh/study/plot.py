@@ -15,7 +15,11 @@ close-up of a million-element mesh only draws the few thousand edges it shows.
 Every ``*_figure`` function returns the unsaved :class:`~matplotlib.figure.Figure` when ``path`` is None,
 so what a figure shows (segments, legend entries, limits, titles) can be inspected.
 
-Edges of high-order (curved) elements are drawn as the straight chords between their corner nodes.
+Curved edges (an edge of an order-q element whose inner nodes are off its chord) are drawn as polylines of
+:data:`CURVED_EDGE_POINTS` points on the edge's trace, the element's map on that face
+(:func:`airfoilmesh.highorder.line_lagrange` of the face's nodes), in the same compound path as the straight
+edges; the boundary groups over them likewise. Edges of high-order elements whose nodes lie on the chord stay
+single segments.
 """
 
 from __future__ import annotations
@@ -38,10 +42,11 @@ from matplotlib.font_manager import FontProperties
 from matplotlib.path import Path as MplPath
 from matplotlib.ticker import MaxNLocator
 
+from .. import highorder as ho
 from ..errors import InputError
 from ..mesh import Mesh
 from ..formats.textio import atomic_write
-from ..topology import mesh_edges
+from ..topology import match_faces, mesh_edges
 
 __all__ = [
     "check_window",
@@ -55,7 +60,9 @@ __all__ = [
     "grid_figure",
     "sampling_figure",
     "histogram_figure",
+    "curved_edges",
     "FORMATS",
+    "CURVED_EDGE_POINTS",
 ]
 
 #: File formats a figure can be written in, chosen by the path's suffix.
@@ -71,15 +78,22 @@ _GROUP_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b
 _MESH_GID = "mesh-edges"
 # Segments per compound path: Agg rasterises a path in one go and refuses one of too many cells.
 _PATH_CHUNK = 1 << 17
+#: Points of the polyline a curved edge is drawn with (8 segments).
+CURVED_EDGE_POINTS = 9
 
 
 class _EdgeCollection(LineCollection):
-    """A LineCollection of straight segments held as a few compound paths (MOVETO/LINETO pairs).
+    """A LineCollection of straight segments, and of polylines of a fixed number of points (curved edges),
+    held as a few compound paths (MOVETO, then LINETO to each further point).
 
     Drawn the same as one path per segment, except that where thin edges overlap inside one pixel their
     coverage adds up (darker) instead of being composited edge by edge; building and drawing it costs no
-    Python object per segment. ``get_segments`` gives the (2, 2) segments back.
+    Python object per segment. ``get_segments`` gives the (2, 2) segments back, then the (P, 2) polylines.
     """
+
+    def __init__(self, segments, curved=None, **kwargs):
+        self._curved = np.zeros((0, 2, 2)) if curved is None else np.asarray(curved, dtype=np.float64)
+        super().__init__(segments, **kwargs)
 
     def set_segments(self, segments):
         if segments is None:
@@ -87,17 +101,23 @@ class _EdgeCollection(LineCollection):
         seg = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2)
         self._segment_array = seg
         self._paths = []
-        for start in range(0, len(seg), _PATH_CHUNK):
-            part = seg[start:start + _PATH_CHUNK]
-            codes = np.tile(np.array([MplPath.MOVETO, MplPath.LINETO], dtype=MplPath.code_type), len(part))
-            self._paths.append(MplPath(part.reshape(-1, 2), codes))
+        for lines in (seg, self._curved):
+            if not len(lines):
+                continue
+            n = lines.shape[1]
+            code = np.full(n, MplPath.LINETO, dtype=MplPath.code_type)
+            code[0] = MplPath.MOVETO
+            step = max(_PATH_CHUNK * 2 // n, 1)  # about as many vertices per path as straight chunks have
+            for start in range(0, len(lines), step):
+                part = lines[start:start + step]
+                self._paths.append(MplPath(part.reshape(-1, 2), np.tile(code, len(part))))
         self.stale = True
 
     set_verts = set_segments
     set_paths = set_segments
 
     def get_segments(self):
-        return list(self._segment_array)
+        return list(self._segment_array) + list(self._curved)
 
 
 _STEPS = [1, 2, 2.5, 5, 10]
@@ -254,6 +274,53 @@ def visible_edges(mesh: Mesh, window: Any = None) -> np.ndarray:
     """
     w = None if window is None else check_window(window)
     return _overlapping(mesh.nodes, mesh_edges(mesh).edges, w)
+
+
+def curved_edges(mesh: Mesh, n_points: int = CURVED_EDGE_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """The curved edges of a mesh and the points they are drawn through.
+
+    An edge is curved when an element of order q > 1 on it has an inner node of that face off the chord
+    (by more than 1e-12 of the edge's length). Its points are the element's map on that face at ``n_points``
+    evenly spaced face parameters (:func:`airfoilmesh.highorder.line_lagrange` of the face's nodes).
+
+    Returns
+    -------
+    edges : (K,) int64
+        Sorted 0-based rows of ``mesh_edges(mesh).edges``.
+    points : (K, n_points, 2) float64
+        The points of each, from one end node to the other.
+    """
+    if mesh.order == 1:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, n_points, 2))
+    topo = mesh_edges(mesh)
+    ee = topo.elem_edges
+    ids, lines, start = [], [], 0
+    for g, q in zip(mesh.element_groups, mesh.orders):
+        if q > 1:
+            fn = ho.face_nodes(q)
+            trace = ho.line_lagrange(q, np.linspace(0.0, 1.0, n_points))[0]      # (P, q+1)
+            t = (np.arange(1, q) / q)[:, None]
+            for b in range(0, len(g), 1 << 15):  # blocks: the face coordinates of a block stay small
+                fx = mesh.nodes[g[b:b + (1 << 15)][:, fn]]                        # (B, 3, q+1, 2)
+                a, z = fx[:, :, :1], fx[:, :, -1:]
+                off = np.abs(fx[:, :, 1:-1] - (a + t * (z - a))).max(axis=(2, 3))
+                e, f = np.nonzero(off > 1e-12 * np.abs(z - a).max(axis=(2, 3)))
+                ids.append(ee[start + b + e, f])
+                lines.append(np.einsum("pk,ekc->epc", trace, fx[e, f]))
+        start += len(g)
+    if not ids:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, n_points, 2))
+    edges, first = np.unique(np.concatenate(ids), return_index=True)
+    return edges, np.concatenate(lines)[first]
+
+
+def _boxes_meeting(points: np.ndarray, window: Window | None) -> np.ndarray:
+    """0-based rows of the (K, P, 2) polylines whose bounding box overlaps ``window``."""
+    if window is None or len(points) == 0:
+        return np.arange(len(points), dtype=np.int64)
+    x0, x1, y0, y1 = window
+    lo, hi = points.min(axis=1), points.max(axis=1)
+    return np.flatnonzero((lo[:, 0] <= x1) & (hi[:, 0] >= x0) & (lo[:, 1] <= y1) & (hi[:, 1] >= y0))
 
 
 def _extent(points: Sequence[np.ndarray], margin: float = 0.03) -> Window:
@@ -527,7 +594,8 @@ def draw_mesh(
     ----------
     ax : matplotlib.axes.Axes
     mesh : Mesh
-        Its corner triangles are drawn; each edge once (:func:`~airfoilmesh.topology.mesh_edges`).
+        Its edges are drawn, each once (:func:`~airfoilmesh.topology.mesh_edges`): straight between their end
+        nodes, curved ones through the points of :func:`curved_edges`.
     window : (x0, x1, y0, y1) or None
         The view: sets the axis limits, and only edges whose bounding box overlaps it are drawn
         (:func:`visible_edges`). None shows the whole mesh.
@@ -558,10 +626,17 @@ def draw_mesh(
     w = None if window is None else check_window(window)
     names = _group_selection(mesh, groups)
     nodes = mesh.nodes
-    edges = mesh_edges(mesh).edges
-    shown = edges[_overlapping(nodes, edges, w)]
-    lw = _auto_linewidth(len(shown)) if linewidth is None else float(linewidth)
-    lc = _EdgeCollection(nodes[shown], linewidths=lw, colors=color, zorder=1, label="_mesh edges")
+    topo = mesh_edges(mesh)
+    edges = topo.edges
+    curved_ids, curved_points = curved_edges(mesh)
+    rows = _overlapping(nodes, edges, w)
+    if curved_ids.size:  # curved edges are culled by their own points' box, which a bulge may take into view
+        rows = rows[~np.isin(rows, curved_ids, assume_unique=True)]
+    shown = edges[rows]
+    curved_shown = curved_points[_boxes_meeting(curved_points, w)]
+    lw = _auto_linewidth(len(shown) + len(curved_shown)) if linewidth is None else float(linewidth)
+    lc = _EdgeCollection(nodes[shown], curved=curved_shown, linewidths=lw, colors=color, zorder=1,
+                         label="_mesh edges")
     lc.set_gid(_MESH_GID)
     ax.add_collection(lc, autolim=False)  # limits are set below; autoscaling would walk every segment
 
@@ -574,8 +649,15 @@ def draw_mesh(
         faces = faces[_meeting(nodes, faces, w)]
         if len(faces) == 0:
             continue
-        gc = _EdgeCollection(nodes[faces], linewidths=glw, colors=colors[name], zorder=2, label=name,
-                             capstyle="round")
+        bent = np.zeros(len(faces), dtype=bool)
+        bent_points = None
+        if curved_ids.size:
+            ids = match_faces(topo, faces, mesh.n_nodes)
+            at = np.minimum(np.searchsorted(curved_ids, ids), curved_ids.size - 1)
+            bent = (ids >= 0) & (curved_ids[at] == ids)
+            bent_points = curved_points[at[bent]]
+        gc = _EdgeCollection(nodes[faces[~bent]], curved=bent_points, linewidths=glw, colors=colors[name],
+                             zorder=2, label=name, capstyle="round")
         ax.add_collection(gc, autolim=False)
         in_view.append(name)
     _style_axes(ax, w if w is not None else _bounds([mesh]))
