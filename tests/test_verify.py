@@ -132,7 +132,9 @@ def test_closure_alone_fails_on_a_periodic_square_with_one_node_moved(shift):
     lines = rep.format().splitlines()
     closure_line = next(line for line in lines if "relative to perim." in line)
     assert closure_line.endswith("FAILED") and lines[-1].endswith("FAIL")
-    assert sum(line.endswith("FAILED") for line in lines) == 1
+    # above 1e-6 of the domain size the pair is also off its group's translation (verify's periodic check)
+    assert sum(line.endswith("FAILED") for line in lines) == (2 if shift > 1e-6 else 1)
+    assert rep.periodic.translated == (shift <= 1e-6) and rep.periodic.unpaired_faces == 0
 
 
 def test_closure_bar_is_the_literal_one():

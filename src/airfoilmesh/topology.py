@@ -8,7 +8,9 @@ Conventions (the seed's): local face i of a triangle is the edge opposite local 
 counter-clockwise from corner i+1 to corner i+2. I2E rows are (elemL, faceL, elemR, faceR) with
 elemL < elemR and the interior normal pointing from L to R; B2E rows are (elem, face, group); Bn is the
 outward normal. Rows are ordered as the seed's loop finds them: by element, and within an element by the
-edges (n1, n2), (n2, n3), (n3, n1), that is faces 3, 1, 2 (1-based).
+edges (n1, n2), (n2, n3), (n3, n1), that is faces 3, 1, 2 (1-based). A face on a periodic boundary and its
+periodic image (found through the mesh's periodic node pairs, by topology) are one interior face, an I2E row
+(``connectivity(mesh, periodic="boundary")`` keeps those listed in boundary groups as B2E rows).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from .mesh import Mesh
 from .formats.textio import atomic_write, float_table, int_table
 
 __all__ = ["EdgeTopology", "Connectivity", "FaceLengths", "edge_topology", "connectivity", "match_faces",
-           "element_areas", "connectivity_tables", "write_connectivity_tables"]
+           "element_areas", "connectivity_tables", "write_connectivity_tables", "PERIODIC_MODES"]
 
 # Half-edge j of an element runs from corner j to corner j+1; it is local face FACE_OF_HALF_EDGE[j].
 FACE_OF_HALF_EDGE = np.array([2, 0, 1])
@@ -362,7 +364,7 @@ class Connectivity:
         Index of each interior / boundary face in ``topology.edges``.
     unmatched : (K,) int64
         Edges used by one element only that belong to no boundary group and have no periodic partner
-        (empty on a valid mesh). Periodic edge pairs not listed in a boundary group become I2E rows.
+        (empty on a valid mesh). Periodic edge pairs become I2E rows (see :func:`connectivity`).
     topology : EdgeTopology
     """
 
@@ -471,7 +473,13 @@ def _interior_half_edges(topo: EdgeTopology) -> tuple[np.ndarray, np.ndarray]:
     return packed, hR
 
 
-def connectivity(mesh: Mesh) -> Connectivity:
+PERIODIC_MODES = ("interior", "boundary")
+"""How :func:`connectivity` treats faces on periodic boundaries: ``"interior"`` (the default, the course's rule)
+pairs every face with its periodic image into one I2E row, listed in a boundary group or not; ``"boundary"``
+keeps the faces listed in boundary groups as B2E rows (and pairs only the periodic faces in no group)."""
+
+
+def connectivity(mesh: Mesh, periodic: str = "interior") -> Connectivity:
     """Interior and boundary face connectivity, normals, face lengths and element areas.
 
     Parameters
@@ -479,14 +487,24 @@ def connectivity(mesh: Mesh) -> Connectivity:
     mesh : Mesh
         A mesh with counter-clockwise elements; for order q > 1 the faces are the straight segments
         between corners.
+    periodic : {"interior", "boundary"}
+        ``"interior"`` (default): each face on a periodic boundary and its periodic image (the edge whose two
+        nodes are the images of its nodes in one periodic group) make one I2E row, elemL < elemR, In from L to
+        R, and neither is a B2E row, even when they are listed in boundary groups. ``"boundary"``: faces listed
+        in boundary groups stay B2E rows (only periodic faces in no group are paired).
 
     Returns
     -------
     Connectivity
         I2E (NI, 4), B2E (NB, 3), In (NI, 2), Bn (NB, 2), Il (NI,), Bl (NB,), area (M,); 0-based indices.
-        Computed once per mesh and cached on it.
+        Computed once per mesh and mode and cached on the mesh.
     """
-    return mesh._cached("connectivity", lambda: _connectivity(mesh))
+    if periodic not in PERIODIC_MODES:
+        from .errors import InputError
+
+        raise InputError(f"periodic = {periodic!r}; expected one of {', '.join(map(repr, PERIODIC_MODES))}")
+    key = "connectivity" if periodic == "interior" else "connectivity:periodic-boundary"
+    return mesh._cached(key, lambda: _connectivity(mesh, periodic == "interior"))
 
 
 def _periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray):
@@ -528,7 +546,7 @@ def _periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray):
     return left, right, np.setdiff1d(unmatched, pair.ravel())
 
 
-def _connectivity(mesh: Mesh) -> Connectivity:
+def _connectivity(mesh: Mesh, periodic_interior: bool = True) -> Connectivity:
     topo = mesh_edges(mesh)
     corners = mesh.corners
 
@@ -540,15 +558,20 @@ def _connectivity(mesh: Mesh) -> Connectivity:
     one_sided = topo.second < 0
     unmatched = np.flatnonzero(one_sided & (edge_group < 0))
     hL, hR = _interior_half_edges(topo)
-    if mesh.periodic and unmatched.size:
-        pL, pR, unmatched = _periodic_face_pairs(mesh, topo, unmatched)
+    boundary = one_sided & (edge_group >= 0)
+    candidates = np.flatnonzero(one_sided) if periodic_interior else unmatched
+    if mesh.periodic and candidates.size:
+        pL, pR, _ = _periodic_face_pairs(mesh, topo, candidates)
         if pL.size:
+            paired = np.concatenate([np.take(topo.he_edge, pL), np.take(topo.he_edge, pR)])
+            boundary[paired] = False  # a periodic face pair is an interior face, whatever groups list it
+            unmatched = np.setdiff1d(unmatched, paired)
             hL = np.concatenate([hL, pL])
             hR = np.concatenate([hR, pR])
             order = np.argsort(hL, kind="stable")
             hL, hR = hL[order], hR[order]
     iedge = np.take(topo.he_edge, hL)
-    hb = np.sort(topo.first[one_sided & (edge_group >= 0)])
+    hb = np.sort(topo.first[boundary])
     bedge = np.take(topo.he_edge, hb)
 
     I2E = np.empty((hL.size, 4), dtype=np.int64)

@@ -1,10 +1,16 @@
 """Verification: closure of every element (the seed's eq. 3), conformity and orientation; on curved meshes also
-the certified det J, the wall nodes on their curves and the domain area.
+the certified det J, the wall nodes on their curves and the domain area; on periodic meshes the periodic pairs.
 
 Curved (order q > 1) elements are checked with :mod:`airfoilmesh.highorder`: their closure is the sum over their
 faces of the integral of n ds (exact Gauss rules), their validity the certified lower bound of det J, and the sum
 of their areas (integrals of det J) is compared with the area the boundary encloses (a line integral over the
 curved boundary faces). Straight meshes get the straight checks only, unchanged.
+
+Periodic meshes (with a PeriodicGroup) are also checked for periodic consistency: the pairs of each
+``Translational`` group are one translation (the largest mismatch is reported; above
+:data:`PERIODIC_WARNING` of the domain size a warning, above :data:`PERIODIC_TOLERANCE` a failure), every face
+on a periodic boundary has exactly one partner face, and each group has as many faces on one side as on the
+other.
 """
 
 from __future__ import annotations
@@ -13,13 +19,16 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import warnings
+
 import numpy as np
 
 from .mesh import Mesh
 from .topology import FACE_OF_HALF_EDGE, connectivity, match_faces, mesh_edges
 
 __all__ = ["closure_vectors", "closure_error", "verify", "VerifyReport", "CurvedReport", "WallReport",
-           "CLOSURE_TOLERANCE", "WALL_TOLERANCE", "AREA_TOLERANCE"]
+           "PeriodicReport", "CLOSURE_TOLERANCE", "WALL_TOLERANCE", "AREA_TOLERANCE", "PERIODIC_TOLERANCE",
+           "PERIODIC_WARNING"]
 
 CLOSURE_TOLERANCE = 1e-14
 """The bar for closure: max |sum n l| / perimeter over the elements of a valid mesh."""
@@ -27,6 +36,10 @@ WALL_TOLERANCE = 1e-12
 """The bar for wall-edge nodes: distance to their curve / the size of their group (its largest extent)."""
 AREA_TOLERANCE = 1e-12
 """The bar for the domain area: |sum of the element areas - the area the boundary encloses| / that area."""
+PERIODIC_TOLERANCE = 1e-6
+"""The bar for periodic pairs: |offset - the group's translation| / the domain size (its largest extent)."""
+PERIODIC_WARNING = 1e-10
+"""Periodic pairs off their translation by more than this (relative to the domain size) are warned about."""
 
 
 def closure_vectors(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
@@ -166,6 +179,56 @@ class CurvedReport:
 
 
 @dataclass(frozen=True)
+class PeriodicReport:
+    """The periodic checks of a mesh with periodic groups.
+
+    Attributes
+    ----------
+    groups : int
+        Periodic groups.
+    pairs : int
+        Node pairs, all groups.
+    max_mismatch : float
+        The largest distance between a pair's offset and its ``Translational`` group's translation (the
+        median offset).
+    max_relative : float
+        ``max_mismatch`` / the domain size (its largest extent); :data:`PERIODIC_TOLERANCE` is the bar.
+    faces : tuple of (int, int)
+        Per group, the boundary faces on its two sides (both nodes among the group's first, resp. second,
+        nodes of its pairs); they must be equal.
+    unpaired_faces : int
+        Faces on a periodic boundary (both nodes in one group) with no partner face, or more than one.
+    """
+
+    groups: int
+    pairs: int
+    max_mismatch: float
+    max_relative: float
+    faces: tuple[tuple[int, int], ...]
+    unpaired_faces: int
+    tolerance: float = PERIODIC_TOLERANCE
+    warning: float = PERIODIC_WARNING
+
+    @property
+    def translated(self) -> bool:
+        return self.max_relative <= self.tolerance
+
+    @property
+    def balanced(self) -> bool:
+        return all(a == b for a, b in self.faces)
+
+    @property
+    def ok(self) -> bool:
+        return self.translated and self.balanced and self.unpaired_faces == 0
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["faces"] = [list(f) for f in self.faces]
+        d.update(translated=self.translated, balanced=self.balanced, ok=self.ok)
+        return d
+
+
+@dataclass(frozen=True)
 class VerifyReport:
     """What :func:`verify` found. ``ok`` is True when every check holds."""
 
@@ -189,6 +252,7 @@ class VerifyReport:
     tolerance: float = CLOSURE_TOLERANCE
     curved: CurvedReport | None = None  # the curved checks, on a mesh of order > 1 (None: straight)
     wall: WallReport | None = None      # wall nodes of a straight mesh, when curves were given
+    periodic: PeriodicReport | None = None  # the periodic checks, on a mesh with periodic groups
 
     @property
     def closed(self) -> bool:
@@ -206,17 +270,18 @@ class VerifyReport:
 
     @property
     def ok(self) -> bool:
-        extra = (self.curved is None or self.curved.ok) and (self.wall is None or self.wall.ok)
+        extra = ((self.curved is None or self.curved.ok) and (self.wall is None or self.wall.ok)
+                 and (self.periodic is None or self.periodic.ok))
         return self.closed and self.conforming and self.oriented and extra
 
     def to_dict(self) -> dict:
         d = asdict(self)
-        for key in ("curved", "wall"):  # a straight mesh's report is as it always was
+        for key in ("curved", "wall", "periodic"):  # a straight mesh's report is as it always was
             value = getattr(self, key)
             if value is None:
                 del d[key]
             else:
-                d[key] = value.to_dict() if key == "curved" else dict(asdict(value), ok=value.ok)
+                d[key] = value.to_dict() if key != "wall" else dict(asdict(value), ok=value.ok)
         d.update(closed=self.closed, conforming=self.conforming, oriented=self.oriented, ok=self.ok)
         return d
 
@@ -266,6 +331,16 @@ class VerifyReport:
                          f"(bar {wall.tolerance:.0e})   {mark(wall.ok)}")
         elif c is not None:
             lines.append("wall nodes on curves not checked (no curves: no sidecar beside the mesh, no --geometry)")
+        p = self.periodic
+        if p is not None:
+            sides = ", ".join(f"{a}/{b}" for a, b in p.faces)
+            lines += [
+                f"periodic pairs       {p.pairs} in {p.groups} groups: largest mismatch {p.max_mismatch:.3e}, "
+                f"relative to the domain {p.max_relative:.3e} (warn {p.warning:.0e}, bar {p.tolerance:.0e})"
+                f"   {mark(p.translated)}",
+                f"periodic faces       {sides} on the two sides of each group, {p.unpaired_faces} without exactly "
+                f"one partner   {mark(p.balanced and p.unpaired_faces == 0)}",
+            ]
         lines += [
             f"unused nodes         {self.unused_nodes}",
             f"verdict              {'PASS' if self.ok else 'FAIL'}",
@@ -370,7 +445,53 @@ def verify(mesh: Mesh, curves: Mapping[str, Any] | None = None) -> VerifyReport:
         reoriented_elements=mesh.reoriented_elements,
         curved=_curved_report(mesh, topo, c.area, curved_rows, curves) if curved_rows else None,
         wall=_wall_report(mesh, topo, curves) if curves and not curved_rows else None,
+        periodic=_periodic_report(mesh, topo) if mesh.periodic else None,
     )
+
+
+# ------------------------------------------------------------------------------------------------ periodic
+def _periodic_report(mesh: Mesh, topo) -> PeriodicReport:
+    """Translations, partners and side counts of the periodic groups (faces found by topology)."""
+    from .topology import _periodic_face_pairs
+
+    x = mesh.nodes
+    size = float(np.ptp(x, axis=0).max()) if len(x) > 1 else 1.0
+    worst = 0.0
+    one = np.flatnonzero(topo.second < 0)
+    ends = topo.nodes_of(one)
+    left, right, _ = _periodic_face_pairs(mesh, topo, one)
+    paired = np.zeros(topo.n_edges, dtype=bool)
+    paired[topo.he_edge[left]] = True
+    paired[topo.he_edge[right]] = True
+    periodic_face = np.zeros(one.size, dtype=bool)
+    sides = []
+    for kind, pairs in mesh.periodic:
+        if not pairs.size:
+            sides.append((0, 0))
+            continue
+        if kind.lower() == "translational":
+            d = x[pairs[:, 0]] - x[pairs[:, 1]]
+            worst = max(worst, float(np.hypot(*(d - np.median(d, axis=0)).T).max()))
+        first = np.zeros(mesh.n_nodes, dtype=bool)
+        second = np.zeros(mesh.n_nodes, dtype=bool)
+        first[pairs[:, 0]] = True
+        second[pairs[:, 1]] = True
+        both = first | second
+        on = both[ends[:, 0]] & both[ends[:, 1]]
+        # a face between the two nodes of one pair is its own image (a side crossing the periodic lines)
+        key = np.sort(pairs, axis=1) @ np.array([mesh.n_nodes, 1], dtype=np.int64)
+        own = np.isin(ends[:, 0] * mesh.n_nodes + ends[:, 1], key)
+        periodic_face |= on & ~own
+        sides.append((int((first[ends[:, 0]] & first[ends[:, 1]] & ~own).sum()),
+                      int((second[ends[:, 0]] & second[ends[:, 1]] & ~own).sum())))
+    rel = worst / size if size > 0 else worst
+    if PERIODIC_WARNING < rel <= PERIODIC_TOLERANCE:
+        warnings.warn(f"a periodic pair is {worst:.3e} off its group's translation ({rel:.1e} of the domain size, "
+                      f"above {PERIODIC_WARNING:.0e} of the domain size); the bar is {PERIODIC_TOLERANCE:.0e}",
+                      stacklevel=3)
+    return PeriodicReport(groups=len(mesh.periodic), pairs=int(sum(len(p) for _, p in mesh.periodic)),
+                          max_mismatch=worst, max_relative=rel, faces=tuple(sides),
+                          unpaired_faces=int((periodic_face & ~paired[one]).sum()))
 
 
 # ------------------------------------------------------------------------------------------ curved elements

@@ -646,7 +646,10 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
     mesh = Mesh(nodes, elements[0] if len(elements) == 1 else elements, boundaries,
                 [(kind, pairs - 1) for kind, pairs, _ in periodic])
     if periodic_edges.size:
-        _, _, alone = _periodic_face_pairs(mesh, topo, periodic_edges)
+        # Paired among all boundary edges, as connectivity pairs them: the partner may be listed in a group.
+        one_sided = np.flatnonzero(topo.second < 0)
+        _, _, unpaired = _periodic_face_pairs(mesh, topo, one_sided)
+        alone = np.intersect1d(periodic_edges, unpaired)
         if alone.size:
             _no_group(r, topo, where, alone, "in no boundary group, and no periodic group pairs it with one other "
                                              "such edge; expected every boundary edge in a group or paired")
