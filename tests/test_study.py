@@ -45,6 +45,7 @@ def test_every_file_exists(study):
             "fig04_omega.png", "fig09_uniform_whole.png", "fig10_uniform_airfoil.png"} <= names
     assert {f"fig{5 + i:02d}_local_{i + 1}.png" for i in range(4)} <= names
     assert {f"fig{11 + i:02d}_uniform_spot_{i + 1}.png" for i in range(4)} <= names
+    assert {"coarse_q3.gri", "coarse_q3.geom.json", "local_q3.gri", "local_q3.geom.json", "fig15_curved.png"} <= names
     assert sorted(os.listdir(study / "coarse")) == ["Area.txt", "B2E.txt", "Bn.txt", "I2E.txt", "In.txt"]
     assert (study / "notes.txt").read_text() == "mine"
 
@@ -83,6 +84,43 @@ def test_report_links_only_to_files_that_exist(study):
     pngs = {n for n in os.listdir(study) if n.endswith(".png")}
     assert pngs == {link for link in links if link.endswith(".png")}  # every figure embedded
     assert "## Time of each step" in report and "```toml" in report and "elements = 700" in report
+
+
+def test_curved_copies_verify_and_report_their_rows(study):
+    """coarse_q3.gri and local_q3.gri: the coarse and local meshes of order 3 on the walls, verified, and their
+    rows in the report are the numbers verify gives for the files."""
+    from airfoilmesh.formats.sidecar import find_sidecar
+
+    report = (study / "report.md").read_text()
+    section = report.split("## Curved meshes (order 3)", 1)[1].split("\n## ", 1)[0]
+    for name in ("coarse", "local"):
+        straight, curved = read_gri(study / f"{name}.gri"), read_gri(study / f"{name}_q3.gri")
+        assert curved.orders == (3, 1) and curved.n_elements == straight.n_elements
+        assert np.array_equal(curved.nodes[:straight.n_nodes], straight.nodes)  # the same corners, first
+        check = verify(curved, find_sidecar(study / f"{name}_q3.gri"))
+        assert check.ok and check.curved.wall is not None and check.curved.wall.ok
+        row = re.search(rf"^\| \[{name}_q3\.gri\]\({name}_q3\.gri\) \| (\d+) \| (\d+) \| \d+ \| ([^|]+) \| ([^|]+) "
+                        rf"\| ([^|]+) \| ([^|]+) \|.* \| yes \|$", section, re.M)
+        assert row, section
+        n, high, closure, relative, detj, scaled = row.groups()
+        assert (int(n), int(high)) == (curved.n_elements, len(curved.element_groups[0]))
+        assert float(closure) == pytest.approx(check.closure_max, rel=0.01)
+        assert float(relative) <= 1e-14 and float(scaled) == pytest.approx(check.curved.min_scaled_jacobian, abs=1e-3)
+        assert float(detj) == pytest.approx(check.curved.min_detj, rel=1e-3)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_study_order(tmp_path, order):
+    cfg = tmp_path / "q.toml"
+    cfg.write_text(SMALL + f"order = {order}\n")
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "-o", str(out), "--quiet", "--no-figures"]) == 0
+    curved = sorted(n for n in os.listdir(out) if "_q" in n)
+    if order == 1:
+        assert curved == [] and "## Curved meshes" not in (out / "report.md").read_text()
+    else:
+        assert curved == ["coarse_q2.geom.json", "coarse_q2.gri", "local_q2.geom.json", "local_q2.gri"]
+        assert read_gri(out / "local_q2.gri").orders == (2, 1)
 
 
 def test_rerun_replaces_only_study_files(study, tmp_path):
@@ -172,9 +210,12 @@ def test_progress_gives_the_counts_reached(seed_study):
     lines = err.splitlines()
     expected = [f"coarse mesh with Gmsh: {counts['coarse']:,} elements",
                 f"local refinement at 4 spots, omega = 0.1: {counts['local']:,} elements",
-                *(f"uniform refinement {k}: {counts[f'uniform{k}']:,} elements" for k in (1, 2, 3))]
+                *(f"uniform refinement {k}: {counts[f'uniform{k}']:,} elements" for k in (1, 2, 3)),
+                "coarse and local meshes curved to order 3: " + " and ".join(
+                    f"{len(read_gri(folder / f'{n}_q3.gri').element_groups[0]):,}" for n in ("coarse", "local"))
+                + " elements of order 3"]
     for i, text in enumerate(expected):
-        assert f"[{i + 1}/8] {text} " in lines[i], (text, lines[i])
+        assert f"[{i + 1}/9] {text} " in lines[i], (text, lines[i])
     report = (folder / "report.md").read_text()
     for text in expected:
         assert f"| {text} |" in report  # the time table names the same steps
@@ -426,7 +467,7 @@ def test_figures_are_numbered_without_holes(two_element):
     assert pngs == ["fig01_sampling.png", "fig02_coarse.png", "fig03_coarse_airfoil.png", "fig04_local_1.png",
                     "fig05_local_2.png", "fig06_local_3.png", "fig07_uniform_whole.png",
                     "fig08_uniform_airfoil.png", "fig09_uniform_spot_1.png", "fig10_uniform_spot_2.png",
-                    "fig11_uniform_spot_3.png"]
+                    "fig11_uniform_spot_3.png", "fig12_curved.png"]
     report = (two_element / "report.md").read_text()
     assert re.findall(r"\]\((fig\d\d_\w+\.png)\)", report) == pngs  # embedded in that order
 

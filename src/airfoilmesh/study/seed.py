@@ -1,7 +1,8 @@
-"""The seed's whole study in one call: coarse mesh, local refinement, uniform refinements, figures, report.
+"""The seed's whole study in one call: coarse mesh, local refinement, uniform refinements, curved copies of the
+coarse and local meshes, figures, report.
 
 :func:`run_study` is a script of the same public calls a user could write (generate, refine_local,
-refine_uniform, verify, quality, the plot functions). Every mesh is made and checked in memory before any
+refine_uniform, curve, verify, quality, the plot functions). Every mesh is made and checked in memory before any
 file is written, so a bad spot or a failed step leaves the output folder as it was.
 
 The figures are drawn by worker processes (matplotlib is imported in them only), started when the study
@@ -32,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Config, Spot, default_spots, preset_config
+from ..curving import CurveResult, curve_result
 from ..errors import InputError
 from ..generate import PRESET_ELEMENTS, generate, write_generated
 from ..formats.gri import read_gri, write_gri
@@ -48,8 +50,10 @@ __all__ = ["run_study", "StudyResult", "SpotQuality", "spot_quality", "MESH_FILE
 
 log = logging.getLogger(__name__)
 
-#: The meshes the study writes, in order (uniform levels beyond 3 follow the same pattern).
+#: The meshes the study writes, in order (uniform levels beyond 3 follow the same pattern), then the curved
+#: copies of the coarse and local meshes (``[study] order``, 3 by default: ``coarse_q3.gri``, ``local_q3.gri``).
 MESH_FILES = ("coarse.gri", "local.gri", "uniform1.gri", "uniform2.gri", "uniform3.gri")
+CURVED = ("coarse", "local")
 
 #: The seed's Table 1 (and its coarse count): elements of each mesh of its study, for its three-element
 #: airfoil at 1,554 coarse elements. The report sets our counts beside these.
@@ -111,6 +115,8 @@ class StudyResult:
     smoothing: list[SpotQuality] = field(default_factory=list)
     """At the first spot: the coarse mesh, then local refinement smoothed with ``omega_compare`` and with
     ``omega`` (empty when ``omega_compare`` is None)."""
+    curved: dict[str, CurveResult] = field(default_factory=dict)
+    """The curved copies by name (``coarse_q3``, ``local_q3``); their checks are in ``checks``."""
 
 
 # ------------------------------------------------------------------------------------------ progress
@@ -229,7 +235,8 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
         raise InputError("the study needs at least one refinement spot ([study] spots)")
     levels = study.uniform_levels
     names = ["coarse", "local"] + [f"uniform{k}" for k in range(1, levels + 1)]
-    n_steps = 5 + levels + (1 if figures else 0)
+    q = study.order
+    n_steps = 5 + levels + (1 if figures else 0) + (1 if q > 1 else 0)
     result = StudyResult(folder)
 
     with _FigurePool(_worker_count(workers) if figures else 0) as pool, _Progress(n_steps, quiet) as progress:
@@ -253,10 +260,20 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
                 current = refine_uniform(current, curves)
                 meshes[f"uniform{k}"] = current
                 step.name += f": {current.n_elements:,} elements"
+        if q > 1:
+            with progress.step(f"coarse and local meshes curved to order {q}") as step:
+                for name in CURVED:
+                    result.curved[f"{name}_q{q}"] = curve_result(meshes[name], curves, q)
+                high = [len(r.mesh.element_groups[0]) for r in result.curved.values()]
+                step.name += f": {' and '.join(f'{n:,}' for n in high)} elements of order {q}"
         with progress.step("verification and quality of every mesh"):
             for name, mesh in meshes.items():
                 result.checks[name] = verify(mesh)
                 result.qualities[name] = quality(mesh)
+                if not result.checks[name].ok:
+                    log.warning("%s fails verification:\n%s", name, result.checks[name].format())
+            for name, curved in result.curved.items():
+                result.checks[name] = verify(curved.mesh, curves)
                 if not result.checks[name].ok:
                     log.warning("%s fails verification:\n%s", name, result.checks[name].format())
             if compare is not None:
@@ -268,6 +285,10 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
             for name in names[1:]:
                 write_gri(meshes[name], folder / f"{name}.gri")
                 write_sidecar(folder / f"{name}.gri", curves)
+            for name, curved in result.curved.items():
+                write_gri(curved.mesh, folder / f"{name}.gri")
+                write_sidecar(folder / f"{name}.gri", curves)
+                result.meshes[name] = folder / f"{name}.gri"
             write_connectivity_tables(connectivity(coarse), folder / "coarse")
             for name in names:
                 path = folder / f"{name}.gri"
@@ -276,7 +297,8 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
 
         if figures:
             with progress.step("figures"):
-                tasks = _figure_tasks(cfg, curves, meshes, compare, spots, study, levels, result.qualities)
+                tasks = _figure_tasks(cfg, curves, meshes, compare, spots, study, levels, result.qualities,
+                                      curved=result.curved.get(f"coarse_q{q}"))
                 result.figures = pool.draw(tasks, folder, figure_timeout)
 
         with progress.step("report"):
@@ -321,8 +343,11 @@ def _listed(names: Iterable[str]) -> str:
 
 
 def _figure_tasks(cfg: Config, curves, meshes: dict[str, Mesh], compare: Mesh | None, spots, study,
-                  levels: int, qualities: dict[str, QualityReport]) -> list[_FigureTask]:
-    """The study's figures, numbered consecutively (the seed's Figures 1-14 for the preset).
+                  levels: int, qualities: dict[str, QualityReport],
+                  curved: CurveResult | None = None) -> list[_FigureTask]:
+    """The study's figures, numbered consecutively (the seed's Figures 1-14 for the preset), then, with a
+    curved copy of the coarse mesh, the straight mesh against it at the first two spots (the slat leading edge
+    and the slat-main gap for the preset).
 
     A geometry with fewer spots, or no omega comparison, gets fewer figures and the later ones move up: the
     numbers never skip. Titles name what is shown; the element and node counts are in the panel titles only.
@@ -370,6 +395,8 @@ def _figure_tasks(cfg: Config, curves, meshes: dict[str, Mesh], compare: Mesh | 
                          f"{', '.join(str(k) for k in range(1, len(two) + 1))}.", "grid_figure",
                          dict(meshes=two, labels=labels[:2], window=_spot_window(spot),
                               title=f"Uniform refinement at {spot.name}"), sum(m.n_elements for m in two)))
+    if curved is not None:
+        figs.append(_curved_figure(coarse, curved, spots))
     digits = max(2, len(str(len(figs))))
     tasks = [_FigureTask(f"fig{k:0{digits}d}_{name}.png", caption, function, kwargs, cost)
              for k, (name, caption, function, kwargs, cost) in enumerate(figs, 1)]
@@ -379,6 +406,23 @@ def _figure_tasks(cfg: Config, curves, meshes: dict[str, Mesh], compare: Mesh | 
                                  dict(report=qualities[name], title=f"Quality of the {name} mesh"),
                                  mesh.n_elements // 4))
     return tasks
+
+
+def _curved_figure(coarse: Mesh, curved: CurveResult, spots) -> tuple[str, str, str, dict[str, Any], int]:
+    """The coarse mesh against its curved copy at the first two spots (close: the walls' curvature shows)."""
+    q, shown = curved.order, list(spots[:2])
+    meshes, labels, windows = [], [], []
+    for spot in shown:
+        w = _spot_window(spot, 0.8)
+        meshes += [coarse, curved.mesh]
+        labels += [f"{spot.name}: straight", f"{spot.name}: q = {q}"]
+        windows += [w, w]
+    where = _listed(s.name for s in shown)
+    caption = (f"The coarse mesh (straight) against its copy of order {q} at {where}: the wall edges of order {q} "
+               "lie on the true curves and are drawn on their elements' map.")
+    return ("curved", caption, "grid_figure",
+            dict(meshes=meshes, labels=labels, window=windows, ncols=2, title=f"Straight against q = {q} at {where}"),
+            2 * (coarse.n_elements + curved.mesh.n_elements))
 
 
 def _draw_in_worker(task: _FigureTask, path: Path) -> tuple[bool, Any]:
@@ -527,6 +571,8 @@ def _report(cfg: Config, result: StudyResult, spots, names, levels) -> str:
         lines.append(f"| {name} | {c.closure_max:.2e} | {c.closure_max_relative:.2e} | "
                      f"{'yes' if c.conforming else 'NO'} | {'yes' if c.oriented else 'NO'} | "
                      f"{q.min_angle:.2f}° | {q.max_angle:.2f}° |")
+    if result.curved:
+        lines += [""] + _curved_section(result)
     lines += ["", "Connectivity tables of the coarse mesh (the seed's I2E, B2E, In, Bn, Area): "
               + ", ".join(f"[{t}](coarse/{t})" for t in ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt"))
               + ". The Gmsh model: [coarse.geo](coarse.geo).", ""]
@@ -543,6 +589,30 @@ def _report(cfg: Config, result: StudyResult, spots, names, levels) -> str:
     lines += [f"| total (before this report) | {total:.2f} |", "", "## Config used", "", "```toml",
               cfg.source.rstrip(), "```", ""]
     return "\n".join(lines)
+
+
+def _curved_section(result: StudyResult) -> list[str]:
+    """The curved copies: how they were made and their verification rows."""
+    first = next(iter(result.curved.values()))
+    q = first.order
+    lines = [f"## Curved meshes (order {q})", "",
+             f"The coarse and local meshes curved to order {q} (`airfoilmesh curve -q {q}`): the elements with a face "
+             f"on an airfoil are of order {q}, the nodes of their wall edges on the element's spline, the others stay "
+             "of order 1; det J > 0 is certified in every curved element (Bernstein coefficients of det J). The "
+             "closure of a curved element is the sum over its faces of the integral of n ds; its areas are "
+             "integrals of det J, and they add up to the area the curved boundary encloses.", "",
+             f"| file | elements | of order {q} | fixed | max closure | max closure / perimeter | min det J | "
+             "min scaled Jacobian | wall nodes: max distance | area: elements vs boundary | verified |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, r in result.curved.items():
+        c = result.checks[name]
+        k = c.curved
+        wall = "not checked" if k.wall is None else f"{k.wall.max_distance:.1e}"
+        lines.append(f"| [{name}.gri]({name}.gri) | {r.mesh.n_elements} | {len(r.mesh.element_groups[0])} | "
+                     f"{r.fixed} | {c.closure_max:.2e} | {c.closure_max_relative:.2e} | {k.min_detj:.3e} | "
+                     f"{k.min_scaled_jacobian:.3f} | {wall} | {k.area_relative:.1e} | "
+                     f"{'yes' if c.ok else 'NO'} |")
+    return lines
 
 
 def _is_seed_run(cfg: Config) -> bool:
