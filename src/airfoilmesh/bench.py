@@ -144,6 +144,26 @@ def _ours_adapt(fresh: Callable[[], Mesh], curves: dict, tmp: Path) -> list[Op]:
     ]
 
 
+def _ours_curved_refinement(n_elements: int) -> list[Op]:
+    """Uniform refinement of an order-3 annulus of a quarter of the size (so that the output has about N
+    elements): its wall elements curved (the course's layout), and every element of order 3."""
+    from .curving import curve
+    from .refine import refine_uniform_result
+
+    mesh, curves = bench_mesh(max(n_elements // 4, 16))
+    ops = []
+    for scope in ("wall", "all"):
+        q3 = curve(mesh, curves, 3, scope)
+        nodes, groups, bnd = q3.nodes, [g.copy() for g in q3.element_groups], dict(q3.boundaries)
+
+        def fresh(nodes=nodes, groups=groups, bnd=bnd):  # a new Mesh: nothing cached from a previous run
+            return Mesh(nodes, groups if len(groups) > 1 else groups[0], bnd)
+
+        ops.append(Op("uniform refinement q=3 (N/4 in)", f"airfoilmesh ({scope} q=3)", fresh,
+                      lambda m: refine_uniform_result(m, curves)))
+    return ops
+
+
 def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
     from .formats.gri import read_gri, write_gri
     from .partition import partition
@@ -166,6 +186,7 @@ def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
         Op("uniform refinement", "airfoilmesh (snapped)", fresh, lambda m: refine_uniform(m, curves)),
         Op("uniform refinement", "airfoilmesh (straight)", fresh, lambda m: refine_uniform(m, None)),
         Op("local refinement 10%", "airfoilmesh", fresh, lambda m: refine_marked(m, marked, omega=0.0)),
+        *_ours_curved_refinement(mesh.n_elements),
         Op("connectivity", "airfoilmesh", fresh, connectivity),
         Op("file write", "airfoilmesh .gri", fresh, lambda m: write_gri(m, gri)),
         Op("file read", "airfoilmesh .gri", written, read_gri),

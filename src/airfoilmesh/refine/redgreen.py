@@ -355,10 +355,8 @@ def _split_rows(corners: np.ndarray, mids: np.ndarray, x: np.ndarray):
 
     Returns counts, the children (sum counts, 3) and whether each row was closed green (1 or 2 split faces).
     """
-    split = mids >= 0
-    mask = split[:, 0].astype(np.int64) + 2 * split[:, 1] + 4 * split[:, 2]
-    first = _first_faces(mask, _face_len2(x[corners]))
-    counts, nodes, _ = _children(np.concatenate([corners, mids], axis=1), mask, first)
+    six, mask, first = _six(corners, mids, lambda r: _face_len2(x[corners[r]]))
+    counts, nodes, _ = _children(six, mask, first)
     return counts, nodes, (counts == 2) | (counts == 3)
 
 
@@ -461,13 +459,14 @@ def _unique_small(ids: np.ndarray, scratch: np.ndarray) -> np.ndarray:
     return out
 
 
-def _needs_longest(len2: np.ndarray, sp: np.ndarray, edges: np.ndarray, split: np.ndarray) -> np.ndarray:
-    """The longest edges that rows with split faces ``sp`` (K, 3) must split: where no split face is as long as
-    the longest face (a split face tied with it counts as the longest)."""
-    top = len2.max(axis=1)
-    short = np.where(sp, len2, -1.0).max(axis=1) < top
-    lo = np.take_along_axis(edges[short], np.argmax(len2[short], axis=1)[:, None], axis=1)[:, 0]
-    return lo[~split[lo]]
+def _longest_faces(x: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """(K,) local index of the longest face of each triangle (ties: the lower index)."""
+    xs, ys = x[:, 0], x[:, 1]
+    c0, c1, c2 = corners[:, 0], corners[:, 1], corners[:, 2]
+    l0 = (xs[c2] - xs[c1]) ** 2 + (ys[c2] - ys[c1]) ** 2
+    l1 = (xs[c0] - xs[c2]) ** 2 + (ys[c0] - ys[c2]) ** 2
+    l2 = (xs[c1] - xs[c0]) ** 2 + (ys[c1] - ys[c0]) ** 2
+    return np.where(l0 >= np.maximum(l1, l2), 0, np.where(l1 >= l2, 1, 2))
 
 
 def _closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.ndarray, green: np.ndarray,
@@ -489,7 +488,7 @@ def _closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.
     member = green >= 0
     split = np.zeros(fam.dummy + 1, dtype=bool)
     dissolved = np.zeros(f, dtype=bool)
-    len2 = np.full((m, 3), np.nan)  # squared face lengths of the elements, found when first needed
+    longest = np.full(m, -1, dtype=np.int64)  # the longest edge of each element, found when first needed
     scratch = np.zeros(m, dtype=bool)
     new_e = ee[marked & ~member].ravel()
     new_f = np.unique(green[marked & member])
@@ -515,20 +514,18 @@ def _closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.
 
         # Elements with a split edge: their longest edge too.
         er = ee[rows]
-        sp = split[er]
-        rows, sp = rows[sp.any(axis=1)], sp[sp.any(axis=1)]
-        unknown = rows[np.isnan(len2[rows, 0])]
+        rows = rows[split[er[:, 0]] | split[er[:, 1]] | split[er[:, 2]]]
+        unknown = rows[longest[rows] < 0]
         if unknown.size:
-            len2[unknown] = _face_len2(x[corners[unknown]])
-        need = [_needs_longest(len2[rows], sp, ee[rows], split)]
+            longest[unknown] = ee[unknown, _longest_faces(x, corners[unknown])]
+        lo = longest[rows]
+        need = [lo[~split[lo]]]
         # Red children of removed families with a split edge: the same (a half face not yet an edge excepted).
         if check.size:
             fams = np.unique(check)
             ce = fam.cell_edges[fams].reshape(-1, 3)
-            sp = split[ce]
-            any_ = sp.any(axis=1)
-            lo = _needs_longest(fam.cell_len2[fams].reshape(-1, 3)[any_], sp[any_], ce[any_], split)
-            need.append(lo[lo != fam.dummy])
+            lo = fam.cell_longest[fams].ravel()[split[ce].any(axis=1)]
+            need.append(lo[~split[lo] & (lo != fam.dummy)])
         new_e = np.concatenate(need)
     return split, dissolved
 
@@ -624,11 +621,16 @@ def _boundaries(mesh: Mesh, topo: EdgeTopology, mid_of_edge: np.ndarray):
     return boundaries, face_mid, periodic
 
 
-def _six(corners: np.ndarray, mids: np.ndarray, len2: np.ndarray):
-    """Rows for :func:`_children`: six slots, split mask and first face."""
+def _six(corners: np.ndarray, mids: np.ndarray, len2: Callable[[np.ndarray], np.ndarray]):
+    """Rows for :func:`_children`: six slots, split mask and first face (``len2(rows)``: the squared face
+    lengths of some rows, asked only for those with two split faces)."""
     split = mids >= 0
     mask = split[:, 0].astype(np.int64) + 2 * split[:, 1] + 4 * split[:, 2]
-    return np.concatenate([corners, mids], axis=1), mask, _first_faces(mask, len2)
+    first = np.zeros(mask.size, dtype=np.int64)
+    two = np.flatnonzero((mask == 3) | (mask == 5) | (mask == 6))
+    if two.size:
+        first[two] = _first_faces(mask[two], len2(two))
+    return np.concatenate([corners, mids], axis=1), mask, first
 
 
 def _reference_coordinates(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -695,7 +697,7 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
     sp = split[ee]
     rows = np.flatnonzero((sp[:, 0] | sp[:, 1] | sp[:, 2]) & ~gone)
     row_corners, row_mids = corners[rows], mid_of_edge[ee[rows]]
-    six_w, mask_w, first_w = _six(row_corners, row_mids, _face_len2(x[row_corners]))
+    six_w, mask_w, first_w = _six(row_corners, row_mids, lambda r: _face_len2(x[row_corners[r]]))
     counts_w, kids_w, code_w = _children(six_w, mask_w, first_w)
 
     # The red children of removed families' parents, closed where their faces are split.
@@ -705,7 +707,7 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
     is_inner = (ce >= e) & (ce < fam.dummy)
     cmid = np.where(ce < e, mid_of_edge[np.minimum(ce, e - 1)] if e else -1, -1)
     cmid[is_inner] = mid_of_inner[ce[is_inner] - e]
-    six_r, mask_r, first_r = _six(red_rows, cmid, fam.cell_len2[fam_ids].reshape(-1, 3))
+    six_r, mask_r, first_r = _six(red_rows, cmid, lambda r: fam.cell_len2[fam_ids].reshape(-1, 3)[r])
     counts_r, kids_r, _ = _children(six_r, mask_r, first_r)
     fam_counts = counts_r.reshape(-1, 4).sum(axis=1)
 

@@ -171,7 +171,7 @@ def neighbour_mean(nodes: np.ndarray, corners: np.ndarray, which: np.ndarray) ->
     which : (K,) int64
         0-based interior nodes (their elements form a closed fan, so each neighbour is in exactly two of
         them); for such a node the sum over its elements of the two other corners counts every neighbour
-        exactly twice, so no edge list is needed.
+        exactly twice, so no edge list is needed (and each element is read once per corner).
 
     Returns
     -------
@@ -181,17 +181,24 @@ def neighbour_mean(nodes: np.ndarray, corners: np.ndarray, which: np.ndarray) ->
     k = which.size
     slot = np.zeros(nodes.shape[0], dtype=np.int64)  # 0: not wanted, i + 1: which[i]
     slot[which] = np.arange(1, k + 1)
-    s = slot[corners].ravel()
-    # Sum over a node's elements of their other two corners = sum of (corner sums) - (its count) x_node.
-    count = np.bincount(s, minlength=k + 1)[1:].astype(np.float64)
+    cx = np.ascontiguousarray(nodes[:, 0])
+    cy = np.ascontiguousarray(nodes[:, 1])
+    count = np.zeros(k + 1)
+    sx = np.zeros(k + 1)
+    sy = np.zeros(k + 1)
+    for j in range(3):  # the elements where a wanted node is corner j add their two other corners
+        sj = slot[corners[:, j]]
+        keep = np.flatnonzero(sj)
+        sj = sj[keep]
+        a, b = corners[keep, (j + 1) % 3], corners[keep, (j + 2) % 3]
+        count += np.bincount(sj, minlength=k + 1)
+        sx += np.bincount(sj, cx[a] + cx[b], minlength=k + 1)
+        sy += np.bincount(sj, cy[a] + cy[b], minlength=k + 1)
     mean = np.empty((k, 2))
-    for d in range(2):
-        c = np.ascontiguousarray(nodes[:, d])
-        total = c[corners].sum(axis=1)
-        acc = np.bincount(s, np.repeat(total, 3), minlength=k + 1)[1:] - count * c[which]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mean[:, d] = acc / (2.0 * count)
-    lonely = count == 0  # a node in no element of ``corners`` stays put
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean[:, 0] = sx[1:] / (2.0 * count[1:])
+        mean[:, 1] = sy[1:] / (2.0 * count[1:])
+    lonely = count[1:] == 0  # a node in no element of ``corners`` stays put
     mean[lonely] = nodes[which[lonely]]
     return mean
 
