@@ -13,7 +13,7 @@ from conftest import random_mesh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from airfoilmesh import InputError, Mesh, MeshError, read_gri, verify, write_gri
+from airfoilmesh import InputError, Mesh, read_gri, verify, write_gri
 from airfoilmesh.cli import main
 from airfoilmesh.errors import GeometryError
 from airfoilmesh.geometry import CircleCurve
@@ -601,16 +601,12 @@ def test_refine_edges_splits_exactly_the_given_edges():
     np.testing.assert_array_equal(refine_edges(m, pairs).mesh.corners, r.mesh.corners)
     with pytest.raises(InputError, match="one entry per edge"):
         refine_edges(m, chosen[:-1])
-    a, b = m.corners[0][0], m.corners[-1][0]
-    if match_pair(topo, a, b) < 0:
-        with pytest.raises(InputError, match=rf"\({a}, {b}\) \(0-based nodes\) is not an edge"):
-            refine_edges(m, [[a, b]])
-
-
-def match_pair(topo, a, b):
-    from airfoilmesh.topology import match_faces
-
-    return int(match_faces(topo, np.array([[a, b]]), topo.n_nodes)[0])
+    a = 0
+    b = int(np.argmax(np.hypot(*(m.nodes - m.nodes[a]).T)))  # the farthest node: not a neighbour
+    with pytest.raises(InputError, match=rf"\({a}, {b}\) \(0-based nodes\) is not an edge of the mesh"):
+        refine_edges(m, [[a, b]])
+    with pytest.raises(InputError, match="outside"):
+        refine_edges(m, [[0, m.n_nodes]])
 
 
 def test_refine_edges_smooths_k_times_snaps_walls_and_pairs_periodic_partners():

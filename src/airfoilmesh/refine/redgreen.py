@@ -25,6 +25,9 @@ The closure (local refinement): longest-edge bisection inside the red-green sche
 - Periodic boundaries: an edge split on one side of a periodic pair splits its partner edge (found through the
   periodic node pairs by topology), so both sides keep the same faces and the new midpoints are paired.
 
+:func:`refine_edges` splits exactly the edges it is given (and their periodic partners), with no closure: each
+element is refined by its count of split edges, as above (the sizing loop's refinement).
+
 Boundary faces are split in two (same direction, same group, same order), periodic pairs are extended to the
 new midpoints, new nodes on a curved boundary group are projected onto its curve, and (local refinement) the
 new interior nodes are relaxed towards the mean of their neighbours (the seed's eq. 4). Snapping and smoothing go
