@@ -66,12 +66,22 @@ _EXPORTS = {
     "read": ".formats.registry",
     "write": ".formats.registry",
     "partition": ".partition",
+    "course_passage": ".geometry.passage",
+    "make_passage": ".geometry.passage",
+    "read_blade": ".geometry.passage",
+    "generate_passage": ".generate.passage",
+    "write_passage": ".generate.passage",
+    "Walls": ".sizing",
+    "project_walls": ".sizing",
+    "SizingFunction": ".sizing",
+    "refine_size": ".refine.size",
+    "refine_size_to": ".refine.size",
     "Partition": ".partition",
     "part_meshes": ".partition",
     "write_partition": ".partition",
 }
 _SUBPACKAGES = ("cli", "config", "errors", "formats", "generate", "geometry", "mesh", "refine", "study",
-                "topology", "bench", "highorder", "curving")
+                "topology", "bench", "highorder", "curving", "sizing")
 
 __all__ = ["__version__", *_EXPORTS, "InputError", "MeshError", "GriError", "GeometryError", "ConfigError"]
 

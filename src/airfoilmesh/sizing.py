@@ -352,7 +352,7 @@ def project_walls(points: Any, curves: Mapping[str, Any] | Sequence[Any], axial:
 
 # ----------------------------------------------------------------------------------------- sizing function
 #: The default sizing function's parameters (lengths in units of the reference chord c).
-SIZING_DEFAULTS = {"wall": 0.03, "edge": 0.35, "edge_width": 0.04, "growth": 0.2, "far": 0.09, "factor": 1.0}
+SIZING_DEFAULTS = {"wall": 0.05, "edge": 0.35, "edge_width": 0.04, "growth": 0.25, "far": 0.12, "factor": 1.0}
 
 
 def _param(name: str, value: Any, low: float = 0.0, high: float = math.inf, closed_low: bool = False) -> float:

@@ -27,7 +27,7 @@ from .mesh import Mesh
 from .topology import FACE_OF_HALF_EDGE, connectivity, match_faces, mesh_edges
 
 __all__ = ["closure_vectors", "closure_error", "verify", "VerifyReport", "CurvedReport", "WallReport",
-           "PeriodicReport", "CLOSURE_TOLERANCE", "WALL_TOLERANCE", "AREA_TOLERANCE", "PERIODIC_TOLERANCE",
+           "PeriodicReport", "periodic_report", "check_periodic", "CLOSURE_TOLERANCE", "WALL_TOLERANCE", "AREA_TOLERANCE", "PERIODIC_TOLERANCE",
            "PERIODIC_WARNING"]
 
 CLOSURE_TOLERANCE = 1e-14
@@ -589,3 +589,29 @@ def _wall_report(mesh: Mesh, topo, curves: Mapping[str, Any]) -> WallReport:
         if rel >= worst_rel:
             worst_rel, worst_group = rel, name
     return WallReport(names, count, worst, worst_rel, worst_group)
+
+
+def periodic_report(mesh: Mesh) -> PeriodicReport | None:
+    """The periodic checks of :func:`verify` alone (None for a mesh without periodic groups)."""
+    return _periodic_report(mesh, mesh_edges(mesh)) if mesh.periodic else None
+
+
+def check_periodic(mesh: Mesh, where: str = "") -> None:
+    """Raise :class:`~airfoilmesh.errors.InputError` if the periodic faces of ``mesh`` do not pair (the
+    commands that write tables or refine a periodic mesh refuse one); ``where`` prefixes the message."""
+    from .errors import InputError
+
+    report = periodic_report(mesh)
+    if report is None or report.ok:
+        return
+    prefix = f"{where}: " if where else ""
+    for k, (a, b) in enumerate(report.faces, start=1):
+        if a != b:
+            raise InputError(f"{prefix}periodic group {k} ({mesh.periodic[k - 1][0]}) has {a} faces on one side and "
+                             f"{b} on the other ({report.unpaired_faces} without exactly one partner); expected the "
+                             "same number on both sides, each face paired with its image")
+    if report.unpaired_faces:
+        raise InputError(f"{prefix}{report.unpaired_faces} faces on periodic boundaries have no partner face, or "
+                         "several; expected each paired with its image")
+    raise InputError(f"{prefix}a periodic pair is {report.max_mismatch:.3e} off its group's translation "
+                     f"({report.max_relative:.1e} of the domain size); expected at most {report.tolerance:.0e}")

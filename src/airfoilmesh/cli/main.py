@@ -78,6 +78,9 @@ def _args_connectivity(p: argparse.ArgumentParser) -> None:
     p.add_argument("mesh", type=Path, help="a .gri file")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
                    help="folder for I2E.txt, B2E.txt, In.txt, Bn.txt, Area.txt (created if needed)")
+    p.add_argument("--periodic", choices=("interior", "boundary"), default="interior",
+                   help="faces on periodic boundaries: one I2E row per periodic face pair (interior, the default) "
+                        "or, when listed in boundary groups, B2E rows (boundary, the old tables)")
 
 
 TABLES = ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt")
@@ -91,7 +94,12 @@ def _cmd_connectivity(args) -> int:
     if check_output_folder(args.output).is_dir():
         for name in TABLES:
             check_output_path(args.output / name)
-    c = connectivity(read_gri(args.mesh))
+    mesh = read_gri(args.mesh)
+    if args.periodic == "interior":
+        from ..verify import check_periodic
+
+        check_periodic(mesh, str(args.mesh))  # unpaired periodic faces would be in neither table
+    c = connectivity(mesh, periodic=args.periodic)
     written = write_connectivity_tables(c, args.output)
     log.info("%d interior and %d boundary faces", len(c.I2E), len(c.B2E))
     for path in written:
@@ -109,22 +117,43 @@ def _args_generate(p: argparse.ArgumentParser) -> None:
                         "true curves (default: the config's [mesh] order, 1)")
     p.add_argument("-o", "--output", type=Path, default=Path("coarse.gri"), metavar="OUT.gri",
                    help="mesh file to write (default coarse.gri); OUT.geo and OUT.geom.json go beside it")
-    p.add_argument("--print-config", action="store_true", help="print the preset's config TOML and exit")
+    p.add_argument("--print-config", action="store_true",
+                   help="print the preset's config TOML (--preset NAME; default three-element) and exit")
+    _add_preset(p)
+
+
+def _add_preset(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", choices=("three-element", "passage"), default=None,
+                   help="the built-in config: three-element (the seed's airfoil, the default) or passage (the "
+                        "course's turbine blade passage, periodic)")
+
+
+def _config(path: Path | None, preset: str | None):
+    """The config of a command: the file, or the named preset (default: three-element)."""
+    from ..config import load_config, preset_config
+
+    if path is not None and preset is not None:
+        raise InputError(f"--preset {preset} and a config file {path}: expected one of them")
+    return load_config(path) if path is not None else preset_config(preset or "three-element")
 
 
 def _cmd_generate(args) -> int:
-    from ..config import config_toml, load_config, preset_config
+    from ..config import preset_toml
     from ..formats.sidecar import sidecar_path
     from ..formats.textio import check_output_path
     from ..generate import generate, write_generated
 
     if args.print_config:
-        sys.stdout.write(config_toml())
+        if args.config is not None:
+            raise InputError("--print-config prints a preset's config (--preset NAME), not a file's")
+        sys.stdout.write(preset_toml(args.preset or "three-element"))
         return 0
     order = None if args.order is None else _order(args.order)
     for path in (args.output, args.output.with_suffix(".geo"), sidecar_path(args.output)):
         check_output_path(path)
-    cfg = load_config(args.config) if args.config else preset_config()
+    cfg = _config(args.config, args.preset)
+    if hasattr(cfg, "passage"):
+        return _generate_passage(args, cfg, order)
     order = cfg.order if order is None else order
     changes = {}
     if args.elements is not None:
@@ -144,6 +173,40 @@ def _cmd_generate(args) -> int:
     for path in write_generated(result, args.output):
         print(path)
     print(counts, file=sys.stderr)
+    return 0
+
+
+def _generate_passage(args, cfg, order: int | None) -> int:
+    """``generate`` of a passage config: the periodic coarse mesh (airfoilmesh.generate.passage)."""
+    import dataclasses
+
+    from ..generate.passage import generate_passage, write_passage
+    from ..sizing import Walls
+
+    if args.farfield is not None:
+        raise InputError("--farfield: a passage has no far field (its inflow and outflow lines are [passage] "
+                         "inflow and outflow)")
+    if order not in (None, 1):
+        raise InputError(f"--order {order}: generate curves airfoil configs only; curve a passage mesh afterwards "
+                         "with airfoilmesh curve")
+    changes = {}
+    if args.elements is not None:
+        changes["elements"] = args.elements
+    if args.algorithm is not None:
+        changes["algorithm"] = int(args.algorithm) if args.algorithm.isdigit() else args.algorithm
+    from ..generate.passage import PassageMeshSpec
+
+    spec = PassageMeshSpec(**{**dataclasses.asdict(cfg.spec), **changes}) if changes else cfg.spec
+    sizing = None
+    if spec.size == "sizing":
+        sizing = cfg.sizing.function(Walls(cfg.passage.walls, cfg.passage.axial))
+    result = generate_passage(cfg.passage, spec, sizing)
+    for path in write_passage(result, args.output):
+        print(path)
+    asked = f"asked for {spec.elements:,} ± {spec.tolerance:.0%}" if spec.elements else "sizes as given"
+    pairs = ", ".join(str(len(p)) for _, p in result.mesh.periodic)
+    print(f"airfoilmesh: passage mesh with Gmsh: {result.mesh.n_elements:,} elements, {result.mesh.n_nodes:,} nodes "
+          f"({asked}, {spec.size} size); periodic node pairs {pairs}", file=sys.stderr)
     return 0
 
 
@@ -169,21 +232,25 @@ def _curved(result, order: int):
 
 def _args_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("config", nargs="?", type=Path, metavar="CONFIG.toml",
-                   help="generate config plus a [study] table (default: the built-in three-element airfoil)")
+                   help="generate config plus a [study] table (default: the built-in three-element airfoil; a "
+                        "[passage] config runs the passage study)")
     p.add_argument("-o", "--output", type=Path, default=Path("airfoilmesh-study"), metavar="DIR",
                    help="output folder (default ./airfoilmesh-study)")
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.add_argument("--no-figures", action="store_true", help="skip the figures (meshes, tables, report only)")
+    _add_preset(p)
 
 
 def _cmd_run(args) -> int:
-    from ..config import load_config, preset_config
     from ..formats.textio import check_output_folder
-    from ..study import run_study
 
     check_output_folder(args.output)
-    cfg = load_config(args.config) if args.config else preset_config()
-    result = run_study(cfg, args.output, quiet=args.quiet, figures=not args.no_figures)
+    cfg = _config(args.config, args.preset)
+    if hasattr(cfg, "passage"):
+        from ..study.passage import run_passage_study as study
+    else:
+        from ..study import run_study as study
+    result = study(cfg, args.output, quiet=args.quiet, figures=not args.no_figures)
     if not args.quiet:
         print(result.report)
     failed = [name for name, check in result.checks.items() if not check.ok]
@@ -229,8 +296,10 @@ def _cmd_bench(args) -> int:
 
 COMMANDS = {
     "bench": (_args_bench, _cmd_bench, "time airfoilmesh against scikit-fem, Gmsh and meshio on the same meshes"),
-    "run": (_args_run, _cmd_run, "the seed's whole study: coarse mesh, local and uniform refinement, figures, report"),
-    "generate": (_args_generate, _cmd_generate, "coarse mesh with Gmsh around the preset or a config's airfoil"),
+    "run": (_args_run, _cmd_run, "the seed's whole study: coarse mesh, local and uniform refinement, figures, report "
+                                 "(--preset passage: the blade passage's study)"),
+    "generate": (_args_generate, _cmd_generate, "coarse mesh with Gmsh around the preset or a config's airfoil, or "
+                                                "of a periodic blade passage (--preset passage)"),
     "info": (_args_info, _cmd_info, "nodes, elements per group and order, boundary groups, bounding box"),
     "verify": (_args_verify, _cmd_verify, "closure, conformity, orientation (curved: det J, wall nodes, area); "
                                           "exit 1 if any check fails"),
@@ -242,6 +311,7 @@ from .curve import COMMANDS as _CURVE_COMMANDS; COMMANDS.update(_CURVE_COMMANDS)
 from .adapt import COMMANDS as _ADAPT_COMMANDS; COMMANDS.update(_ADAPT_COMMANDS)  # noqa: E402, E702
 from .convert import COMMANDS as _CONVERT_COMMANDS; COMMANDS.update(_CONVERT_COMMANDS)  # noqa: E402, E702
 from .partition import COMMANDS as _PARTITION_COMMANDS; COMMANDS.update(_PARTITION_COMMANDS)  # noqa: E402, E702
+from .passage import COMMANDS as _PASSAGE_COMMANDS; COMMANDS.update(_PASSAGE_COMMANDS)  # noqa: E402, E702
 
 
 # ---------------------------------------------------------------------------------------------- main

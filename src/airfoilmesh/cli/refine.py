@@ -1,4 +1,5 @@
-"""Command-line handlers of ``airfoilmesh refine uniform|local``, ``airfoilmesh smooth`` and ``airfoilmesh quality``.
+"""Command-line handlers of ``airfoilmesh refine uniform|local|size``, ``airfoilmesh smooth`` and ``airfoilmesh quality``
+(``refine size`` is in :mod:`.passage`).
 
 Same shape as :data:`airfoilmesh.cli.main.COMMANDS`: name -> (add_args(parser), handler(args) -> exit status, help).
 Everything is read and checked, and the new mesh made in memory, before anything is written; the ``.gri`` is
@@ -30,6 +31,8 @@ def _load_geometry(path: Path) -> dict:
             raise InputError(f"{path}: reading the geometry from a .toml config needs airfoilmesh.config, "
                              "which this installation lacks; give the .geom.json sidecar instead") from None
         config = load_config(path)
+        if hasattr(config, "passage"):  # a passage config: its two walls
+            return dict(config.passage.walls)
         return {e.name: e.curve for e in config.elements}
     from ..formats.sidecar import read_sidecar
 
@@ -145,6 +148,17 @@ def _args_refine(p: argparse.ArgumentParser) -> None:
     loc.add_argument("--omega", type=float, default=0.1, metavar="W",
                      help="smoothing relaxation factor in [0, 1] (default 0.1, the seed's)")
     loc.set_defaults(refine_handler=_cmd_local)
+
+    from .passage import args_size, cmd_size
+
+    size = sub.add_parser("size", help="split every edge longer than the sizing function h(d, x_b) until none is",
+                          description="Sizing-function refinement: every edge longer than h at its midpoint is "
+                                      "split (with its periodic partner), the new interior nodes smoothed, the new "
+                                      "wall nodes put on their curves, until no edge is longer than h. The walls "
+                                      "are the curved groups (the sidecar beside the mesh, or --geometry).")
+    _add_io(size)
+    args_size(size)
+    size.set_defaults(refine_handler=cmd_size)
 
 
 def _cmd_refine(args) -> int:
@@ -263,7 +277,8 @@ def _cmd_quality(args) -> int:
 
 
 COMMANDS = {
-    "refine": (_args_refine, _cmd_refine, "uniform or local (red-green) refinement, snapped to the curves"),
+    "refine": (_args_refine, _cmd_refine, "uniform, local (red-green) or sizing-function refinement, snapped to the "
+                                          "curves"),
     "smooth": (_args_smooth, _cmd_smooth, "relaxation smoothing of the interior nodes, guarded against inversion"),
     "quality": (_args_quality, _cmd_quality, "angles, aspect ratios, neighbour area ratios and their histograms"),
 }

@@ -1,0 +1,214 @@
+"""Refinement to a sizing function: split every edge longer than h at its midpoint until none is.
+
+The course's loop (``airfoilmesh refine size``): each cycle projects the midpoint of every edge onto the walls
+(:class:`~airfoilmesh.sizing.Walls`: wall distance d and x_b), flags the edges longer than h(d, x_b), and
+splits exactly those (and their periodic partners) with :func:`~airfoilmesh.refine.refine_edges`: an element
+with one flagged edge becomes 2, with two 3 ("the larger angle is split"), with three 4; the new interior
+nodes are smoothed by ``iterations`` sweeps of the seed's eq. 4 with ``omega``, the new wall nodes put on their
+curves. It stops when no edge is flagged. :func:`refine_size_to` tunes the sizing function's one factor until
+the refined mesh has a target element count (within 5 %).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..mesh import Mesh
+from ..topology import element_areas, mesh_edges
+
+__all__ = ["SizeRefineResult", "refine_size", "refine_size_to", "edge_ratios", "estimated_elements", "MAX_CYCLES",
+           "TARGET_TOLERANCE"]
+
+log = logging.getLogger(__name__)
+
+#: Cycles after which a loop that still flags edges is an error (each cycle halves the flagged edges).
+MAX_CYCLES = 40
+
+#: How close refine_size_to gets to its element target (relative).
+TARGET_TOLERANCE = 0.05
+
+_EQUILATERAL = math.sqrt(3) / 4  # area of an equilateral triangle of unit side
+
+
+@dataclass(frozen=True)
+class SizeRefineResult:
+    """What :func:`refine_size` made.
+
+    Attributes
+    ----------
+    mesh : Mesh
+        The refined mesh.
+    cycles : int
+        Refinement cycles that split edges (0: no edge was longer than h).
+    counts : tuple of int
+        Elements before the first cycle and after each.
+    flagged : tuple of int
+        Edges flagged (longer than h) in each cycle, the last entry 0.
+    max_ratio : float
+        The largest edge length / h(d, x_b) at its midpoint on the final mesh (<= 1).
+    factor : float
+        The sizing function's factor used.
+    parent : (M,) int64
+        For each element of ``mesh``, the 0-based element of the input mesh it lies in (its ancestor).
+    """
+
+    mesh: Mesh
+    cycles: int
+    counts: tuple[int, ...]
+    flagged: tuple[int, ...]
+    max_ratio: float
+    factor: float
+    parent: np.ndarray
+
+    def format(self) -> str:
+        """The loop's report: cycles, counts and the final largest ratio."""
+        steps = " -> ".join(f"{n:,}" for n in self.counts)
+        flags = ", ".join(f"{n:,}" for n in self.flagged)
+        return (f"refine size: {self.cycles} cycle(s), elements {steps}; edges flagged per cycle {flags}; "
+                f"largest edge length / h {self.max_ratio:.4f} (factor {self.factor:.6g})")
+
+
+def _walls(curves: Mapping[str, Any] | None, walls):
+    from ..sizing import Walls
+
+    if walls is not None:
+        return walls
+    if not curves:
+        raise InputError("refine size needs the wall curves (a sidecar beside the mesh or --geometry): the sizing "
+                         "function is a function of the distance to the walls")
+    return Walls(curves)
+
+
+def edge_ratios(mesh: Mesh, sizing, walls) -> np.ndarray:
+    """(E,) edge length / h at the edge's midpoint, for the edges of :func:`~airfoilmesh.topology.mesh_edges`."""
+    e = mesh_edges(mesh).edges
+    a, b = mesh.nodes[e[:, 0]], mesh.nodes[e[:, 1]]
+    h = sizing.at(0.5 * (a + b), walls)
+    if not np.all(np.isfinite(h)) or not np.all(h > 0):
+        raise InputError("the sizing function is not positive everywhere on the mesh; expected h > 0")
+    return np.hypot(*(b - a).T) / h
+
+
+def estimated_elements(mesh: Mesh, sizing, walls) -> int:
+    """About how many elements the loop will make: per element, its area over that of an equilateral
+    triangle of side h at its centroid (at least 1, as refinement only refines)."""
+    corners = mesh.corners
+    h = sizing.at(mesh.nodes[corners].mean(axis=1), walls)
+    area = np.abs(element_areas(mesh.nodes, corners))
+    return int(np.maximum(area / (_EQUILATERAL * h * h), 1.0).sum())
+
+
+def refine_size(mesh: Mesh, sizing, curves: Mapping[str, Any] | None = None, *, walls=None, omega: float = 0.3,
+                iterations: int = 3, max_elements: int | None = None, max_cycles: int = MAX_CYCLES
+                ) -> SizeRefineResult:
+    """Refine until no edge is longer than the sizing function at its midpoint.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    sizing : SizingFunction
+        h(d, x_b), factor included.
+    curves : mapping of str to curve, optional
+        Boundary group name -> curve (the sidecar): new nodes on those groups are put on their curve; they are
+        also the walls (unless ``walls`` is given).
+    walls : Walls, optional
+        The walls d and x_b are measured to (default: ``Walls(curves)``).
+    omega : float
+        Relaxation factor of the seed's eq. 4 for the new interior nodes, in [0, 1].
+    iterations : int
+        Smoothing sweeps per cycle.
+    max_elements : int, optional
+        The most elements the loop may make (default :data:`~airfoilmesh.sizing.MAX_SIZED_ELEMENTS`); a sizing
+        function that would need more is refused before any refinement.
+    max_cycles : int
+        Cycles before the loop gives up (an error).
+
+    Returns
+    -------
+    SizeRefineResult
+
+    Raises
+    ------
+    InputError
+        Without walls, for a sizing function that is not positive or would need more than ``max_elements``
+        elements, or when edges are still flagged after ``max_cycles`` cycles.
+    """
+    from ..sizing import MAX_SIZED_ELEMENTS
+    from . import refine_edges
+
+    cap = MAX_SIZED_ELEMENTS if max_elements is None else int(max_elements)
+    w = _walls(curves, walls)
+    estimate = estimated_elements(mesh, sizing, w)
+    if estimate > cap:
+        raise InputError(f"the sizing function (factor {sizing.factor:g}) would need about {estimate:,} elements, more "
+                         f"than the cap of {cap:,}; expected a larger factor or a larger cap")
+    parent = np.arange(mesh.n_elements, dtype=np.int64)
+    counts, flagged = [mesh.n_elements], []
+    current: Any = mesh
+    for cycle in range(max_cycles + 1):
+        m = current.mesh if hasattr(current, "green") else current
+        ratio = edge_ratios(m, sizing, w)
+        flag = ratio > 1.0
+        flagged.append(int(flag.sum()))
+        if not flag.any():
+            return SizeRefineResult(m, cycle, tuple(counts), tuple(flagged), float(ratio.max(initial=0.0)),
+                                    float(sizing.factor), parent)
+        if cycle == max_cycles:
+            break
+        current = refine_edges(current, flag, omega=omega, curves=curves, iterations=iterations)
+        parent = parent[current.parent]
+        counts.append(current.mesh.n_elements)
+        log.info("refine size: cycle %d split %d edges: %d elements", cycle + 1, flagged[-1], counts[-1])
+        if counts[-1] > cap:
+            raise InputError(f"the sizing function (factor {sizing.factor:g}) needs more than the cap of {cap:,} "
+                             f"elements (reached {counts[-1]:,} after {cycle + 1} cycles); expected a larger factor")
+    raise InputError(f"refine size: {flagged[-1]:,} edges are still longer than h after {max_cycles} cycles; "
+                     "expected the loop to converge (is the sizing function much finer than the mesh?)")
+
+
+def refine_size_to(mesh: Mesh, sizing, elements: int, curves: Mapping[str, Any] | None = None, *,
+                   tolerance: float = TARGET_TOLERANCE, **kwargs: Any) -> SizeRefineResult:
+    """:func:`refine_size` with the sizing function's factor tuned so the refined mesh has ``elements``
+    elements (within ``tolerance``, 5 %).
+
+    The count grows as about factor**-2 once the sizing function is finer than the mesh: a secant search in
+    log-log space (the one :func:`~airfoilmesh.generate.generate` uses for its count) from the given factor.
+
+    Raises
+    ------
+    InputError
+        If the target is below the input mesh's count (refinement only adds elements), or is not met.
+    """
+    from ..generate import _search
+
+    if isinstance(elements, bool) or not isinstance(elements, (int, np.integer)) or elements < 1:
+        raise InputError(f"elements = {elements!r}; expected a whole number of elements >= 1")
+    if elements <= mesh.n_elements * (1 + tolerance):
+        raise InputError(f"a target of {elements:,} elements is not above the mesh's {mesh.n_elements:,}; refinement "
+                         "only adds elements")
+    start = sizing.factor
+    done: dict[float, SizeRefineResult] = {}
+
+    def count_at(f: float) -> int:
+        try:
+            done[f] = refine_size(mesh, sizing.with_factor(start * f), curves, **kwargs)
+        except InputError:
+            if f >= 1.0 / 64:  # the cap (or no convergence) at this factor: too fine, count it as very many
+                return 100 * elements
+            raise
+        return done[f].mesh.n_elements
+
+    history = _search(count_at, elements, tolerance)
+    f, n = history[-1]
+    if abs(n - elements) > tolerance * elements or f not in done:
+        best = min(history, key=lambda fn: abs(fn[1] - elements))
+        raise InputError(f"could not refine to {elements:,} elements within {tolerance:.0%}: the closest was {best[1]:,} "
+                         f"(factor {best[0] * start:.4g}) after {len(history)} loops")
+    return done[f]
