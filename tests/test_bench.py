@@ -39,6 +39,12 @@ def test_run_bench_small():
     for op in ("uniform refinement", "local refinement 10%", "connectivity", "file write", "file read"):
         assert any(o == op and lib.startswith("airfoilmesh") for o, lib in ops), op
     assert ("uniform refinement", "gmsh") in ops  # gmsh is always installed
+    notes = {(r.operation, r.library): r.note for r in result.rows if r.elements == result.rows[-1].elements}
+    for op in ("curve walls to q=3", "certify curved elements (walls q=3)", "curve every element to q=3",
+               "certify every element (q=3)"):
+        assert notes[(op, "airfoilmesh")].startswith("min scaled Jacobian 0.9"), (op, notes)
+    # Gmsh's setOrder(3) knows no curve (a discrete model): its elements stay straight, scaled Jacobian 1
+    assert notes[("curve every element to q=3", "gmsh setOrder(3)")] == "min scaled Jacobian 1.0000"
     assert all(r.seconds is not None and r.seconds > 0 for r in result.rows)
     assert any(r.peak_bytes for r in result.rows if r.library.startswith("airfoilmesh"))
     assert len(result.slopes) >= 5 and all(np.isfinite(v) for v in result.slopes.values())

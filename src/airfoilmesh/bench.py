@@ -13,8 +13,8 @@ computation rather than the first-touch page faults of fresh memory, which on a 
 per MB and vary run to run by up to 3x at 4M elements. ``keep_memory=False`` (``--system-malloc``) turns it off.
 
 Peers (an optional extra, ``pip install '.[bench]'``): scikit-fem (connectivity, ``refined()``,
-``refined(marked)``), Gmsh (``gmsh.model.mesh.refine()``, always installed), meshio (Gmsh 2.2 ASCII ``.msh``
-and ``.vtu`` write + read against our ``.gri``; Gmsh 4.1 binary ``.msh``, ``.su2`` (read only: its writer fails)
+``refined(marked)``), Gmsh (``gmsh.model.mesh.refine()`` and ``setOrder(3)``, always installed), meshio (Gmsh 2.2
+ASCII ``.msh`` and ``.vtu`` write + read against our ``.gri``; Gmsh 4.1 binary ``.msh``, ``.su2`` (read only: its writer fails)
 and ``.vtu`` against our own of the same format). Our METIS partition into 64 parts has no peer row. A peer that is missing is reported as such; one that passes the time cap at a
 size is skipped at larger sizes and marked so.
 """
@@ -109,6 +109,7 @@ class Op:
     run: Callable[[object], object]
     teardown: Callable[[object], None] | None = None
     memory: bool = True
+    note: Callable[[object], str] | None = None  # what one run gave (e.g. a quality), shown beside the library
 
 
 def _ours_adapt(fresh: Callable[[], Mesh], curves: dict, tmp: Path) -> list[Op]:
@@ -164,6 +165,58 @@ def _ours_curved_refinement(n_elements: int) -> list[Op]:
     return ops
 
 
+def _scaled_note(bounds) -> str:
+    return f"min scaled Jacobian {bounds.scaled.min():.4f}" if bounds.scaled.size else "no curved element"
+
+
+def _ours_curving(fresh: Callable[[], Mesh], curves: dict) -> list[Op]:
+    """Curving to q = 3 (the wall elements, and every element as Gmsh's setOrder does) and certifying the
+    curved elements (det J > 0 from the Bernstein coefficients); the notes give the certified min scaled
+    Jacobian of the result."""
+    from .curving import curve_result
+    from .highorder import jacobian_bounds
+
+    made = {}
+
+    def curved(scope):  # the curved group's node coordinates, made once (not timed)
+        if scope not in made:
+            r = curve_result(fresh(), curves, 3, scope)
+            made[scope] = r.mesh.nodes[r.mesh.element_groups[0]]
+        return made[scope]
+
+    return [
+        Op("curve walls to q=3", "airfoilmesh", fresh, lambda m: curve_result(m, curves, 3),
+           note=lambda r: _scaled_note(r.bounds)),
+        Op("certify curved elements (walls q=3)", "airfoilmesh", lambda: curved("wall"), jacobian_bounds,
+           note=_scaled_note),
+        Op("curve every element to q=3", "airfoilmesh", fresh, lambda m: curve_result(m, curves, 3, "all"),
+           note=lambda r: _scaled_note(r.bounds)),
+        Op("certify every element (q=3)", "airfoilmesh", lambda: curved("all"), jacobian_bounds, note=_scaled_note),
+    ]
+
+
+def _gmsh_order3(p: np.ndarray, t: np.ndarray) -> Op:
+    """Gmsh's setOrder(3) on the same straight mesh (a discrete model: Gmsh knows no curve to put the new nodes
+    on, so its edges stay straight); the note is the min scaled Jacobian of its elements by our certified bound
+    (Gmsh's node order converted to the .gri order)."""
+    def order3(g):
+        g.model.mesh.setOrder(3)
+        return g
+
+    def note(g):
+        from .formats.nodeorder import gri_from_recursive
+        from .highorder import jacobian_bounds
+
+        tags, coords, _ = g.model.mesh.getNodes()
+        xy = np.empty((int(tags.max()) + 1, 2))
+        xy[tags.astype(np.int64)] = coords.reshape(-1, 3)[:, :2]
+        _, nodes = g.model.mesh.getElementsByType(21)  # 10-node triangles
+        return _scaled_note(jacobian_bounds(xy[nodes.astype(np.int64).reshape(-1, 10)[:, gri_from_recursive(3)]]))
+
+    return Op("curve every element to q=3", "gmsh setOrder(3)", lambda: _gmsh_load(p, t), order3,
+              teardown=lambda g: g.finalize(), memory=False, note=note)
+
+
 def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
     from .formats.gri import read_gri, write_gri
     from .partition import partition
@@ -187,6 +240,7 @@ def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
         Op("uniform refinement", "airfoilmesh (straight)", fresh, lambda m: refine_uniform(m, None)),
         Op("local refinement 10%", "airfoilmesh", fresh, lambda m: refine_marked(m, marked, omega=0.0)),
         *_ours_curved_refinement(mesh.n_elements),
+        *_ours_curving(fresh, curves),
         Op("connectivity", "airfoilmesh", fresh, connectivity),
         Op("file write", "airfoilmesh .gri", fresh, lambda m: write_gri(m, gri)),
         Op("file read", "airfoilmesh .gri", written, read_gri),
@@ -246,6 +300,7 @@ def _peers(mesh: Mesh, marked: np.ndarray, tmp: Path) -> list[Op]:
 
     ops.append(Op("uniform refinement", "gmsh", lambda: _gmsh_load(p, t), lambda g: g.model.mesh.refine(),
                   teardown=lambda g: g.finalize(), memory=False))
+    ops.append(_gmsh_order3(p, t))
     try:
         import meshio
     except ImportError:
@@ -339,6 +394,18 @@ def _time(op: Op, repeat: int) -> float:
             op.teardown(inputs)
         del inputs
     return best
+
+
+def _note(op: Op) -> str:
+    """``op.note`` of the output of one more (untimed) run, or ""."""
+    if op.note is None:
+        return ""
+    inputs = op.setup()
+    try:
+        return op.note(op.run(inputs))
+    finally:
+        if op.teardown:
+            op.teardown(inputs)
 
 
 def _peak(op: Op) -> int | None:
@@ -507,7 +574,7 @@ def _measure(n: int, side: str, repeat: int, memory: bool, skipped: dict, cap: f
             rows.append(Row(op.name, op.library, m, None, None, f"skipped: over {cap:g} s at {skipped[key]:,}"))
             continue
         seconds = _time(op, reps)
-        rows.append(Row(op.name, op.library, m, seconds, _peak(op) if memory else None))
+        rows.append(Row(op.name, op.library, m, seconds, _peak(op) if memory else None, _note(op)))
     return rows
 
 
