@@ -61,6 +61,10 @@ __all__ = [
     "sampling_figure",
     "histogram_figure",
     "curved_edges",
+    "field_figure",
+    "projection_figure",
+    "save_figure",
+    "relabel",
     "FORMATS",
     "CURVED_EDGE_POINTS",
 ]
@@ -1134,4 +1138,152 @@ def quality_figure(report: Any, path: str | os.PathLike | None, title: str | Non
     axes = _place(fig, 1, 3, (panel_w, 4.0 - top - _x_band() - 0.1), band, top, band + 0.1, 0.0)
     plot_quality(report, axes)
     _suptitle(fig, heading)
+    return _save(fig, path, dpi)
+
+
+def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = _DPI) -> Path:
+    """Write a figure returned unsaved by a ``*_figure`` function (``path=None``), atomically, as they do."""
+    _check_output(path)
+    return _save(fig, path, dpi)
+
+
+def relabel(fig: Figure, unit: str) -> Figure:
+    """Name the axes of a figure's mesh panels ``x (unit)``, ``y (unit)`` (they say x/c, y/c: chords), in their
+    labels and window captions too; returns ``fig``."""
+    for ax in fig.axes:
+        if ax.get_xlabel() == "x/c":
+            ax.set_xlabel(f"x ({unit})")
+        if ax.get_ylabel() == "y/c":
+            ax.set_ylabel(f"y ({unit})")
+        title = ax.get_title()
+        if "x/c [" in title:
+            ax.set_title(title.replace("x/c [", "x [").replace("y/c [", "y ["), fontsize="small", y=1.0)
+    for text in fig.texts:  # a suptitle with the shared window of a comparison
+        if "x/c [" in text.get_text():
+            text.set_text(text.get_text().replace("x/c [", "x [").replace("y/c [", "y ["))
+    return fig
+
+
+# ----------------------------------------------------------------------------- fields and projections
+def _widened(fig: Figure, extra: float):
+    """Make ``fig`` ``extra`` inches wider on the right, its axes keeping their size and place in inches."""
+    w, h = fig.get_size_inches()
+    boxes = [(ax, ax.get_position().bounds) for ax in fig.axes]
+    fig.set_size_inches(w + extra, h)
+    for ax, (x0, y0, bw, bh) in boxes:
+        ax.set_position((x0 * w / (w + extra), y0, bw * w / (w + extra), bh))
+    return w + extra, h
+
+
+def field_figure(mesh: Mesh, values: Any, path: str | os.PathLike | None, window: Any = None,
+                 title: str | None = None, label: str = "value", levels: int = 16, edges: bool = True,
+                 groups: bool | Sequence[str] = False, dpi: int = _DPI) -> Path | Figure:
+    """Write filled contours of a field given at the nodes of a mesh (e.g. the sizing function h).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Its corner triangles carry the field (linear on each).
+    values : (N,) array_like of float
+        One value per node.
+    path : str, os.PathLike or None
+        The image file (``.png``, ``.pdf``, ``.svg``), written atomically; None: the figure is returned unsaved.
+    window : (x0, x1, y0, y1) or None
+        The view; None shows the whole mesh.
+    title : str or None
+        The figure title (default: "Contours of LABEL").
+    label : str
+        The field's name, on the colour bar.
+    levels : int
+        Number of contour levels (2 to 256).
+    edges : bool
+        Draw the mesh's edges, thin, over the contours.
+    groups : bool or sequence of str
+        Boundary groups to overlay (see :func:`draw_mesh`).
+    dpi : int
+
+    Returns
+    -------
+    pathlib.Path or matplotlib.figure.Figure
+        ``path``, or the Figure when ``path`` is None; its contour set has gid ``"field"``.
+
+    Raises
+    ------
+    InputError
+        For values that are not one finite number per node, a bad ``levels``, window, dpi or file.
+    """
+    v = np.asarray(values, dtype=np.float64).ravel()
+    if v.shape != (mesh.n_nodes,) or not np.all(np.isfinite(v)):
+        raise InputError(f"values must be {mesh.n_nodes} finite numbers (one per node), got shape {v.shape}")
+    if not (isinstance(levels, (int, np.integer)) and 2 <= levels <= 256):
+        raise InputError(f"levels {levels!r}: expected an integer from 2 to 256")
+    _check_output(path)
+    fig = mesh_figure(mesh, None, window=window, title=title or f"Contours of {label}", groups=groups, dpi=dpi,
+                      linewidth=0.15 if edges else 0.0)
+    ax = fig.axes[0]
+    from matplotlib.tri import Triangulation
+
+    tri = Triangulation(mesh.nodes[:, 0], mesh.nodes[:, 1], np.asarray(mesh.corners))
+    lo, hi = float(v.min()), float(v.max())
+    span = hi - lo if hi > lo else max(abs(hi), 1.0)
+    # The top level a little above the largest value: a region at exactly the top level (a capped size) would
+    # be left unfilled.
+    steps = np.linspace(lo, lo + span * (1 + 1e-9), int(levels) + 1)
+    cs = ax.tricontourf(tri, v, levels=steps, cmap="viridis", zorder=0)
+    cs.set_gid("field")
+    for coll in ax.collections:
+        if coll.get_gid() == _MESH_GID:
+            coll.set_color("white" if edges else "none")
+            coll.set_alpha(0.35)
+    width, height = _widened(fig, 1.1)
+    x0, y0, bw, bh = ax.get_position().bounds
+    cax = fig.add_axes(((x0 + bw) + 0.25 / width, y0, 0.18 / width, bh))
+    bar = fig.colorbar(cs, cax=cax)
+    bar.set_label(label, fontsize="small")
+    cax.tick_params(labelsize="small")
+    return _save(fig, path, dpi)
+
+
+def projection_figure(mesh: Mesh, points: Any, closest: Any, path: str | os.PathLike | None, window: Any = None,
+                      title: str | None = None, groups: bool | Sequence[str] = True,
+                      dpi: int = _DPI) -> Path | Figure:
+    """Write sample points joined to their projections on the walls, over a mesh (the course's figure of the
+    wall distance d and the projected point x_b).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Drawn light, with its boundary groups (``groups``).
+    points, closest : (n, 2) array_like of float
+        The sample points and their closest wall points (:meth:`airfoilmesh.sizing.Walls.project`).
+    path : str, os.PathLike or None
+        The image file, written atomically; None: the figure is returned unsaved.
+    window : (x0, x1, y0, y1) or None
+    title : str or None
+        Default: "Projections onto the walls".
+    groups : bool or sequence of str
+    dpi : int
+
+    Returns
+    -------
+    pathlib.Path or matplotlib.figure.Figure
+        ``path``, or the Figure; its segments are the collection with gid ``"projections"``.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    q = np.asarray(closest, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2 or q.shape != p.shape:
+        raise InputError(f"points and closest must be two (n, 2) arrays of one shape, got {p.shape} and {q.shape}")
+    _check_output(path)
+    fig = mesh_figure(mesh, None, window=window, title=title or "Projections onto the walls", groups=groups,
+                      dpi=dpi, linewidth=0.2)
+    ax = fig.axes[0]
+    for coll in ax.collections:
+        if coll.get_gid() == _MESH_GID:
+            coll.set_color("0.7")
+    seg = LineCollection(np.stack([p, q], axis=1), colors="k", linewidths=0.8, zorder=4)
+    seg.set_gid("projections")
+    ax.add_collection(seg, autolim=False)
+    ax.plot(p[:, 0], p[:, 1], "o", markersize=3.0, color="#d62728", zorder=5, label="points")
+    ax.plot(q[:, 0], q[:, 1], "o", markersize=3.0, markerfacecolor="none", color="#1f77b4", zorder=5,
+            label="closest wall points")
     return _save(fig, path, dpi)

@@ -1,0 +1,395 @@
+"""The blade passage's study in one call (``airfoilmesh run --preset passage``): the course's periodic project.
+
+:func:`run_passage_study` is a script of public calls: the coarse periodic mesh with no clustering
+(:func:`~airfoilmesh.generate.passage.generate_passage`), the projection of sample points onto the walls and the
+sizing function h(d, x_b) on a fine mesh (:mod:`airfoilmesh.sizing`), the edge-flag refinement to about 2,000
+elements (:func:`~airfoilmesh.refine.size.refine_size_to`), three uniform refinements, the connectivity tables
+with periodic faces as interior faces, verification (closure and the periodic checks), figures of every mesh with
+the neighbouring passages tiled above and below (so the periodic match shows), and ``report.md``. Every mesh is
+made and checked in memory before any file is written. The figures are drawn by the worker processes of
+:mod:`airfoilmesh.study.seed` (matplotlib only there).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..mesh import Mesh
+from ..quality import QualityReport, quality
+from ..verify import VerifyReport, verify
+
+__all__ = ["run_passage_study", "PassageStudyResult", "tiled", "sample_points", "passage_figure", "PASSAGE_MESHES"]
+
+log = logging.getLogger(__name__)
+
+#: The meshes the passage study writes, in order (uniform levels beyond 3 follow the pattern).
+PASSAGE_MESHES = ("coarse.gri", "refined.gri", "uniform1.gri", "uniform2.gri", "uniform3.gri")
+
+_UNIT = "mm"
+
+
+@dataclass
+class PassageStudyResult:
+    """What :func:`run_passage_study` made: files, counts, checks, the refinement loop, timings."""
+
+    folder: Path
+    meshes: dict[str, Path] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+    checks: dict[str, VerifyReport] = field(default_factory=dict)
+    qualities: dict[str, QualityReport] = field(default_factory=dict)
+    figures: list[tuple[Path, str]] = field(default_factory=list)
+    timings: list[tuple[str, float]] = field(default_factory=list)
+    report: Path | None = None
+    loop: Any = None
+    """The :class:`~airfoilmesh.refine.size.SizeRefineResult` of the refinement to the sizing function."""
+    loop_seconds: float = 0.0
+    projection: dict[str, float] = field(default_factory=dict)
+    """Sample projections: ``points``, ``max_off_spline`` (largest distance of a closest point to its wall's
+    spline), ``min_d``, ``max_d``."""
+
+
+# -------------------------------------------------------------------------------------------------- helpers
+def tiled(mesh: Mesh, translation: Any, below: int = 1, above: int = 1) -> Mesh:
+    """The mesh with copies shifted by ``-below .. above`` times ``translation`` (the neighbouring passages).
+
+    Only the middle copy keeps the boundary groups (the periodic lines and walls show where the copies meet);
+    the copies' nodes are not merged, nor are periodic pairs kept: a picture, not a mesh to compute on.
+    """
+    t = np.asarray(translation, dtype=np.float64)
+    shifts = list(range(-below, above + 1))
+    n = mesh.n_nodes
+    nodes = np.concatenate([mesh.nodes + k * t for k in shifts])
+    corners = np.concatenate([mesh.corners + i * n for i in range(len(shifts))])
+    middle = shifts.index(0) * n
+    return Mesh(nodes, corners, {k: v + middle for k, v in mesh.boundaries.items()})
+
+
+def sample_points(passage, count: int = 48, seed: int = 0) -> np.ndarray:
+    """About ``count`` points spread over the passage (random, repeatable; a third near the walls' edges)."""
+    from ..geometry import points_in_polygon
+
+    rng = np.random.default_rng(seed)
+    boundary = passage.boundary()
+    lo, hi = boundary.min(axis=0), boundary.max(axis=0)
+    pts = rng.uniform(lo, hi, (20 * count, 2))
+    pts = pts[points_in_polygon(pts, boundary)][: 2 * count // 3]
+    edges = []
+    for centre in (passage.leading_edge, passage.trailing_edge, passage.leading_edge + passage.translation,
+                   passage.trailing_edge + passage.translation):
+        near = centre + rng.uniform(-3.0, 3.0, (20, 2))
+        edges.append(near[points_in_polygon(near, boundary)][: max(1, count // 12)])
+    return np.concatenate([pts, *edges])
+
+
+def passage_figure(kind: str, path, unit: str = _UNIT, **kwargs):
+    """Draw ``airfoilmesh.study.plot.<kind>`` with its axes in ``unit`` (the plot functions say chords) and write
+    it to ``path``; the figure workers call this."""
+    from . import plot
+
+    fig = getattr(plot, kind)(path=None, **kwargs)
+    return plot.save_figure(plot.relabel(fig, unit), path)
+
+
+def _window(centre: np.ndarray, half: float = 3.0) -> tuple[float, float, float, float]:
+    return (float(centre[0] - half), float(centre[0] + half), float(centre[1] - 0.75 * half),
+            float(centre[1] + 0.75 * half))
+
+
+def _periodic_match(mesh: Mesh, translation: np.ndarray) -> tuple[float, float]:
+    """Largest |offset - translation| along and across it over the periodic pairs (0 when exact)."""
+    t = np.asarray(translation)
+    unit = t / np.hypot(*t)
+    across = np.array([unit[1], -unit[0]])
+    worst_along = worst_across = 0.0
+    for _, pairs in mesh.periodic:
+        d = mesh.nodes[pairs[:, 0]] - mesh.nodes[pairs[:, 1]]
+        worst_across = max(worst_across, float(np.abs(d @ across).max(initial=0.0)))
+        worst_along = max(worst_along, float(np.abs(d @ unit - np.hypot(*t)).max(initial=0.0)))
+    return worst_along, worst_across
+
+
+# ---------------------------------------------------------------------------------------------------- study
+def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", quiet: bool = False,
+                      figures: bool = True, workers: int | None = None,
+                      figure_timeout: float | None = None) -> PassageStudyResult:
+    """Run the passage study and write meshes, tables, figures and ``report.md`` into ``folder``.
+
+    Parameters
+    ----------
+    config : PassageConfig, optional
+        The passage, coarse mesh, sizing and study settings; the built-in course passage when None.
+    folder : path
+        Output folder (created if needed); only the files the study writes are replaced.
+    quiet, figures, workers, figure_timeout
+        As :func:`airfoilmesh.study.run_study`.
+
+    Returns
+    -------
+    PassageStudyResult
+    """
+    from ..config import PASSAGE_REFINED_ELEMENTS, PassageConfig, preset_config
+    from ..formats.gri import read_gri, write_gri
+    from ..formats.sidecar import write_sidecar
+    from ..formats.textio import atomic_write
+    from ..generate.passage import generate_passage, write_passage
+    from ..refine import refine_uniform
+    from ..refine.size import refine_size, refine_size_to
+    from ..sizing import Walls
+    from ..topology import connectivity, write_connectivity_tables
+    from .seed import _FigurePool, _Progress, _worker_count
+
+    cfg = config or preset_config("passage")
+    if not isinstance(cfg, PassageConfig):
+        raise InputError("run_passage_study needs a passage config (a [passage] table)")
+    folder = Path(folder)
+    passage = cfg.passage
+    levels = cfg.study.uniform_levels
+    names = ["coarse", "refined"] + [f"uniform{k}" for k in range(1, levels + 1)]
+    result = PassageStudyResult(folder)
+    n_steps = 6 + levels + (1 if figures else 0)
+    target = cfg.sizing.elements
+
+    with _FigurePool(_worker_count(workers) if figures else 0) as pool, _Progress(n_steps, quiet) as progress:
+        walls = Walls(passage.walls, axial=passage.axial)
+        sizing = cfg.sizing.function(walls)
+        with progress.step("coarse passage mesh with Gmsh (periodic)") as step:
+            gen = generate_passage(passage, cfg.spec, sizing if cfg.spec.size == "sizing" else None)
+            coarse = gen.mesh
+            curves = dict(gen.curves)
+            step.name += f": {coarse.n_elements:,} elements"
+        with progress.step("projections and the sizing function on a fine mesh") as step:
+            points = sample_points(passage)
+            proj = walls.project(points)
+            off = max(float(passage.walls[name].project(proj.closest[proj.wall == k])[2].max(initial=0.0))
+                      for k, name in enumerate(walls.names))
+            result.projection = {"points": len(points), "max_off_spline": off,
+                                 "min_d": float(proj.distance.min()), "max_d": float(proj.distance.max())}
+            fine = refine_uniform(coarse, curves, levels=2)
+            h_fine = sizing.at(fine.nodes, walls)
+            step.name += f": {len(points)} points, h on {fine.n_elements:,} elements"
+        with progress.step("refinement to the sizing function") as step:
+            kw = dict(walls=walls, omega=cfg.sizing.omega, iterations=cfg.sizing.iterations,
+                      max_elements=cfg.sizing.max_elements)
+            t0 = time.perf_counter()
+            if target is not None:
+                loop = refine_size_to(coarse, sizing, target, curves, **kw)
+            else:
+                loop = refine_size(coarse, sizing, curves, **kw)
+            result.loop_seconds = time.perf_counter() - t0
+            result.loop = loop
+            step.name += f": {loop.mesh.n_elements:,} elements in {loop.cycles} cycles"
+        meshes = {"coarse": coarse, "refined": loop.mesh}
+        current = loop.mesh
+        for k in range(1, levels + 1):
+            with progress.step(f"uniform refinement {k}") as step:
+                current = refine_uniform(current, curves)
+                meshes[f"uniform{k}"] = current
+                step.name += f": {current.n_elements:,} elements"
+        with progress.step("verification (closure, periodic) and quality of every mesh"):
+            for name, mesh in meshes.items():
+                result.checks[name] = verify(mesh)
+                result.qualities[name] = quality(mesh)
+                if not result.checks[name].ok:
+                    log.warning("%s fails verification:\n%s", name, result.checks[name].format())
+        with progress.step("write meshes, sidecars, .geo, tables and projections"):
+            folder.mkdir(parents=True, exist_ok=True)
+            write_passage(gen, folder / "coarse.gri")
+            for name in names[1:]:
+                write_gri(meshes[name], folder / f"{name}.gri")
+                write_sidecar(folder / f"{name}.gri", curves)
+            for name in ("coarse", "refined"):
+                write_connectivity_tables(connectivity(meshes[name]), folder / name)
+            atomic_write(folder / "projections.txt", _projection_table(points, proj, walls.names))
+            for name in names:
+                path = folder / f"{name}.gri"
+                result.meshes[name] = path
+                result.counts[name] = read_gri(path).n_elements
+        if figures:
+            with progress.step("figures"):
+                tasks = _figure_tasks(passage, meshes, fine, h_fine, points, proj, levels, result.qualities)
+                result.figures = pool.draw(tasks, folder, figure_timeout)
+        with progress.step("report"):
+            result.timings = list(progress.timings)
+            result.report = atomic_write(folder / "report.md",
+                                         _report(cfg, result, meshes, names, sizing, target or PASSAGE_REFINED_ELEMENTS))
+    result.timings = list(progress.timings)
+    return result
+
+
+def _projection_table(points: np.ndarray, proj, names) -> bytes:
+    from ..formats.textio import _join_columns, format_floats, format_ints
+
+    legend = ", ".join(f"{i} = {n}" for i, n in enumerate(names, start=1))
+    cols = [points[:, 0], points[:, 1], proj.distance, proj.closest[:, 0], proj.closest[:, 1], proj.x_b, proj.t]
+    head = f"# x y d x_closest y_closest x_b t wall ({legend})\n".encode()
+    return head + _join_columns([format_floats(c) for c in cols] + [format_ints(proj.wall + 1)])
+
+
+# -------------------------------------------------------------------------------------------------- figures
+def _figure_tasks(passage, meshes: dict[str, Mesh], fine: Mesh, h_fine: np.ndarray, points, proj, levels: int,
+                  qualities: dict[str, QualityReport]):
+    from .seed import _FigureTask
+
+    t = passage.translation
+    coarse, refined = meshes["coarse"], meshes["refined"]
+    tiles = {name: tiled(mesh, t) for name, mesh in meshes.items()}
+    le = _window(passage.leading_edge)
+    te = _window(passage.trailing_edge)
+    seam = _window(passage.trailing_edge + 0.5 * passage.axial * passage.outflow, 4.0)
+    figs: list[tuple[str, str, str, dict[str, Any], int]] = []
+
+    def add(name, caption, kind, cost, **kw):
+        figs.append((name, caption, kind, kw, cost))
+
+    add("coarse", f"The coarse mesh ({coarse.n_elements:,} elements, the same size everywhere: no clustering) with the "
+        "neighbouring passages tiled above and below: the periodic lines (coloured) match node for node.",
+        "mesh_figure", 3 * coarse.n_elements, mesh=tiles["coarse"], title="Coarse passage mesh, tiled")
+    add("projections", f"{len(points)} sample points joined to their closest points on the walls (the wall "
+        "distance d and the projected point, whose x is x_b): the suction side of the blade below, the pressure "
+        "side of the blade above, and the corners at the leading and trailing edges.", "projection_figure",
+        coarse.n_elements, mesh=coarse, points=points, closest=proj.closest,
+        title="Projections onto the walls")
+    add("sizing", f"The sizing function h(d, x_b) on a fine mesh ({fine.n_elements:,} elements, the coarse mesh "
+        "refined twice): small at the walls, smallest at the leading and trailing edges, growing with the wall "
+        "distance up to its largest size.", "field_figure", 2 * fine.n_elements, mesh=fine, values=h_fine,
+        label="h (mm)", title="Sizing function h(d, x_b)")
+    add("refined", f"The mesh refined to the sizing function ({refined.n_elements:,} elements), tiled: every edge no "
+        "longer than h at its midpoint; the periodic faces stay matched.", "mesh_figure", 3 * refined.n_elements,
+        mesh=tiles["refined"], title="Refined passage mesh, tiled")
+    add("refined_edges", "Leading edge, trailing edge and the outlet's periodic seam of the coarse and the refined "
+        "mesh, neighbouring passages tiled.", "grid_figure", 6 * (coarse.n_elements + refined.n_elements),
+        meshes=[tiles["coarse"], tiles["refined"]] * 3, labels=["coarse", "refined"] * 3,
+        window=[le, le, te, te, seam, seam], ncols=2, title="Coarse and refined at the edges and a periodic seam")
+    uniform = [f"uniform{k}" for k in range(1, levels + 1)]
+    if uniform:
+        drawn = sum(3 * meshes[n].n_elements for n in uniform)
+        add("uniform", "Each uniform refinement (every triangle into four, new wall nodes on the spline), tiled.",
+            "grid_figure", drawn, meshes=[tiles[n] for n in uniform], labels=[f"level {k}" for k in range(1, levels + 1)],
+            title="Uniform refinement, tiled")
+        add("uniform_edges", "The leading edge and the outlet's periodic seam after each uniform refinement.",
+            "grid_figure", drawn // 20, meshes=[tiles[n] for n in uniform] * 2,
+            labels=[f"level {k}" for k in range(1, levels + 1)] * 2, window=[le] * len(uniform) + [seam] * len(uniform),
+            ncols=len(uniform), title="Uniform refinement at the leading edge and a periodic seam")
+    digits = max(2, len(str(len(figs))))
+    tasks = [_FigureTask(f"fig{k:0{digits}d}_{name}.png", caption, "passage_figure", dict(kind=kind, **kw), cost,
+                         module=__name__) for k, (name, caption, kind, kw, cost) in enumerate(figs, 1)]
+    for name, mesh in meshes.items():
+        tasks.append(_FigureTask(f"quality_{name}.png", f"Quality of the {name} mesh: angles, aspect ratios, "
+                                 "neighbour area ratios.", "quality_figure",
+                                 dict(report=qualities[name], title=f"Quality of the {name} mesh"),
+                                 mesh.n_elements // 4))
+    return tasks
+
+
+# --------------------------------------------------------------------------------------------------- report
+def _report(cfg, result: PassageStudyResult, meshes: dict[str, Mesh], names, sizing, target: int) -> str:
+    from ..geometry.passage import PASSAGE_GROUPS, PERIODIC_PAIRS
+
+    p = cfg.passage
+    folder = result.folder
+    loop = result.loop
+    c = p.corners
+    lines = ["# airfoilmesh passage study", "",
+             "One passage of the course's turbine blade cascade, meshed as the course asks: a coarse mesh with no "
+             "clustering and matched periodic nodes, the projection of points onto the walls (wall distance d and "
+             "x_b), a sizing function h(d, x_b), refinement of every edge longer than h until none is (about "
+             f"{target:,} elements), then {cfg.study.uniform_levels} uniform refinements. Faces on the periodic "
+             "boundaries are interior faces in the connectivity (one I2E row per periodic face pair). Lengths in "
+             "millimetres.", "",
+             "## The passage", "",
+             f"- Blade: {len(p.blade.points) - 1} points splined as one curve from the trailing edge "
+             f"({c['TE'][0]:.6g}, {c['TE'][1]:.6g}) over the suction side through the leading edge "
+             f"({c['LE'][0]:.6g}, {c['LE'][1]:.6g}) (slope-continuous there) and back along the pressure side; the "
+             f"trailing edge is a corner. Axial chord {p.chord:.6g}.",
+             f"- Pitch {p.pitch:g} along ({p.direction[0]:g}, {p.direction[1]:g}); inflow line "
+             f"{p.inflow:g} ahead of the leading edge (x = {c['A'][0]:.6g}), outflow line {p.outflow:g} behind the "
+             f"trailing edge (x = {c['B'][0]:.6g}); passage area {p.area():.6g}.",
+             "- Boundary groups, in the order of B2E's group numbers:", "",
+             "| B2E | group | what |", "|---|---|---|"]
+    what = {"Inflow": "the inflow line", "Outflow": "the outflow line",
+            "PeriodicBottomInlet": "periodic, ahead of the blade (bottom)",
+            "PeriodicTopInlet": "its image one pitch above", "PeriodicBottomOutlet": "periodic, behind the blade",
+            "PeriodicTopOutlet": "its image one pitch above",
+            "WallBottom": "the blade's suction side (the bottom of the passage)",
+            "WallTop": "the pressure side of the blade above (the top of the passage)"}
+    lines += [f"| -{i} | {g} | {what[g]} |" for i, g in enumerate(PASSAGE_GROUPS, start=1)]
+    lines += ["", "The `.gri` files end with two `Translational` periodic groups: "
+              + " and ".join(f"{top} as the image of {bottom}" for bottom, top in PERIODIC_PAIRS)
+              + " (each pair: the top node first).", "",
+              "## Meshes", "", "| mesh | file | elements | nodes | ratio to previous |", "|---|---|---|---|---|"]
+    prev = None
+    for name in names:
+        n = result.counts[name]
+        ratio = f"{n / prev:.4f}" if prev else ""
+        lines.append(f"| {name} | [{name}.gri]({name}.gri) | {n:,} | {meshes[name].n_nodes:,} | {ratio} |")
+        prev = n
+    spec = cfg.spec
+    lines += ["", f"The coarse mesh: Gmsh (algorithm {spec.algorithm}), {spec.size} size"
+              + (f", asked for {spec.elements:,} ± {spec.tolerance:.0%}" if spec.elements else "") + ".", ""]
+    lines += ["## Sizing function and the refinement loop", "",
+              "h(d, x_b) = factor · c · min(far, wall · e(x_b) + growth · d / c), with e(x_b) = 1 − (1 − edge) · "
+              "exp(−(min_k |x_b − x_k| / (edge_width · c))²), c the axial chord and x_k the leading and trailing "
+              "edges' x:", "",
+              "| wall | edge | edge_width | growth | far | factor | c |", "|---|---|---|---|---|---|---|",
+              f"| {sizing.wall:g} | {sizing.edge:g} | {sizing.edge_width:g} | {sizing.growth:g} | {sizing.far:g} | "
+              f"{loop.factor:.6g} | {sizing.chord:.6g} |", "",
+              f"h ranges from {sizing(0.0, np.array(sizing.edges)).min():.4g} (at the leading and trailing edges) "
+              f"to {sizing.factor * sizing.chord * sizing.far:.4g} (factor 1)."
+              + (f" The target of {target:,} elements (within 5 %) is met with the factor {loop.factor:.6g}"
+                 + (" as given." if loop.factor == sizing.factor else " (tuned from the given "
+                    f"{sizing.factor:g}).") if cfg.sizing.elements else ""), "",
+              f"Refinement: {loop.cycles} cycles, elements {' → '.join(f'{n:,}' for n in loop.counts)}, edges "
+              f"flagged per cycle {', '.join(f'{n:,}' for n in loop.flagged)}; the largest edge length / h on the "
+              f"final mesh is {loop.max_ratio:.4f}. Smoothing ω = {cfg.sizing.omega:g}, {cfg.sizing.iterations} "
+              f"sweeps per cycle. The whole loop took {result.loop_seconds:.2f} s (with the factor search).", "",
+              "## Projections", "",
+              f"{result.projection['points']} sample points projected onto the walls ([projections.txt]"
+              "(projections.txt): x y d x_closest y_closest x_b t wall): wall distance from "
+              f"{result.projection['min_d']:.4g} to {result.projection['max_d']:.4g}; every closest point lies on "
+              f"its wall's spline to {result.projection['max_off_spline']:.1e}.", "",
+              "## Verification", "",
+              "| mesh | max closure / perimeter | conforming | oriented | periodic mismatch | periodic faces per side | "
+              "unpaired | pairs Δx, Δy − pitch | min angle | max angle | verdict |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name in names:
+        v, q = result.checks[name], result.qualities[name]
+        per = v.periodic
+        along, across = _periodic_match(meshes[name], p.translation)
+        sides = ", ".join(f"{a}/{b}" for a, b in per.faces) if per else "—"
+        lines.append(f"| {name} | {v.closure_max_relative:.2e} | {'yes' if v.conforming else 'NO'} | "
+                     f"{'yes' if v.oriented else 'NO'} | {per.max_mismatch:.1e} | {sides} | {per.unpaired_faces} | "
+                     f"{across:.0e}, {along:.0e} | {q.min_angle:.2f}° | {q.max_angle:.2f}° | "
+                     f"{'PASS' if v.ok else 'FAIL'} |")
+    cc = {name: connectivity_counts(meshes[name]) for name in ("coarse", "refined")}
+    lines += ["", "Connectivity tables (periodic faces as interior faces): "
+              + "; ".join(f"{name} ({cc[name][0]:,} I2E rows, {cc[name][1]:,} of them periodic pairs, "
+                          f"{cc[name][2]:,} B2E rows): "
+                          + ", ".join(f"[{t}]({name}/{t})" for t in ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt"))
+                          for name in cc) + ". The Gmsh model: [coarse.geo](coarse.geo).", ""]
+    if result.figures:
+        lines += ["## Figures", ""]
+        for path, caption in result.figures:
+            rel = path.relative_to(folder).as_posix()
+            lines += [f"![{caption}]({rel})", "", f"*{caption}*", ""]
+    lines += ["## Time of each step", "", "| step | seconds |", "|---|---|"]
+    lines += [f"| {name} | {dt:.2f} |" for name, dt in result.timings]
+    total = sum(dt for _, dt in result.timings)
+    lines += [f"| total (before this report) | {total:.2f} |", "", "## Config used", "", "```toml",
+              cfg.source.rstrip(), "```", ""]
+    return "\n".join(lines)
+
+
+def connectivity_counts(mesh: Mesh) -> tuple[int, int, int]:
+    """(I2E rows, of them periodic face pairs, B2E rows) of the mesh's connectivity."""
+    from ..topology import connectivity, mesh_edges
+
+    c = connectivity(mesh)
+    interior = int((mesh_edges(mesh).second >= 0).sum())
+    return len(c.I2E), len(c.I2E) - interior, len(c.B2E)
