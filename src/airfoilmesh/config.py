@@ -25,6 +25,7 @@ uniform_levels = 3
 spots = [{ name = "slat LE", x = -0.19, y = -0.10, r = 0.04 }]   # default: LE, gaps, TE
 windows = { airfoil = [-0.4, 1.5, -0.5, 0.4] }
 order = 3                  # the curved meshes coarse_q3.gri and local_q3.gri (1: none)
+adapt_cycles = 3           # the adaptation example: adapt1.gri .. adapt3.gri (0: none)
 ```
 """
 
@@ -84,6 +85,9 @@ class StudySpec:
     order : int
         Geometric order q of the curved copies of the coarse and local meshes (``coarse_q3.gri``,
         ``local_q3.gri`` for q = 3); 1 writes none.
+    adapt_cycles : int
+        Cycles of the adaptation example from the coarse mesh (``adapt1.gri`` ...,
+        :mod:`airfoilmesh.study.adaptation`); 0 runs none.
     """
 
     spots: tuple[Spot, ...] | None = None
@@ -92,6 +96,7 @@ class StudySpec:
     uniform_levels: int = 3
     windows: Mapping[str, tuple[float, float, float, float]] = field(default_factory=dict)
     order: int = 3
+    adapt_cycles: int = 3
 
 
 @dataclass(frozen=True)
@@ -238,7 +243,7 @@ def _study(doc: Mapping) -> StudySpec:
     if not isinstance(s, Mapping):
         raise ConfigError(f"study = {quote(s)}; expected a table")
     where = "study."
-    _unknown(s, ("spots", "omega", "omega_compare", "uniform_levels", "windows", "order"), where)
+    _unknown(s, ("spots", "omega", "omega_compare", "uniform_levels", "windows", "order", "adapt_cycles"), where)
     spots = None
     if "spots" in s:
         raw = _get(s, "spots", where, list)
@@ -279,8 +284,11 @@ def _study(doc: Mapping) -> StudySpec:
             raise ConfigError(f"study.windows.{_name(name)} = {quote(win)}; expected [x0, x1, y0, y1] with x0 < x1, "
                               "y0 < y1")
         windows[name] = box
+    cycles = _get(s, "adapt_cycles", where, int, StudySpec.adapt_cycles)
+    if not 0 <= cycles <= 8:
+        raise ConfigError(f"study.adapt_cycles = {cycles}; expected 0..8 (cycles of the adaptation example, 0: none)")
     return StudySpec(spots, omega, None if omega_compare is None else float(omega_compare), levels, windows,
-                     _order(s, where, StudySpec.order))
+                     _order(s, where, StudySpec.order), cycles)
 
 
 def parse_config(text: str, path: Path | None = None) -> Config | PassageConfig:
@@ -355,6 +363,7 @@ def config_toml(spec: MeshSpec | None = None) -> str:
     lines += ["", "[study]", f"omega = {s.omega!r}", f"omega_compare = {s.omega_compare!r}",
               f"uniform_levels = {s.uniform_levels}",
               f"order = {s.order}                  # curved copies coarse_q{s.order}.gri, local_q{s.order}.gri (1: none)",
+              f"adapt_cycles = {s.adapt_cycles}           # the adaptation example: adapt1.gri, adapt2.gri, ... (0: none)",
               "# spots = [[x, y, r], ...]     (default: leading edge, gaps between elements, trailing edge)"]
     return "\n".join(lines) + "\n"
 
