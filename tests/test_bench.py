@@ -43,8 +43,11 @@ def test_run_bench_small():
     for op in ("curve walls to q=3", "certify curved elements (walls q=3)", "curve every element to q=3",
                "certify every element (q=3)"):
         assert notes[(op, "airfoilmesh")].startswith("min scaled Jacobian 0.9"), (op, notes)
-    # Gmsh's setOrder(3) knows no curve (a discrete model): its elements stay straight, scaled Jacobian 1
-    assert notes[("curve every element to q=3", "gmsh setOrder(3)")] == "min scaled Jacobian 1.0000"
+    # Gmsh's setOrder(3) on a discrete model knows no curve: its elements stay straight, scaled Jacobian 1; with
+    # the wall on its circle it places the wall nodes as we do (evenly in angle), so the elements are ours
+    op = "curve every element to q=3"
+    assert notes[(op, "gmsh setOrder(3), discrete")] == "min scaled Jacobian 1.0000"
+    assert notes[(op, "gmsh setOrder(3), wall on its circle")] == notes[(op, "airfoilmesh")]
     assert all(r.seconds is not None and r.seconds > 0 for r in result.rows)
     assert any(r.peak_bytes for r in result.rows if r.library.startswith("airfoilmesh"))
     assert len(result.slopes) >= 5 and all(np.isfinite(v) for v in result.slopes.values())

@@ -195,10 +195,13 @@ def _ours_curving(fresh: Callable[[], Mesh], curves: dict) -> list[Op]:
     ]
 
 
-def _gmsh_order3(p: np.ndarray, t: np.ndarray) -> Op:
-    """Gmsh's setOrder(3) on the same straight mesh (a discrete model: Gmsh knows no curve to put the new nodes
-    on, so its edges stay straight); the note is the min scaled Jacobian of its elements by our certified bound
-    (Gmsh's node order converted to the .gri order)."""
+def _gmsh_order3(mesh: Mesh, curves: dict) -> list[Op]:
+    """Gmsh's setOrder(3) on the same straight mesh: loaded as a discrete model (Gmsh knows no curve to put the
+    new nodes on, so its edges stay straight), and with the wall on its circle (two OpenCASCADE arcs, the wall
+    nodes given their angle as parametric coordinate, so Gmsh puts the new wall nodes on the circle). The note
+    is the min scaled Jacobian of its elements by our certified bound (Gmsh's node order converted)."""
+    p, t = mesh.nodes, mesh.elements
+
     def order3(g):
         g.model.mesh.setOrder(3)
         return g
@@ -213,8 +216,11 @@ def _gmsh_order3(p: np.ndarray, t: np.ndarray) -> Op:
         _, nodes = g.model.mesh.getElementsByType(21)  # 10-node triangles
         return _scaled_note(jacobian_bounds(xy[nodes.astype(np.int64).reshape(-1, 10)[:, gri_from_recursive(3)]]))
 
-    return Op("curve every element to q=3", "gmsh setOrder(3)", lambda: _gmsh_load(p, t), order3,
-              teardown=lambda g: g.finalize(), memory=False, note=note)
+    return [Op("curve every element to q=3", "gmsh setOrder(3), discrete", lambda: _gmsh_load(p, t), order3,
+               teardown=lambda g: g.finalize(), memory=False, note=note),
+            Op("curve every element to q=3", "gmsh setOrder(3), wall on its circle",
+               lambda: _gmsh_load_circle(mesh, curves["Wall"]), order3, teardown=lambda g: g.finalize(), memory=False,
+               note=note)]
 
 
 def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
@@ -280,7 +286,7 @@ def _ours_formats(fresh: Callable[[], Mesh], tmp: Path) -> list[Op]:
     return ops
 
 
-def _peers(mesh: Mesh, marked: np.ndarray, tmp: Path) -> list[Op]:
+def _peers(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
     ops: list[Op] = []
     p, t = mesh.nodes, mesh.elements
     try:
@@ -300,7 +306,7 @@ def _peers(mesh: Mesh, marked: np.ndarray, tmp: Path) -> list[Op]:
 
     ops.append(Op("uniform refinement", "gmsh", lambda: _gmsh_load(p, t), lambda g: g.model.mesh.refine(),
                   teardown=lambda g: g.finalize(), memory=False))
-    ops.append(_gmsh_order3(p, t))
+    ops += _gmsh_order3(mesh, curves)
     try:
         import meshio
     except ImportError:
@@ -364,6 +370,57 @@ def _gmsh_load(p: np.ndarray, t: np.ndarray):
     tag = gmsh.model.addDiscreteEntity(2)
     gmsh.model.mesh.addNodes(2, tag, np.arange(1, len(p) + 1), np.column_stack([p, np.zeros(len(p))]).ravel())
     gmsh.model.mesh.addElementsByType(tag, 2, [], (t + 1).ravel())
+    return gmsh
+
+
+def _gmsh_load_circle(mesh: Mesh, wall: CircleCurve):
+    """The mesh in Gmsh with its ``Wall`` group on the circle: two OpenCASCADE arcs meeting at wall nodes (a
+    closed curve's seam would make Gmsh interpolate the parameter the long way round across it), each wall node
+    on its arc with its angle as parametric coordinate; the far field a discrete curve, the triangles a discrete
+    surface bounded by them."""
+    import gmsh
+
+    p, t, faces = mesh.nodes, mesh.elements, mesh.boundaries["Wall"]
+    c, r = wall.center, wall.radius
+    if gmsh.isInitialized():
+        gmsh.finalize()
+    gmsh.initialize(readConfigFiles=False, interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("bench")
+    wn = np.unique(faces)
+    angle = np.mod(np.arctan2(p[wn, 1] - c[1], p[wn, 0] - c[0]), 2 * np.pi)
+    start, half = int(np.argmin(angle)), int(np.argmin(np.abs(angle - angle.min() - np.pi)))
+    a0, a1 = float(angle[start]), float(angle[half])
+    arcs = [gmsh.model.occ.addCircle(c[0], c[1], 0, r, -1, a0, a1),
+            gmsh.model.occ.addCircle(c[0], c[1], 0, r, -1, a1, a0 + 2 * np.pi)]
+    gmsh.model.occ.synchronize()
+    gmsh.model.occ.removeAllDuplicates()  # the arcs share their two end points
+    gmsh.model.occ.synchronize()
+    far_nodes = np.unique(np.concatenate([f for k, f in mesh.boundaries.items() if k != "Wall"]))
+    far = gmsh.model.addDiscreteEntity(1)
+    surf = gmsh.model.addDiscreteEntity(2, -1, arcs + [far])
+
+    def xyz(ids):
+        return np.column_stack([p[ids], np.zeros(len(ids))]).ravel()
+
+    for _, point in gmsh.model.getEntities(0):
+        x = gmsh.model.getValue(0, point, [])
+        node = wn[[start, half][int(np.argmin([np.hypot(*(x[:2] - p[wn[k]])) for k in (start, half)]))]]
+        gmsh.model.mesh.addNodes(0, point, [node + 1], xyz([node]))
+    u = np.where(angle < a0, angle + 2 * np.pi, angle)
+    ends = np.isin(np.arange(wn.size), [start, half])
+    mid = p[faces].mean(axis=1)
+    mid_angle = np.mod(np.arctan2(mid[:, 1] - c[1], mid[:, 0] - c[0]) - a0, 2 * np.pi) + a0
+    for arc, lo, hi in ((arcs[0], a0, a1), (arcs[1], a1, a0 + 2 * np.pi)):
+        on = (u > lo) & (u < hi) & ~ends
+        gmsh.model.mesh.addNodes(1, arc, wn[on] + 1, xyz(wn[on]), u[on])
+        gmsh.model.mesh.addElementsByType(arc, 1, [], (faces[(mid_angle > lo) & (mid_angle < hi)] + 1).ravel())
+    inner = np.setdiff1d(np.arange(len(p)), np.concatenate([wn, far_nodes]))
+    gmsh.model.mesh.addNodes(1, far, far_nodes + 1, xyz(far_nodes))
+    gmsh.model.mesh.addNodes(2, surf, inner + 1, xyz(inner))
+    gmsh.model.mesh.addElementsByType(far, 1, [], (np.concatenate([f for k, f in mesh.boundaries.items()
+                                                                    if k != "Wall"]) + 1).ravel())
+    gmsh.model.mesh.addElementsByType(surf, 2, [], (t + 1).ravel())
     return gmsh
 
 
@@ -565,7 +622,7 @@ def _measure(n: int, side: str, repeat: int, memory: bool, skipped: dict, cap: f
     centroid_r = np.hypot(*mesh.nodes[mesh.elements].mean(axis=1).T)
     marked = np.argsort(centroid_r, kind="stable")[: m // 10]  # the 10 % nearest the wall
     tmp = Path(tmpdir)
-    ops = _ours(mesh, curves, marked, tmp) if side == "ours" else _peers(mesh, marked, tmp)
+    ops = _ours(mesh, curves, marked, tmp) if side == "ours" else _peers(mesh, curves, marked, tmp)
     reps = repeat if m < 1_000_000 else min(repeat, 2)
     rows = []
     for op in ops:
