@@ -159,3 +159,29 @@ def test_verify_counts_unpaired_periodic_faces(coarse):
     assert report.periodic.faces == ((13, 14), (14, 14)) and report.periodic.unpaired_faces == 1
     line = next(s for s in report.format().splitlines() if s.startswith("periodic faces"))
     assert "13/14" in line and line.endswith("FAILED")
+
+
+@pytest.mark.parametrize("grouped", [True, False])
+def test_local_refinement_at_the_periodic_boundary_stays_matched(coarse, tmp_path, grouped):
+    """Issue 12 part 4: refining one spot next to a periodic line gave the top group 15 faces and its partner 14,
+    and the new node belonged to no pair (with the periodic faces in no group, our own reader then refused the
+    file). Now the split is carried across: equal counts, every new node paired, the file reads back."""
+    from airfoilmesh.refine import refine_local
+
+    mesh = coarse if grouped else coarse.replace(
+        boundaries={k: v for k, v in coarse.boundaries.items() if k not in PERIODIC})
+    x_mid = 0.5 * (mesh.nodes[:, 0].min() + course_passage().leading_edge[0])
+    spot = (x_mid, course_passage().corners["A_top"][1] - 0.5, 1.5)  # just below the top inlet line
+    out = refine_local(mesh, [spot], omega=0.1).mesh
+    assert out.n_elements > mesh.n_elements
+    if grouped:
+        assert len(out.boundaries["PeriodicTopInlet"]) == len(out.boundaries["PeriodicBottomInlet"]) > 14
+    report = verify(out)
+    assert report.ok and report.periodic.ok, report.format()
+    assert report.periodic.faces[0][0] == report.periodic.faces[0][1] > 14
+    path = tmp_path / "local.gri"
+    write_gri(out, path)
+    back = read_gri(path)
+    assert verify(back).ok
+    c = connectivity(back)
+    assert len(c.I2E) == len(connectivity(out).I2E) and c.unmatched.size == 0
