@@ -109,3 +109,20 @@ def test_three_element_airfoil_too():
     assert verify(r.mesh).ok
     e = mesh_edges(r.mesh).edges
     assert len(e) > len(mesh_edges(gen.mesh).edges)
+
+
+def test_bench_passage_rows_run():
+    """The benchmark's passage rows (timed in airfoilmesh bench) run and do what they are named after."""
+    from airfoilmesh.bench import _ours_passage
+
+    ops = {op.name: op for op in _ours_passage(5000)}
+    assert set(ops) == {"connectivity (periodic passage)", "uniform refinement (periodic passage)",
+                        "wall projection (N points, passage)", "refine size loop to ~2,000 (passage)"}
+    conn = ops["connectivity (periodic passage)"]
+    c = conn.run(conn.setup())
+    assert len(c.I2E) > 1.4 * conn.elements and abs(conn.elements - 5000) < 0.1 * 5000
+    loop = ops["refine size loop to ~2,000 (passage)"]
+    r = loop.run(loop.setup())
+    assert abs(r.mesh.n_elements - 2000) <= 100 and "cycles" in loop.note(r)
+    proj = ops["wall projection (N points, passage)"]
+    assert proj.run(proj.setup()).distance.shape == (5000,)

@@ -110,6 +110,7 @@ class Op:
     teardown: Callable[[object], None] | None = None
     memory: bool = True
     note: Callable[[object], str] | None = None  # what one run gave (e.g. a quality), shown beside the library
+    elements: int | None = None  # the size of its own input, when not the annulus's (the passage rows)
 
 
 def _ours_adapt(fresh: Callable[[], Mesh], curves: dict, tmp: Path) -> list[Op]:
@@ -223,6 +224,53 @@ def _gmsh_order3(mesh: Mesh, curves: dict) -> list[Op]:
                note=note)]
 
 
+def _ours_passage(n_elements: int) -> list[Op]:
+    """The periodic blade passage (the course's, ``--preset passage``): connectivity with the periodic faces as
+    interior faces and uniform refinement of a passage of about N elements (Gmsh's coarse passage refined
+    uniformly), the projection of N points onto its walls, and, at the small sizes only (it does not grow with
+    N), the refine size loop from the preset coarse mesh to the course's ~2,000 elements (factor search included).
+    """
+    from .config import PASSAGE_REFINED_ELEMENTS
+    from .generate.passage import PassageMeshSpec, generate_passage
+    from .geometry.passage import course_passage
+    from .refine import refine_uniform
+    from .refine.size import refine_size_to
+    from .sizing import SizingFunction, Walls
+    from .topology import connectivity
+
+    passage = course_passage()
+    levels = max(0, int(math.floor(math.log(max(n_elements, 1) / 1250, 4))))
+    gen = generate_passage(passage, PassageMeshSpec(elements=max(int(round(n_elements / 4**levels)), 1000)))
+    curves = dict(gen.curves)
+    big = refine_uniform(gen.mesh, curves, levels=levels) if levels else gen.mesh
+
+    def copier(m: Mesh) -> Callable[[], Mesh]:
+        nodes, tri = m.nodes.copy(), m.elements.copy()
+        groups = {k: v.copy() for k, v in m.boundaries.items()}
+        pairs = [(k, v.copy()) for k, v in m.periodic]
+        return lambda: Mesh(nodes, tri, groups, pairs)
+
+    fresh = copier(big)
+    walls = Walls(curves, passage.axial)
+    rng = np.random.default_rng(0)
+    box = passage.boundary()
+    points = rng.uniform(box.min(axis=0), box.max(axis=0), (n_elements, 2))
+    ops = [Op("connectivity (periodic passage)", "airfoilmesh", fresh, connectivity, elements=big.n_elements),
+           Op("uniform refinement (periodic passage)", "airfoilmesh (snapped)", fresh,
+              lambda m: refine_uniform(m, curves), elements=big.n_elements),
+           Op("wall projection (N points, passage)", "airfoilmesh", lambda: points, walls.project,
+              elements=n_elements)]
+    if n_elements <= 20_000:
+        coarse = generate_passage(passage).mesh
+        sizing = SizingFunction.for_walls(walls)
+        ops.append(Op(f"refine size loop to ~{PASSAGE_REFINED_ELEMENTS:,} (passage)", "airfoilmesh", copier(coarse),
+                      lambda m: refine_size_to(m, sizing, PASSAGE_REFINED_ELEMENTS, curves, walls=walls),
+                      elements=coarse.n_elements,
+                      note=lambda r: f"{r.counts[0]:,} -> {r.mesh.n_elements:,} in {r.cycles} cycles, "
+                                     f"max length / h {r.max_ratio:.3f}"))
+    return ops
+
+
 def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
     from .formats.gri import read_gri, write_gri
     from .partition import partition
@@ -251,6 +299,7 @@ def _ours(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Op]:
         Op("file write", "airfoilmesh .gri", fresh, lambda m: write_gri(m, gri)),
         Op("file read", "airfoilmesh .gri", written, read_gri),
         *_ours_adapt(fresh, curves, tmp),
+        *_ours_passage(mesh.n_elements),
         *_ours_formats(fresh, tmp),
         Op(f"partition {PARTITION_PARTS} parts", "airfoilmesh", fresh, lambda m: partition(m, PARTITION_PARTS)),
     ]
@@ -628,10 +677,11 @@ def _measure(n: int, side: str, repeat: int, memory: bool, skipped: dict, cap: f
     for op in ops:
         key = (op.name, op.library)
         if key in skipped:
-            rows.append(Row(op.name, op.library, m, None, None, f"skipped: over {cap:g} s at {skipped[key]:,}"))
+            rows.append(Row(op.name, op.library, op.elements or m, None, None,
+                            f"skipped: over {cap:g} s at {skipped[key]:,}"))
             continue
         seconds = _time(op, reps)
-        rows.append(Row(op.name, op.library, m, seconds, _peak(op) if memory else None, _note(op)))
+        rows.append(Row(op.name, op.library, op.elements or m, seconds, _peak(op) if memory else None, _note(op)))
     return rows
 
 

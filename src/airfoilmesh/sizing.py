@@ -179,32 +179,48 @@ class Walls:
         """Safeguarded Newton on the squared distance along one piece per point; returns the final u.
 
         ``noise`` is the rounding of a coordinate difference: a squared distance that grows by less than it
-        allows is not a step that overshot (else steps near a tiny distance would be halved for nothing)."""
+        allows is not a step that overshot (else steps near a tiny distance would be halved for nothing).
+        The residual at the new parameter, needed to check the step, is the next step's residual; the points
+        still moving are gathered into smaller arrays once most have converged.
+        """
         ax, bx, cx, dx, ay, by, cy, dy = cf
-        active = np.arange(u.size)
+        u = u.copy()
+        where = np.arange(u.size)  # positions in u of the arrays below
+        x = u.copy()
+        rx = ((ax * x + bx) * x + cx) * x + dx - qx
+        ry = ((ay * x + by) * x + cy) * x + dy - qy
+        f = rx * rx + ry * ry
         for _ in range(_NEWTON_STEPS):
-            x = u[active]
-            a_x, b_x, c_x, a_y, b_y, c_y = ax[active], bx[active], cx[active], ay[active], by[active], cy[active]
-            rx = ((a_x * x + b_x) * x + c_x) * x + dx[active] - qx[active]
-            ry = ((a_y * x + b_y) * x + c_y) * x + dy[active] - qy[active]
-            tx = (3 * a_x * x + 2 * b_x) * x + c_x
-            ty = (3 * a_y * x + 2 * b_y) * x + c_y
+            tx = (3 * ax * x + 2 * bx) * x + cx
+            ty = (3 * ay * x + 2 * by) * x + cy
             g = rx * tx + ry * ty
             speed2 = tx * tx + ty * ty
-            hess = speed2 + rx * (6 * a_x * x + 2 * b_x) + ry * (6 * a_y * x + 2 * b_y)
+            hess = speed2 + rx * (6 * ax * x + 2 * bx) + ry * (6 * ay * x + 2 * by)
             hess = np.where(hess > 1e-6 * speed2, hess, speed2)  # Gauss-Newton where not convex: still a descent
-            ww = w[active]
-            new = np.clip(x - g / hess, 0.0, ww)
-            nx = ((a_x * new + b_x) * new + c_x) * new + dx[active] - qx[active]
-            ny = ((a_y * new + b_y) * new + c_y) * new + dy[active] - qy[active]
-            f = rx * rx + ry * ry
-            worse = nx * nx + ny * ny > f * (1 + 1e-13) + noise * (4 * np.sqrt(f) + noise)
-            new = np.where(worse, 0.5 * (x + new), new)  # halve a step that overshot
-            u[active] = new
+            new = np.clip(x - g / hess, 0.0, w)
+            nx = ((ax * new + bx) * new + cx) * new + dx - qx
+            ny = ((ay * new + by) * new + cy) * new + dy - qy
+            nf = nx * nx + ny * ny
+            worse = np.flatnonzero(nf > f * (1 + 1e-13) + noise * (4 * np.sqrt(f) + noise))
+            if worse.size:  # halve a step that overshot
+                h = 0.5 * (x[worse] + new[worse])
+                new[worse] = h
+                nx[worse] = ((ax[worse] * h + bx[worse]) * h + cx[worse]) * h + dx[worse] - qx[worse]
+                ny[worse] = ((ay[worse] * h + by[worse]) * h + cy[worse]) * h + dy[worse] - qy[worse]
+                nf[worse] = nx[worse] ** 2 + ny[worse] ** 2
             # A step below 1e-9 of the piece leaves an error of its square: converged.
-            active = active[np.abs(new - x) > 1e-9 * ww]
-            if active.size == 0:
+            moving = np.abs(new - x) > 1e-9 * w
+            x, rx, ry, f = new, nx, ny, nf
+            n_moving = int(np.count_nonzero(moving))
+            if n_moving == 0:
                 break
+            if 2 * n_moving < moving.size:
+                u[where] = x
+                keep = np.flatnonzero(moving)
+                where = where[keep]
+                ax, bx, cx, dx, ay, by, cy, dy = (a[keep] for a in (ax, bx, cx, dx, ay, by, cy, dy))
+                qx, qy, w, x, rx, ry, f = qx[keep], qy[keep], w[keep], x[keep], rx[keep], ry[keep], f[keep]
+        u[where] = x
         return u
 
     def _newton(self, qx: np.ndarray, qy: np.ndarray, seg: np.ndarray, u: np.ndarray):
@@ -256,9 +272,9 @@ class Walls:
         dxy = pos - np.stack([qx, qy], axis=1)
         return seg, u, pos, np.einsum("ij,ij->i", dxy, dxy)
 
-    def _seeds(self, p: np.ndarray):
-        """Starting samples: (n,) for every point, and (n, 3) more for the points whose cell's corners disagree
-        (-1 where a point has none)."""
+    def _grid(self, p: np.ndarray):
+        """The grid of seeds over the points' box: its origin, cell size, nodes per row, the (C, 4) samples of
+        each cell's corners and whether they agree (one part of the walls)."""
         n = len(p)
         lo, hi = p.min(axis=0), p.max(axis=0)
         span = np.maximum(hi - lo, 1e-12 * max(float(np.abs(p).max()), 1.0))
@@ -270,11 +286,17 @@ class Walls:
         gy = lo[1] + g * np.arange(ny)
         nodes = np.stack(np.meshgrid(gx, gy), axis=-1).reshape(-1, 2)
         near = self.tree.query(nodes)[1].reshape(ny, nx)
-        # Per cell (not per point): its corners' samples, and whether they agree.
         corner = np.stack([near[:-1, :-1], near[:-1, 1:], near[1:, :-1], near[1:, 1:]], axis=-1).reshape(-1, 4)
         rank = self._sample_rank[corner]
         run = self._sample_run[corner]
         agree = (run[:, 1:] == run[:, :1]).all(axis=1) & (np.abs(rank[:, 1:] - rank[:, :1]) <= 2 * _DENSE).all(axis=1)
+        return lo, g, nx, ny, corner, agree
+
+    @staticmethod
+    def _seeds(p: np.ndarray, grid):
+        """Starting samples: (n,) for every point; the points whose cell's corners disagree and (k, 3) more
+        starting samples for each of them."""
+        lo, g, nx, ny, corner, agree = grid
         fx = (p[:, 0] - lo[0]) * (1.0 / g)
         fy = (p[:, 1] - lo[1]) * (1.0 / g)
         ix = np.clip(fx.astype(np.int64), 0, nx - 2)
@@ -284,38 +306,32 @@ class Walls:
         pick = 4 * cell
         pick += fx - ix > 0.5  # the nearest corner: right half +1, upper half +2
         pick += 2 * (fy - iy > 0.5)
-        flat = corner.ravel()
-        first = flat[pick]
+        first = corner.ravel()[pick]
         split = np.flatnonzero(~agree[cell])
-        more = np.full((n, 3), -1, dtype=np.int64)
-        more[split] = corner[cell[split], 1:]
         first[split] = corner[cell[split], 0]
-        return first, more
+        return first, split, corner[cell[split], 1:]
 
     def _project_splines(self, p: np.ndarray):
-        first, more = self._seeds(p)
+        grid = self._grid(p)
         seg = np.empty(len(p), dtype=np.int64)
         u = np.empty(len(p))
         pos = np.empty_like(p)
         f = np.empty(len(p))
-        for i in range(0, len(p), _CHUNK):
+        for i in range(0, len(p), _CHUNK):  # block by block: the temporaries stay in the cache
             sl = slice(i, i + _CHUNK)
-            s0 = first[sl]
-            seg[sl], u[sl], pos[sl], f[sl] = self._newton(p[sl, 0], p[sl, 1], self._sample_seg[s0],
-                                                           self._sample_u[s0])
-        for k in range(more.shape[1]):
-            idx = np.flatnonzero(more[:, k] >= 0)
-            if idx.size == 0:
-                continue
-            s0 = more[idx, k]
-            s2, u2, pos2, f2 = self._newton(p[idx, 0], p[idx, 1], self._sample_seg[s0], self._sample_u[s0])
-            better = f2 < f[idx]
-            j = idx[better]
-            seg[j], u[j], pos[j], f[j] = s2[better], u2[better], pos2[better], f2[better]
+            q = p[sl]
+            first, split, more = self._seeds(q, grid)
+            s, uu, pp, ff = self._newton(q[:, 0], q[:, 1], self._sample_seg[first], self._sample_u[first])
+            for k in range(more.shape[1] if split.size else 0):
+                s0 = more[:, k]
+                s2, u2, pos2, f2 = self._newton(q[split, 0], q[split, 1], self._sample_seg[s0], self._sample_u[s0])
+                better = f2 < ff[split]
+                j = split[better]
+                s[j], uu[j], pp[j], ff[j] = s2[better], u2[better], pos2[better], f2[better]
+            seg[sl], u[sl], pos[sl], f[sl] = s, uu, pp, ff
         wall = self._owner[seg]
         t = self._t0[seg] + u
-        length = self._length[wall]
-        t = np.where(t >= length, t - length, t)
+        t -= np.where(t >= self._length[wall], self._length[wall], 0.0)
         return pos, np.sqrt(f), wall, t
 
     # ---------------------------------------------------------------------------------------------- public
@@ -332,12 +348,10 @@ class Walls:
         """
         p = _points(points)
         n = len(p)
-        closest = np.zeros((n, 2))
-        dist = np.full(n, np.inf)
-        wall = np.zeros(n, dtype=np.int64)
-        t = np.zeros(n)
         if n and self._has_splines:
             closest, dist, wall, t = self._project_splines(p)
+        else:
+            closest, dist, wall, t = np.zeros((n, 2)), np.full(n, np.inf), np.zeros(n, dtype=np.int64), np.zeros(n)
         for k, circle in self._circles:
             cc, tc, dc = circle.project(p)
             better = dc < dist
