@@ -313,11 +313,11 @@ class VerifyReport:
             f"{self.min_area:.3e}   {mark(self.oriented)}",
         ]
         if c is not None:
-            where = f" (element {c.worst_element + 1})" if c.worst_element >= 0 else ""
+            where = f" at element {c.worst_element + 1}" if c.worst_element >= 0 else ""
             bad = (f", first element {c.first_uncertified + 1}, {c.inverted} proven inverted"
                    if c.uncertified else "")
             lines += [
-                f"det J (certified)    min {c.min_detj:.3e} over {c.curved_elements} curved elements, "
+                f"det J (certified)    min {c.min_detj:.3e} over the {c.curved_elements} elements of order > 1, "
                 f"{c.uncertified} not certified > 0{bad}   {mark(c.certified)}",
                 f"scaled Jacobian      min {c.min_scaled_jacobian:.4f}{where} (min det J / max det J, certified)",
                 f"domain area          elements {c.element_area:.15g}, enclosed by the boundary "
