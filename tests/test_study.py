@@ -213,9 +213,11 @@ def test_progress_gives_the_counts_reached(seed_study):
                 *(f"uniform refinement {k}: {counts[f'uniform{k}']:,} elements" for k in (1, 2, 3)),
                 "coarse and local meshes curved to order 3: " + " and ".join(
                     f"{len(read_gri(folder / f'{n}_q3.gri').element_groups[0]):,}" for n in ("coarse", "local"))
-                + " elements of order 3"]
+                + " elements of order 3",
+                "adaptation: 3 cycles at the gaps: " + " -> ".join(
+                    f"{read_gri(folder / f'adapt{k}.gri').n_elements:,}" for k in (1, 2, 3)) + " elements"]
     for i, text in enumerate(expected):
-        assert f"[{i + 1}/9] {text} " in lines[i], (text, lines[i])
+        assert f"[{i + 1}/10] {text} " in lines[i], (text, lines[i])
     report = (folder / "report.md").read_text()
     for text in expected:
         assert f"| {text} |" in report  # the time table names the same steps
@@ -467,7 +469,7 @@ def test_figures_are_numbered_without_holes(two_element):
     assert pngs == ["fig01_sampling.png", "fig02_coarse.png", "fig03_coarse_airfoil.png", "fig04_local_1.png",
                     "fig05_local_2.png", "fig06_local_3.png", "fig07_uniform_whole.png",
                     "fig08_uniform_airfoil.png", "fig09_uniform_spot_1.png", "fig10_uniform_spot_2.png",
-                    "fig11_uniform_spot_3.png", "fig12_curved.png"]
+                    "fig11_uniform_spot_3.png", "fig12_curved.png", "fig13_adaptation.png"]
     report = (two_element / "report.md").read_text()
     assert re.findall(r"\]\((fig\d\d_\w+\.png)\)", report) == pngs  # embedded in that order
 
@@ -567,3 +569,137 @@ def test_worker_errors_come_back_and_never_hang(tmp_path):
     assert time.monotonic() - start < 60
     assert multiprocessing.active_children() == []  # the hung worker was ended, not left behind
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.png"]
+
+
+# ------------------------------------------------------------------ the adaptation example (issue 13, part 7)
+def _adapt_rows(report):
+    """The report's rows of the adaptation cycles: (cycle, file name, elements, marked, refined, share, min angle,
+    verified)."""
+    section = report.split("## Adaptation: ", 1)[1].split("\n## ", 1)[0]
+    rows = re.findall(r"^\| \[(adapt\d)\.gri\]\(adapt\d\.gri\) \| (\d) \| (\d+) \| (\d+) \| (\d+) \(([\d.]+)%\) \| "
+                      r"([\d.]+)° \|.*\| (yes|NO) \|$", section, re.M)
+    return [(k, name, *rest) for name, k, *rest in rows]
+
+
+def test_adaptation_files_chain_cycle_to_cycle(study):
+    """adapt1..3.gri verify (wall nodes on the curves), each with its history (read back against its mesh: the
+    fingerprint holds) and a parent map into the previous mesh that agrees with the history."""
+    from airfoilmesh.formats.sidecar import find_sidecar
+    from airfoilmesh.refine import read_history, read_parent_map
+
+    previous = read_gri(study / "coarse.gri")
+    first = previous.n_elements
+    for k in (1, 2, 3):
+        path = study / f"adapt{k}.gri"
+        mesh = read_gri(path)
+        check = verify(mesh, find_sidecar(path))
+        assert check.ok and check.wall is not None and check.wall.ok
+        history = read_history(study / f"adapt{k}.history", mesh, path)
+        assert history.cycles == k and history.previous_elements == previous.n_elements
+        assert history.first_elements == first and history.n_families > 0
+        parents = read_parent_map(study / f"adapt{k}.parents.txt")
+        assert len(parents) == mesh.n_elements > previous.n_elements
+        assert np.array_equal(parents.parent, history.parent)
+        assert parents.parent.min() == 0 and parents.parent.max() == previous.n_elements - 1
+        previous = mesh
+
+
+def test_adaptation_is_what_the_adapt_command_makes(study, tmp_path):
+    """The study is a script of public calls: the documented indicator, written to a file, fed to `airfoilmesh
+    adapt` with the study's fraction, gives byte for byte the study's mesh, history and parent map, cycle after
+    cycle (each cycle reading the history beside the study's previous mesh)."""
+    from airfoilmesh.config import preset_config
+    from airfoilmesh.study.adaptation import FRACTION, WIDTH, gap_centres, gap_indicator
+
+    elements = preset_config().elements
+    centres = gap_centres(elements)
+    assert [c.name for c in centres] == ["Slat-Main gap", "Main-Flap gap"]
+    s = WIDTH * max(float(np.ptp(e.points[:, 0])) for e in elements)
+    source = study / "coarse.gri"
+    for k in (1, 2, 3):
+        mesh = read_gri(source)
+        p = mesh.nodes[mesh.corners]
+        centroid = p.mean(axis=1)
+        u, v = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+        area = 0.5 * np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+        expected = np.sqrt(area) * sum(np.exp(-((centroid - (c.x, c.y)) ** 2).sum(axis=1) / s**2) for c in centres)
+        values = gap_indicator(mesh, centres, s)
+        assert values == pytest.approx(expected, rel=1e-12)
+        np.save(tmp_path / f"ind{k}.npy", values)
+        out = tmp_path / f"adapt{k}.gri"
+        assert main(["adapt", str(source), "--indicator", str(tmp_path / f"ind{k}.npy"), "--fraction", str(FRACTION),
+                     "-o", str(out)]) == 0
+        for suffix in (".gri", ".history", ".parents.txt", ".geom.json"):
+            name = f"adapt{k}{suffix}"
+            assert (tmp_path / name).read_bytes() == (study / name).read_bytes(), name
+        source = study / f"adapt{k}.gri"
+
+
+def test_adaptation_report_rows_are_the_files(study):
+    """A row per cycle: the elements of the file, ceil(0.1 x the previous count) marked, the elements replaced
+    (those whose corners changed), the smallest angle, verified."""
+    import math
+
+    from airfoilmesh.quality import quality
+
+    rows = _adapt_rows((study / "report.md").read_text())
+    assert [r[:2] for r in rows] == [("1", "adapt1"), ("2", "adapt2"), ("3", "adapt3")]
+    previous = read_gri(study / "coarse.gri")
+    for _, name, elements, marked, refined, share, angle, ok in rows:
+        mesh = read_gri(study / f"{name}.gri")
+        m = previous.n_elements
+        assert int(elements) == mesh.n_elements and int(marked) == math.ceil(0.1 * m)
+        assert int(refined) == np.count_nonzero((mesh.corners[:m] != previous.corners).any(axis=1)) > int(marked)
+        assert float(share) == pytest.approx(100 * int(refined) / m, abs=0.05)
+        assert float(angle) == pytest.approx(quality(mesh).min_angle, abs=0.005) and ok == "yes"
+        previous = mesh
+
+
+def test_adaptation_figure_shows_the_three_meshes(study):
+    """The figure: a panel per cycle and gap, each cycle's mesh at its gap, three panels a row."""
+    from airfoilmesh.config import preset_config
+    from airfoilmesh.study import plot
+    from airfoilmesh.study.adaptation import WIDTH, adaptation_figure, run_adaptation
+
+    assert imread(study / "fig16_adaptation.png").shape[1] == 2160  # three panels a row
+    cfg = preset_config()
+    example = run_adaptation(read_gri(study / "coarse.gri"), None, cfg.elements, 3)
+    name, caption, function, kwargs, _ = adaptation_figure(example)
+    fig = getattr(plot, function)(path=None, **kwargs)
+    assert name == "adaptation" and "Slat-Main gap and Main-Flap gap" in caption
+    assert len(fig.axes) == 6
+    for i, (ax, mesh) in enumerate(zip(fig.axes, kwargs["meshes"])):
+        assert mesh is example.cycles[i % 3].mesh
+        gap = example.centres[i // 3]
+        assert ax.get_xlim() == pytest.approx((gap.x - 2.5 * WIDTH, gap.x + 2.5 * WIDTH))
+        assert ax.get_title().startswith(f"{gap.name}: cycle {i % 3 + 1}")
+
+
+def test_adaptation_refines_a_sensible_share_and_keeps_the_angles(seed_study):
+    """On the preset, each cycle refines 10 to 25 % of its mesh, and the angles hold (>= 0.5 x the coarse mesh's
+    smallest, issue 13 part 4)."""
+    folder, _ = seed_study
+    rows = _adapt_rows((folder / "report.md").read_text())
+    assert len(rows) == 3
+    coarse = _min_angle(read_gri(folder / "coarse.gri"))
+    for row in rows:
+        assert 10 <= float(row[5]) <= 25 and float(row[6]) >= 0.5 * coarse and row[7] == "yes"
+
+
+def test_adapt_cycles_0_skips_the_example(tmp_path):
+    cfg = tmp_path / "none.toml"
+    cfg.write_text(SMALL + "order = 1\nadapt_cycles = 0\n")
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "-o", str(out), "--quiet", "--no-figures"]) == 0
+    assert not [n for n in os.listdir(out) if n.startswith("adapt")]
+    assert "## Adaptation" not in (out / "report.md").read_text()
+
+
+def test_bad_adapt_cycles_exit_2(tmp_path, capsys):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text("[study]\nadapt_cycles = 9\n")
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "study.adapt_cycles = 9; expected 0..8" in err[0]
+    assert not out.exists()

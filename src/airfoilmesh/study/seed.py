@@ -1,5 +1,5 @@
 """The seed's whole study in one call: coarse mesh, local refinement, uniform refinements, curved copies of the
-coarse and local meshes, figures, report.
+coarse and local meshes, an adaptation example (:mod:`.adaptation`), figures, report.
 
 :func:`run_study` is a script of the same public calls a user could write (generate, refine_local,
 refine_uniform, curve, verify, quality, the plot functions). Every mesh is made and checked in memory before any
@@ -45,6 +45,7 @@ from ..formats.sidecar import write_sidecar
 from ..formats.textio import atomic_write
 from ..topology import connectivity, write_connectivity_tables
 from ..verify import VerifyReport, verify
+from .adaptation import Adaptation, adaptation_figure, adaptation_section, run_adaptation, write_adaptation
 
 __all__ = ["run_study", "StudyResult", "SpotQuality", "spot_quality", "MESH_FILES", "SEED_TABLE_1"]
 
@@ -117,6 +118,8 @@ class StudyResult:
     ``omega`` (empty when ``omega_compare`` is None)."""
     curved: dict[str, CurveResult] = field(default_factory=dict)
     """The curved copies by name (``coarse_q3``, ``local_q3``); their checks are in ``checks``."""
+    adaptation: Adaptation | None = None
+    """The adaptation example's cycles (``[study] adapt_cycles``; None for 0)."""
 
 
 # ------------------------------------------------------------------------------------------ progress
@@ -236,7 +239,7 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
     levels = study.uniform_levels
     names = ["coarse", "local"] + [f"uniform{k}" for k in range(1, levels + 1)]
     q = study.order
-    n_steps = 5 + levels + (1 if figures else 0) + (1 if q > 1 else 0)
+    n_steps = 5 + levels + (1 if figures else 0) + (1 if q > 1 else 0) + (1 if study.adapt_cycles else 0)
     result = StudyResult(folder)
 
     with _FigurePool(_worker_count(workers) if figures else 0) as pool, _Progress(n_steps, quiet) as progress:
@@ -266,6 +269,13 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
                     result.curved[f"{name}_q{q}"] = curve_result(meshes[name], curves, q)
                 high = [len(r.mesh.element_groups[0]) for r in result.curved.values()]
                 step.name += f": {' and '.join(f'{n:,}' for n in high)} elements of order {q}"
+        if study.adapt_cycles:
+            with progress.step(f"adaptation: {study.adapt_cycles} cycles at the gaps") as step:
+                result.adaptation = run_adaptation(coarse, curves, cfg.elements, study.adapt_cycles, omega=study.omega)
+                step.name += f": {' -> '.join(f'{c.mesh.n_elements:,}' for c in result.adaptation.cycles)} elements"
+                for c in result.adaptation.cycles:
+                    if not c.check.ok:
+                        log.warning("%s fails verification:\n%s", c.name, c.check.format())
         with progress.step("verification and quality of every mesh"):
             for name, mesh in meshes.items():
                 result.checks[name] = verify(mesh)
@@ -289,6 +299,8 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
                 write_gri(curved.mesh, folder / f"{name}.gri")
                 write_sidecar(folder / f"{name}.gri", curves)
                 result.meshes[name] = folder / f"{name}.gri"
+            if result.adaptation is not None:
+                result.meshes.update(write_adaptation(result.adaptation, folder, curves))
             write_connectivity_tables(connectivity(coarse), folder / "coarse")
             for name in names:
                 path = folder / f"{name}.gri"
@@ -298,7 +310,7 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
         if figures:
             with progress.step("figures"):
                 tasks = _figure_tasks(cfg, curves, meshes, compare, spots, study, levels, result.qualities,
-                                      curved=result.curved.get(f"coarse_q{q}"))
+                                      curved=result.curved.get(f"coarse_q{q}"), adaptation=result.adaptation)
                 result.figures = pool.draw(tasks, folder, figure_timeout)
 
         with progress.step("report"):
@@ -344,10 +356,10 @@ def _listed(names: Iterable[str]) -> str:
 
 def _figure_tasks(cfg: Config, curves, meshes: dict[str, Mesh], compare: Mesh | None, spots, study,
                   levels: int, qualities: dict[str, QualityReport],
-                  curved: CurveResult | None = None) -> list[_FigureTask]:
+                  curved: CurveResult | None = None, adaptation: Adaptation | None = None) -> list[_FigureTask]:
     """The study's figures, numbered consecutively (the seed's Figures 1-14 for the preset), then, with a
     curved copy of the coarse mesh, the straight mesh against it at the first two spots (the slat leading edge
-    and the slat-main gap for the preset).
+    and the slat-main gap for the preset), then the adaptation example's meshes at the gaps.
 
     A geometry with fewer spots, or no omega comparison, gets fewer figures and the later ones move up: the
     numbers never skip. Titles name what is shown; the element and node counts are in the panel titles only.
@@ -397,6 +409,8 @@ def _figure_tasks(cfg: Config, curves, meshes: dict[str, Mesh], compare: Mesh | 
                               title=f"Uniform refinement at {spot.name}"), sum(m.n_elements for m in two)))
     if curved is not None:
         figs.append(_curved_figure(coarse, curved, spots))
+    if adaptation is not None:
+        figs.append(adaptation_figure(adaptation))
     digits = max(2, len(str(len(figs))))
     tasks = [_FigureTask(f"fig{k:0{digits}d}_{name}.png", caption, function, kwargs, cost)
              for k, (name, caption, function, kwargs, cost) in enumerate(figs, 1)]
@@ -573,6 +587,9 @@ def _report(cfg: Config, result: StudyResult, spots, names, levels) -> str:
                      f"{q.min_angle:.2f}° | {q.max_angle:.2f}° |")
     if result.curved:
         lines += [""] + _curved_section(result)
+    if result.adaptation is not None:
+        shown = [p.name for p, _ in result.figures if p.name.endswith("_adaptation.png")]
+        lines += [""] + adaptation_section(result.adaptation, shown[0] if shown else None)
     lines += ["", "Connectivity tables of the coarse mesh (the seed's I2E, B2E, In, Bn, Area): "
               + ", ".join(f"[{t}](coarse/{t})" for t in ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt"))
               + ". The Gmsh model: [coarse.geo](coarse.geo).", ""]
