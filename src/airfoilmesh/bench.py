@@ -691,7 +691,7 @@ def _slopes(rows: list[Row], lo: int = 50_000) -> dict[str, float]:
     for name, lib in sorted({(r.operation, r.library) for r in rows if r.ours}):
         pts = [(r.elements, r.seconds) for r in rows
                if (r.operation, r.library) == (name, lib) and r.seconds and r.elements >= lo]
-        if len(pts) >= 2:
+        if len({p[0] for p in pts}) >= 2:  # a row of one size at every N (the refine size loop) has no slope
             x, y = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
             out[f"{name} / {lib}"] = float(np.polyfit(x, y, 1)[0])
     return out
