@@ -121,7 +121,11 @@ def test_closure_alone_fails_on_a_periodic_square_with_one_node_moved(shift):
     nodes = np.array(m.nodes)
     k = int(np.flatnonzero((nodes[:, 0] == 1.0) & (nodes[:, 1] == 0.5))[0])
     nodes[k, 1] += shift
-    rep = verify(m.replace(nodes=nodes))
+    if 1e-10 < shift <= 1e-6:  # off its translation by more than 1e-10 of the unit square: warned
+        with pytest.warns(UserWarning, match="off its group's translation"):
+            rep = verify(m.replace(nodes=nodes))
+    else:
+        rep = verify(m.replace(nodes=nodes))
     assert rep.conforming and rep.oriented and rep.ungrouped_boundary_edges == 0  # closure is the only defect
     assert rep.closure_max == pytest.approx(shift, rel=1e-4)
     perimeter = 0.25 * (2 + np.sqrt(2))  # of a cell's triangle, legs h = 0.25
