@@ -13,8 +13,6 @@ from airfoilmesh.geometry.passage import PERIODIC_PAIRS, course_passage
 from airfoilmesh.topology import connectivity, connectivity_tables, match_faces, mesh_edges
 from airfoilmesh.verify import verify
 
-from conftest import course_file
-
 PERIODIC = [g for pair in PERIODIC_PAIRS for g in pair]
 
 
@@ -122,7 +120,7 @@ def test_reader_pairs_a_removed_periodic_group_as_interior_faces(coarse, tmp_pat
 
 
 def test_a_periodic_pair_that_is_off_its_translation_fails_verify(coarse):
-    kind, pairs = coarse.periodic[0]
+    _, pairs = coarse.periodic[0]
     x = coarse.nodes.copy()
     x[pairs[3, 0], 1] += 1e-3
     report = verify(coarse.replace(nodes=x))
@@ -132,7 +130,7 @@ def test_a_periodic_pair_that_is_off_its_translation_fails_verify(coarse):
 
 
 def test_a_tiny_periodic_mismatch_warns(coarse):
-    kind, pairs = coarse.periodic[0]
+    _, pairs = coarse.periodic[0]
     x = coarse.nodes.copy()
     x[pairs[3, 0], 1] += 1e-8  # 1e-8 / 53 of the domain: above the warning bar, below the failure bar
     with pytest.warns(UserWarning, match="periodic pair.*1e-10 of the domain size"):

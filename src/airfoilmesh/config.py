@@ -594,7 +594,7 @@ def passage_config_toml() -> str:
              "#                            # none given: the built-in course blade",
              f"pitch = {COURSE_PITCH!r}                 # the blade above is this blade shifted by pitch * direction",
              "direction = [0.0, 1.0]       # the periodic direction",
-             f"inflow = {COURSE_INFLOW!r}                # the inflow line, this far ahead of the leading edge (axially)",
+             f"inflow = {COURSE_INFLOW!r}".ljust(29) + "# the inflow line, this far ahead of the leading edge (axially)",
              f"outflow = {COURSE_OUTFLOW!r}               # the outflow line, this far behind the trailing edge", "",
              "[mesh]                       # the coarse mesh",
              f"elements = {PASSAGE_ELEMENTS}              # target count (the course: 1,000 to 1,500)",
@@ -612,7 +612,8 @@ def passage_config_toml() -> str:
              "factor": "the one factor on h (tuned to meet elements)"}
     for key in _SIZING_FUNCTION_KEYS:
         lines.append(f"{key} = {SIZING_DEFAULTS[key]!r}".ljust(29) + f"# {notes[key]}")
-    lines += [f"elements = {PASSAGE_REFINED_ELEMENTS}".ljust(29) + "# refine size: the factor is tuned to this count (within 5 %)",
+    lines += [f"elements = {PASSAGE_REFINED_ELEMENTS}".ljust(29)
+              + "# refine size: the factor is tuned to this count (within 5 %)",
               f"max_elements = {MAX_SIZED_ELEMENTS}".ljust(29) + "# a sizing function needing more is refused",
               f"omega = {s.omega!r}".ljust(29) + "# smoothing after each refinement cycle (the seed's eq. 4)",
               f"iterations = {s.iterations}".ljust(29) + "# smoothing sweeps per cycle", "",

@@ -253,7 +253,8 @@ class Walls:
             x = uu[ends]
             rx = ((ax[ends] * x + bx[ends]) * x + cx[ends]) * x + dx[ends] - px[ends]
             ry = ((ay[ends] * x + by[ends]) * x + cy[ends]) * x + dy[ends] - py[ends]
-            g = rx * ((3 * ax[ends] * x + 2 * bx[ends]) * x + cx[ends]) + ry * ((3 * ay[ends] * x + 2 * by[ends]) * x + cy[ends])
+            g = (rx * ((3 * ax[ends] * x + 2 * bx[ends]) * x + cx[ends])
+                 + ry * ((3 * ay[ends] * x + 2 * by[ends]) * x + cy[ends]))
             back = lo[ends]
             out = np.where(back, g > 0, g < 0)
             ends, back, rx, ry = ends[out], back[out], rx[out], ry[out]

@@ -27,8 +27,8 @@ from .mesh import Mesh
 from .topology import FACE_OF_HALF_EDGE, connectivity, match_faces, mesh_edges
 
 __all__ = ["closure_vectors", "closure_error", "verify", "VerifyReport", "CurvedReport", "WallReport",
-           "PeriodicReport", "periodic_report", "check_periodic", "CLOSURE_TOLERANCE", "WALL_TOLERANCE", "AREA_TOLERANCE", "PERIODIC_TOLERANCE",
-           "PERIODIC_WARNING"]
+           "PeriodicReport", "periodic_report", "check_periodic", "CLOSURE_TOLERANCE", "WALL_TOLERANCE",
+           "AREA_TOLERANCE", "PERIODIC_TOLERANCE", "PERIODIC_WARNING"]
 
 CLOSURE_TOLERANCE = 1e-14
 """The bar for closure: max |sum n l| / perimeter over the elements of a valid mesh."""

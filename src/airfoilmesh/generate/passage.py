@@ -355,7 +355,8 @@ def _oriented(nodes: np.ndarray, tri: np.ndarray, faces: dict[str, np.ndarray]):
         raise GeometryError(f"Gmsh made {int((area2 == 0).sum())} degenerate (zero-area) triangles")
     tri = np.where((area2 < 0)[:, None], tri[:, [0, 2, 1]], tri)
     n = len(p)
-    directed = np.sort(np.concatenate([tri[:, 0] * n + tri[:, 1], tri[:, 1] * n + tri[:, 2], tri[:, 2] * n + tri[:, 0]]))
+    directed = np.sort(np.concatenate([tri[:, 0] * n + tri[:, 1], tri[:, 1] * n + tri[:, 2],
+                                       tri[:, 2] * n + tri[:, 0]]))
 
     def has(keys):
         i = np.minimum(np.searchsorted(directed, keys), len(directed) - 1)
@@ -462,7 +463,7 @@ def generate_passage(passage: Passage, spec: PassageMeshSpec = PassageMeshSpec()
             history = [(1.0, count_at(1.0))]
         else:
             history = _search(count_at, spec.elements, spec.tolerance)
-            f, n = history[-1]
+            _, n = history[-1]
             if abs(n - spec.elements) > spec.tolerance * spec.elements:
                 best = min(history, key=lambda fn: abs(fn[1] - spec.elements))
                 raise InputError(f"could not make {spec.elements} passage elements to within {spec.tolerance:.0%}: "

@@ -120,7 +120,7 @@ def _fmt(p) -> str:
 def _orient(loop: np.ndarray, where: str) -> np.ndarray:
     """The closed loop ``loop`` (first point repeated at the end) counter-clockwise, checked to be simple."""
     ring = loop[:-1]
-    i, j = self_intersections(ring)
+    i, _ = self_intersections(ring)
     if i.size:
         p = ring[int(i[0])]
         raise GeometryError(f"{where}: the blade outline crosses itself near {_fmt(p)}; expected a simple closed "
@@ -270,7 +270,8 @@ def sample_between(curve: BoundaryCurve, t0: float, t1: float, spacing) -> np.nd
     """
     from .curve import _local_size
 
-    n_dense = 64 * max(1, int(np.searchsorted(curve._breaks, max(t0, t1)) - np.searchsorted(curve._breaks, min(t0, t1))))
+    pieces = int(np.searchsorted(curve._breaks, max(t0, t1)) - np.searchsorted(curve._breaks, min(t0, t1)))
+    n_dense = 64 * max(1, pieces)
     t = np.linspace(t0, t1, n_dense + 1)
     xy = curve.evaluate(t)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
@@ -434,7 +435,7 @@ def _check_passage(p: Passage) -> None:
         raise GeometryError(f"pitch {p.pitch:g} is too small for the blade: it and its neighbour one pitch away "
                             f"overlap{where}; expected a pitch that leaves a passage between them")
     bnd = p.boundary(step)
-    i, j = self_intersections(bnd)
+    i, _ = self_intersections(bnd)
     if i.size:
         raise GeometryError(f"the passage boundary crosses itself near {_fmt(bnd[int(i[0])])} (pitch {p.pitch:g}): "
                             "a wall meets a periodic line or the other wall; expected the blade to lie between its "

@@ -209,6 +209,6 @@ def refine_size_to(mesh: Mesh, sizing, elements: int, curves: Mapping[str, Any] 
     f, n = history[-1]
     if abs(n - elements) > tolerance * elements or f not in done:
         best = min(history, key=lambda fn: abs(fn[1] - elements))
-        raise InputError(f"could not refine to {elements:,} elements within {tolerance:.0%}: the closest was {best[1]:,} "
-                         f"(factor {best[0] * start:.4g}) after {len(history)} loops")
+        raise InputError(f"could not refine to {elements:,} elements within {tolerance:.0%}: the closest was "
+                         f"{best[1]:,} (factor {best[0] * start:.4g}) after {len(history)} loops")
     return done[f]

@@ -218,7 +218,8 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
         with progress.step("report"):
             result.timings = list(progress.timings)
             result.report = atomic_write(folder / "report.md",
-                                         _report(cfg, result, meshes, names, sizing, target or PASSAGE_REFINED_ELEMENTS))
+                                         _report(cfg, result, meshes, names, sizing,
+                                                 target or PASSAGE_REFINED_ELEMENTS))
     result.timings = list(progress.timings)
     return result
 
@@ -271,7 +272,8 @@ def _figure_tasks(passage, meshes: dict[str, Mesh], fine: Mesh, h_fine: np.ndarr
     if uniform:
         drawn = sum(3 * meshes[n].n_elements for n in uniform)
         add("uniform", "Each uniform refinement (every triangle into four, new wall nodes on the spline), tiled.",
-            "grid_figure", drawn, meshes=[tiles[n] for n in uniform], labels=[f"level {k}" for k in range(1, levels + 1)],
+            "grid_figure", drawn, meshes=[tiles[n] for n in uniform],
+            labels=[f"level {k}" for k in range(1, levels + 1)],
             title="Uniform refinement, tiled")
         add("uniform_edges", "The leading edge and the outlet's periodic seam after each uniform refinement.",
             "grid_figure", drawn // 20, meshes=[tiles[n] for n in uniform] * 2,
@@ -355,8 +357,8 @@ def _report(cfg, result: PassageStudyResult, meshes: dict[str, Mesh], names, siz
               f"{result.projection['min_d']:.4g} to {result.projection['max_d']:.4g}; every closest point lies on "
               f"its wall's spline to {result.projection['max_off_spline']:.1e}.", "",
               "## Verification", "",
-              "| mesh | max closure / perimeter | conforming | oriented | periodic mismatch | periodic faces per side | "
-              "unpaired | pairs Δx, Δy − pitch | min angle | max angle | verdict |",
+              ("| mesh | max closure / perimeter | conforming | oriented | periodic mismatch | periodic faces per "
+               "side | unpaired | pairs Δx, Δy − pitch | min angle | max angle | verdict |"),
               "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name in names:
         v, q = result.checks[name], result.qualities[name]
@@ -371,7 +373,8 @@ def _report(cfg, result: PassageStudyResult, meshes: dict[str, Mesh], names, siz
     lines += ["", "Connectivity tables (periodic faces as interior faces): "
               + "; ".join(f"{name} ({cc[name][0]:,} I2E rows, {cc[name][1]:,} of them periodic pairs, "
                           f"{cc[name][2]:,} B2E rows): "
-                          + ", ".join(f"[{t}]({name}/{t})" for t in ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt"))
+                          + ", ".join(f"[{t}]({name}/{t})"
+                                      for t in ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt"))
                           for name in cc) + ". The Gmsh model: [coarse.geo](coarse.geo).", ""]
     if result.figures:
         lines += ["## Figures", ""]
