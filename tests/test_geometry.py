@@ -21,6 +21,7 @@ from airfoilmesh.geometry import (
     check_elements,
     check_outline,
     curve_from_dict,
+    segment_crossings,
     naca4,
     normalized,
     place,
@@ -549,3 +550,26 @@ class TestElements:
             check_elements(elements, farfield_half_width=100.0)
         assert [str(w.message) for w in caught] == []
         assert [e.name for e in elements] == ["Slat", "Main", "Flap"]
+
+    @settings(max_examples=200, deadline=None)
+    @given(st.integers(1, 30), st.integers(1, 30), st.sampled_from([1.0, 0.1, 1 / 3]), st.integers(0, 2**32 - 1))
+    def test_segment_crossings_match_every_pair(self, na, nb, scale, seed):
+        # on a small integer grid: many crossings, touching end points and collinear overlaps
+        ends = np.random.default_rng(seed).integers(0, 6, (na + nb, 4)) * scale
+        a0, a1, b0, b1 = ends[:na, :2], ends[:na, 2:], ends[na:, :2], ends[na:, 2:]
+
+        def cross(o, a, b):
+            return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (b[..., 0] - o[..., 0])
+
+        def within(p, a, b):
+            return np.all((p >= np.minimum(a, b)) & (p <= np.maximum(a, b)), axis=-1)
+
+        A0, A1, B0, B1 = a0[:, None], a1[:, None], b0[None], b1[None]  # every pair
+        d1, d2, d3, d4 = cross(B0, B1, A0), cross(B0, B1, A1), cross(A0, A1, B0), cross(A0, A1, B1)
+        hit = (np.sign(d1) * np.sign(d2) < 0) & (np.sign(d3) * np.sign(d4) < 0)
+        hit |= ((d1 == 0) & within(A0, B0, B1)) | ((d2 == 0) & within(A1, B0, B1))
+        hit |= ((d3 == 0) & within(B0, A0, A1)) | ((d4 == 0) & within(B1, A0, A1))
+        i, j = segment_crossings(a0, a1, b0, b1)
+        want_i, want_j = np.nonzero(hit)
+        np.testing.assert_array_equal(i, want_i)
+        np.testing.assert_array_equal(j, want_j)

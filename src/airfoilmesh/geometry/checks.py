@@ -1,6 +1,7 @@
 """Geometric sanity checks: self-intersecting outlines, overlapping elements, the far field around them.
 
-All tests are vectorised with numpy broadcasting over blocks of segments (no Python loop per segment).
+All tests are vectorised with numpy (no Python loop per segment); segment pairs are first narrowed to those
+close enough to meet (a k-d tree over segment midpoints), so a dense outline costs O(n log n), not O(n^2).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ __all__ = [
     "check_elements",
 ]
 
-_BLOCK = 256  # rows of segments tested against all others at once (bounds memory)
+_BLOCK = 256  # points tested against all the polygon's segments at once (bounds memory)
 
 
 def polygon(points) -> np.ndarray:
@@ -55,6 +56,40 @@ def _within_box(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.all((p >= lo) & (p <= hi), axis=-1)
 
 
+def _by_length(half: np.ndarray) -> list[np.ndarray]:
+    """Indices of segments grouped by their half-length's power of two."""
+    exponent = np.frexp(half)[1]
+    order = np.argsort(exponent, kind="stable")
+    return np.split(order, np.flatnonzero(np.diff(exponent[order])) + 1) if order.size else []
+
+
+def _close_pairs(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (i, j) of segments whose midpoints are at most their half-lengths apart: all that can meet.
+
+    Segments are grouped by length (powers of two), so that a few long segments do not widen the search
+    radius for all the short ones; each pair of groups is one k-d tree query with the sum of their largest
+    half-lengths as radius.
+    """
+    from scipy.spatial import cKDTree
+
+    mid_a, mid_b = 0.5 * (a0 + a1), 0.5 * (b0 + b1)
+    half_a, half_b = 0.5 * np.hypot(*(a1 - a0).T), 0.5 * np.hypot(*(b1 - b0).T)
+    groups_a, groups_b = _by_length(half_a), _by_length(half_b)
+    trees_b = [cKDTree(mid_b[jb]) for jb in groups_b]
+    found_i, found_j = [], []
+    for ia in groups_a:
+        tree_a = cKDTree(mid_a[ia])
+        for jb, tree_b in zip(groups_b, trees_b):
+            # The slack covers rounding: a touching pair is exactly at the radius.
+            r = (half_a[ia].max() + half_b[jb].max()) * (1 + 1e-9) + 1e-300
+            hits = tree_a.sparse_distance_matrix(tree_b, r, output_type="ndarray")
+            found_i.append(ia[hits["i"]])
+            found_j.append(jb[hits["j"]])
+    if not found_i:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return np.concatenate(found_i).astype(np.int64), np.concatenate(found_j).astype(np.int64)
+
+
 def segment_crossings(a0, a1, b0, b1) -> tuple[np.ndarray, np.ndarray]:
     """All pairs of segments, one from each set, that cross or touch.
 
@@ -70,25 +105,20 @@ def segment_crossings(a0, a1, b0, b1) -> tuple[np.ndarray, np.ndarray]:
     i, j : (c,) ndarray of int
         0-based indices into the first and second sets, ordered by i then j.
     """
-    a0, a1, b0, b1 = (np.asarray(v, dtype=np.float64) for v in (a0, a1, b0, b1))
-    B0, B1 = b0[None], b1[None]
-    found_i, found_j = [], []
-    for lo in range(0, len(a0), _BLOCK):
-        A0, A1 = a0[lo : lo + _BLOCK, None], a1[lo : lo + _BLOCK, None]
-        d1, d2 = _cross(B0, B1, A0), _cross(B0, B1, A1)  # sides of a0, a1 relative to segment b
-        d3, d4 = _cross(A0, A1, B0), _cross(A0, A1, B1)  # sides of b0, b1 relative to segment a
-        hit = (np.sign(d1) * np.sign(d2) < 0) & (np.sign(d3) * np.sign(d4) < 0)
-        # Touching: an end point exactly on the other segment (collinear overlaps included).
-        hit |= (d1 == 0) & _within_box(A0, B0, B1)
-        hit |= (d2 == 0) & _within_box(A1, B0, B1)
-        hit |= (d3 == 0) & _within_box(B0, A0, A1)
-        hit |= (d4 == 0) & _within_box(B1, A0, A1)
-        i, j = np.nonzero(hit)
-        found_i.append(i + lo)
-        found_j.append(j)
-    if not found_i:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    return np.concatenate(found_i).astype(np.int64), np.concatenate(found_j).astype(np.int64)
+    a0, a1, b0, b1 = (np.asarray(v, dtype=np.float64).reshape(-1, 2) for v in (a0, a1, b0, b1))
+    i, j = _close_pairs(a0, a1, b0, b1)
+    A0, A1, B0, B1 = a0[i], a1[i], b0[j], b1[j]
+    d1, d2 = _cross(B0, B1, A0), _cross(B0, B1, A1)  # sides of a0, a1 relative to segment b
+    d3, d4 = _cross(A0, A1, B0), _cross(A0, A1, B1)  # sides of b0, b1 relative to segment a
+    hit = (np.sign(d1) * np.sign(d2) < 0) & (np.sign(d3) * np.sign(d4) < 0)
+    # Touching: an end point exactly on the other segment (collinear overlaps included).
+    hit |= (d1 == 0) & _within_box(A0, B0, B1)
+    hit |= (d2 == 0) & _within_box(A1, B0, B1)
+    hit |= (d3 == 0) & _within_box(B0, A0, A1)
+    hit |= (d4 == 0) & _within_box(B1, A0, A1)
+    i, j = i[hit], j[hit]
+    order = np.lexsort((j, i))
+    return i[order], j[order]
 
 
 def self_intersections(points) -> tuple[np.ndarray, np.ndarray]:
