@@ -10,7 +10,7 @@ from airfoilmesh import InputError, Mesh, read_gri, verify, write_gri
 from airfoilmesh.cli import main
 from airfoilmesh.geometry import CircleCurve
 from airfoilmesh.formats.sidecar import read_sidecar, sidecar_path, write_sidecar
-from airfoilmesh.refine.smooth import guarded_move, neighbour_mean, smooth
+from airfoilmesh.refine.smooth import guarded_move, neighbour_mean, relax_guarded, smooth
 from airfoilmesh.topology import element_areas, mesh_edges
 
 
@@ -119,6 +119,51 @@ def test_guarded_move_halves_only_the_offenders():
     np.testing.assert_array_equal(ok.nodes[0], [0.6, 0.4])
     none = guarded_move(x, m.corners, np.zeros(0, dtype=np.int64), np.zeros((0, 2)))
     np.testing.assert_array_equal(none.nodes, x)
+
+
+def _relax_the_long_way(x, corners, which, omega, extra):
+    target = (1 - omega) * x[which] + omega * neighbour_mean(x, corners, which)
+    return guarded_move(x, np.concatenate([corners, extra]), which, target)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_relax_guarded_is_the_guarded_eq4_step_bit_for_bit(seed):
+    """The fused sweep (one pass of gathers for the sums and the areas) gives exactly the coordinates and
+    fractions of neighbour_mean then guarded_move, on a subset of the interior nodes with only their elements,
+    blocks of elements longer than one pass's block, and extra triangles to keep valid."""
+    from airfoilmesh.bench import bench_mesh
+
+    m, _ = bench_mesh(300_000, seed=seed)
+    rng = np.random.default_rng(seed)
+    inner = _interior(m)
+    which = rng.choice(inner, inner.size // 2, replace=False)
+    sub = m.corners[np.isin(m.corners, which).any(axis=1)]
+    assert sub.shape[0] > 4 * 2**15  # several blocks
+    extra = m.corners[rng.choice(m.n_elements, 500, replace=False)]
+    for omega in (0.1, 1.0):
+        fast = relax_guarded(m.nodes, sub, which, omega, extra)
+        slow = _relax_the_long_way(m.nodes, sub, which, omega, extra)
+        assert np.array_equal(fast.nodes, slow.nodes) and np.array_equal(fast.fraction, slow.fraction)
+
+
+def test_relax_guarded_halves_as_guarded_move_does():
+    """Where eq. 4 would invert an element (the L-shaped fan, omega = 1), the same halvings as guarded_move;
+    an extra triangle that the move would invert holds the node back too."""
+    m = l_shape_mesh()
+    which = np.array([0])
+    fast = relax_guarded(m.nodes, m.corners, which, 1.0)
+    slow = _relax_the_long_way(m.nodes, m.corners, which, 1.0, np.zeros((0, 3), dtype=np.int64))
+    assert fast.n_reduced == 1 and np.array_equal(fast.nodes, slow.nodes)
+    np.testing.assert_allclose(fast.nodes[0], [19 / 24, 19 / 24], rtol=0, atol=1e-15)
+    # omega = 0.1 moves node 0 from (0.5, 0.5) to (0.6167, 0.6167), across the line x + y = 1.1 of an extra
+    # triangle: a quarter of the step stays on its side
+    x = np.vstack([m.nodes, [[1.1, 0.0], [0.0, 1.1]]])
+    extra = np.array([[0, 7, 8]])
+    assert element_areas(x, extra)[0] > 0
+    fast = relax_guarded(x, m.corners, which, 0.1, extra)
+    slow = _relax_the_long_way(x, m.corners, which, 0.1, extra)
+    assert fast.fraction.tolist() == [0.25] and relax_guarded(x, m.corners, which, 0.1).fraction.tolist() == [1.0]
+    assert np.array_equal(fast.nodes, slow.nodes) and np.array_equal(fast.fraction, slow.fraction)
 
 
 def test_boundary_nodes_slide_along_their_curve():

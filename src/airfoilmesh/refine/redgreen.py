@@ -54,7 +54,7 @@ from ..errors import InputError, MeshError
 from ..geometry.curve import BoundaryCurve
 from ..mesh import Mesh
 from ..topology import EdgeTopology, _blocks, _periodic_face_pairs, match_faces, mesh_edges
-from .smooth import check_omega, guarded_move, neighbour_mean
+from .smooth import check_omega, guarded_move, relax_guarded
 
 __all__ = ["refine_uniform", "refine_uniform_result", "refine_local", "refine_marked", "refine_edges",
            "RefineResult", "elements_in_circles", "check_curves"]
@@ -462,13 +462,25 @@ def _unique_small(ids: np.ndarray, scratch: np.ndarray) -> np.ndarray:
     return out
 
 
+def _complex_view(x: np.ndarray) -> np.ndarray:
+    """(N,) complex128 view of (N, 2) float64 coordinates: one gather of it fetches a node's x and y together."""
+    return np.ascontiguousarray(x, dtype=np.float64).view(np.complex128).ravel()
+
+
+def _midpoints(topo: EdgeTopology, ids: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """``out`` (K, 2) = the midpoints ``0.5 (x[a] + x[b])`` of edges ``ids`` (a, b their nodes)."""
+    a, b = np.divmod(topo.keys[ids], np.int64(max(topo.n_nodes, 1)))
+    cv = _complex_view(x)
+    s = np.take(cv, a)
+    s += np.take(cv, b)
+    np.multiply(s.view(np.float64).reshape(-1, 2), 0.5, out=out)
+
+
 def _longest_faces(x: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """(K,) local index of the longest face of each triangle (ties: the lower index)."""
-    xs, ys = x[:, 0], x[:, 1]
-    c0, c1, c2 = corners[:, 0], corners[:, 1], corners[:, 2]
-    l0 = (xs[c2] - xs[c1]) ** 2 + (ys[c2] - ys[c1]) ** 2
-    l1 = (xs[c0] - xs[c2]) ** 2 + (ys[c0] - ys[c2]) ** 2
-    l2 = (xs[c1] - xs[c0]) ** 2 + (ys[c1] - ys[c0]) ** 2
+    p = np.take(_complex_view(x), corners)
+    d = p[:, [2, 0, 1]] - p[:, [1, 2, 0]]  # face i: from corner i+1 to corner i+2
+    l0, l1, l2 = (d[:, i].real ** 2 + d[:, i].imag ** 2 for i in range(3))
     return np.where(l0 >= np.maximum(l1, l2), 0, np.where(l1 >= l2, 1, 2))
 
 
@@ -558,6 +570,11 @@ class _Plan:
     marked: int
     split_edges: int
     uniform: bool = False           # every element red, child k of element e at 4 e + k
+    touched_corners: np.ndarray | None = None  # (K, 3) corners of ``touched``, when the plan made them
+
+    def corners_of_touched(self) -> np.ndarray:
+        """(K, 3) corners of the ``touched`` elements."""
+        return self.corners[self.touched] if self.touched_corners is None else self.touched_corners
 
     @property
     def n_old(self) -> int:
@@ -684,10 +701,9 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
     fam_ids = np.flatnonzero(dissolved)
     p = fam.parents[fam_ids]
     pm = np.where(fam.pmids[fam_ids] >= 0, fam.pmids[fam_ids], mid_of_edge[np.maximum(fam.parent_edges[fam_ids], 0)])
-    ends = topo.nodes_of(split_ids)
     new_x = np.empty((n + ns + nv, 2))
     new_x[:n] = x
-    new_x[n:n + ns] = 0.5 * (x[ends[:, 0]] + x[ends[:, 1]])
+    _midpoints(topo, split_ids, x, new_x[n:n + ns])
     if nv:
         f_of, v = np.divmod(inner_split, 3)
         pos = np.searchsorted(fam_ids, f_of)
@@ -737,6 +753,7 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
     elements[dest_w] = kids_w
     elements[dest_r] = kids_r
     touched = np.concatenate([dest_w, dest_r])  # every element with a new node is one of these
+    touched_corners = np.concatenate([kids_w, kids_r])
 
     # Provenance: an input element's children by their pattern; a removed family's by the member holding them.
     parent = np.empty(total, dtype=np.int64)
@@ -774,7 +791,7 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
     inner = np.concatenate([n + np.flatnonzero(topo.second[split_ids] >= 0), n + ns + np.arange(nv)])
     return _Plan(base, topo, elements, new_x, boundaries, face_mid, periodic, mid_of_edge, out_green,
                  out_parents, out_pmids, gw.size + gr.size, parent, table, code, touched, inner, marked,
-                 ns + nv)
+                 ns + nv, touched_corners=touched_corners)
 
 
 # ------------------------------------------------------------------------------ snapping and smoothing
@@ -809,11 +826,12 @@ def _snap_targets(curve: Any, x: np.ndarray, a: np.ndarray, b: np.ndarray, m: np
     return curve.project(x[m], t_guess=guess)[0]
 
 
-def _around(corners: np.ndarray, nodes: np.ndarray, among: np.ndarray, n_nodes: int) -> np.ndarray:
-    """The elements of ``among`` with a corner in ``nodes``."""
+def _around(corners: np.ndarray, nodes: np.ndarray, among: np.ndarray, n_nodes: int,
+            among_corners: np.ndarray | None = None) -> np.ndarray:
+    """The elements of ``among`` with a corner in ``nodes`` (``among_corners``: ``corners[among]``, if known)."""
     at = np.zeros(n_nodes, dtype=bool)
     at[nodes] = True
-    c = corners[among]
+    c = corners[among] if among_corners is None else among_corners
     return among[at[c[:, 0]] | at[c[:, 1]] | at[c[:, 2]]]
 
 
@@ -838,16 +856,17 @@ def snap_targets(x: np.ndarray, faces: Mapping[str, np.ndarray], face_mid: Mappi
 
 
 def _snap(x: np.ndarray, corners: np.ndarray, faces: Mapping[str, np.ndarray], face_mid: dict,
-          curves: Mapping[str, Any], elements: np.ndarray):
+          curves: Mapping[str, Any], elements: np.ndarray, element_corners: np.ndarray | None = None):
     """Project the new boundary nodes of curved groups onto their curves (guarded).
 
-    ``elements`` must hold every element with a new node. Returns the new coordinates, the snapped nodes and
-    the number whose snap was reduced.
+    ``elements`` must hold every element with a new node (``element_corners``: their corners, if known).
+    Returns the new coordinates, the snapped nodes and the number whose snap was reduced.
     """
     moving, targets = snap_targets(x, faces, face_mid, curves)
     if not moving.size:
         return x, moving, 0
-    g = guarded_move(x, corners, moving, targets, elements=_around(corners, moving, elements, x.shape[0]))
+    near = _around(corners, moving, elements, x.shape[0], element_corners)
+    g = guarded_move(x, corners, moving, targets, elements=near)
     return g.nodes, moving, g.n_reduced
 
 
@@ -865,24 +884,21 @@ def _virtual_red_children(x: np.ndarray, parents: np.ndarray, pmids: np.ndarray)
     return xv, np.concatenate([parents, mids], axis=1)[:, _RED].reshape(-1, 3)
 
 
-def _smooth_new(x: np.ndarray, corners: np.ndarray, inner: np.ndarray, touched: np.ndarray, w: float,
-                iterations: int, parents: np.ndarray, pmids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _smooth_new(x: np.ndarray, sub: np.ndarray, inner: np.ndarray, w: float, iterations: int,
+                parents: np.ndarray, pmids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``iterations`` sweeps of eq. 4 on the new interior nodes, guarded.
 
-    The guard also keeps valid the red refinement each new green parent (``parents``, ``pmids``) would get
-    later, when its family is removed: that refinement reuses the midpoints smoothed here.
+    ``sub`` holds the corners of every element with a new node (the plan's touched elements; those without a
+    node of ``inner`` add nothing to the sums and cannot be made invalid). The guard also keeps valid the red
+    refinement each new green parent (``parents``, ``pmids``) would get later, when its family is removed: that
+    refinement reuses the midpoints smoothed here.
     Returns the coordinates and the (K,) bool of the nodes whose move was reduced.
     """
     n = x.shape[0]
-    around = _around(corners, inner, touched, n)
-    sub = corners[around]
     xv, virtual = _virtual_red_children(x, parents, pmids)
-    tri = np.concatenate([corners, virtual])
-    elements = np.concatenate([around, corners.shape[0] + np.arange(len(virtual))])
     reduced = np.zeros(inner.size, dtype=bool)
     for _ in range(iterations):
-        target = (1 - w) * xv[inner] + w * neighbour_mean(xv[:n], sub, inner)
-        g = guarded_move(xv, tri, inner, target, elements=elements)
+        g = relax_guarded(xv, sub, inner, w, virtual)
         xv = g.nodes
         reduced |= g.reduced
     return xv[:n], reduced
@@ -933,11 +949,12 @@ def _place(plan: _Plan, x: np.ndarray, curves: dict, w: float, iterations: int):
     """
     off_curve = 0
     if curves:
-        x, _, off_curve = _snap(x, plan.corners, plan.base.boundaries, plan.face_mid, curves, plan.touched)
+        x, _, off_curve = _snap(x, plan.corners, plan.base.boundaries, plan.face_mid, curves, plan.touched,
+                                plan.touched_corners)
     snapped = x
     smoothed = 0
     if w > 0 and iterations and plan.inner.size:
-        x, reduced = _smooth_new(x, plan.corners, plan.inner, plan.touched, w, iterations, *_new_families(plan))
+        x, reduced = _smooth_new(x, plan.corners_of_touched(), plan.inner, w, iterations, *_new_families(plan))
         smoothed = int(reduced.sum())
     return snapped, x, off_curve, smoothed
 

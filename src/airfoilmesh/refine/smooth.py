@@ -22,10 +22,10 @@ import numpy as np
 
 from ..errors import InputError, MeshError
 from ..mesh import Mesh
-from ..topology import mesh_edges
+from ..topology import _blocks, mesh_edges
 
-__all__ = ["smooth", "SmoothResult", "guarded_move", "GuardedMove", "neighbour_mean", "check_omega",
-           "MIN_AREA_FRACTION"]
+__all__ = ["smooth", "SmoothResult", "guarded_move", "GuardedMove", "neighbour_mean", "relax_guarded",
+           "check_omega", "MIN_AREA_FRACTION"]
 
 log = logging.getLogger(__name__)
 
@@ -120,14 +120,23 @@ def guarded_move(nodes: np.ndarray, corners: np.ndarray, moving: np.ndarray, tar
     tri = corners if elements is None else corners[np.asarray(elements, dtype=np.int64)]
     xs = nodes[:, 0].copy()
     ys = nodes[:, 1].copy()
-    start = nodes[moving]
-    step = target - start
     threshold = min_area_fraction * _areas(xs, ys, tri)
     # Elements invalid before the move (none in a valid mesh) are not held against it.
     threshold[threshold <= 0] = -np.inf
     xs[moving] = target[:, 0]
     ys[moving] = target[:, 1]
     bad = np.flatnonzero(_areas(xs, ys, tri) <= threshold)
+    return _halved(nodes, xs, ys, tri, moving, target, threshold, bad)
+
+
+def _halved(nodes: np.ndarray, xs: np.ndarray, ys: np.ndarray, tri: np.ndarray, moving: np.ndarray,
+            target: np.ndarray, threshold: np.ndarray, bad: np.ndarray) -> GuardedMove:
+    """The moves of :func:`guarded_move` from the state after the whole moves (``xs``, ``ys``, changed in place):
+    ``threshold`` (min_area_fraction times the areas of ``tri`` before the move, -inf where that is <= 0) and
+    the elements ``bad`` at or below it."""
+    fraction = np.ones(moving.size)
+    start = nodes[moving]
+    step = target - start
     rounds = 0
     if bad.size:
         slot = np.full(nodes.shape[0], -1, dtype=np.int64)
@@ -201,6 +210,95 @@ def neighbour_mean(nodes: np.ndarray, corners: np.ndarray, which: np.ndarray) ->
     lonely = count[1:] == 0  # a node in no element of ``corners`` stays put
     mean[lonely] = nodes[which[lonely]]
     return mean
+
+
+def _complex_view(x: np.ndarray) -> np.ndarray:
+    """(N,) complex128 view of (N, 2) float64 coordinates (x + iy): one gather fetches a node's x and y together
+    (one cache line, where gathers from separate x and y arrays miss twice)."""
+    return np.ascontiguousarray(x, dtype=np.float64).view(np.complex128).ravel()
+
+
+def _corner_areas(p: np.ndarray) -> np.ndarray:
+    """Signed areas (B,) of triangles with corners p (B, 3) complex: the same operations as :func:`_areas`."""
+    x0, y0 = p[:, 0].real, p[:, 0].imag
+    a = (p[:, 1].real - x0) * (p[:, 2].imag - y0)
+    a -= (p[:, 1].imag - y0) * (p[:, 2].real - x0)
+    return 0.5 * a
+
+
+def relax_guarded(nodes: np.ndarray, corners: np.ndarray, which: np.ndarray, omega: float,
+                  extra: np.ndarray | None = None, *, min_area_fraction: float = MIN_AREA_FRACTION) -> GuardedMove:
+    """One sweep of eq. 4 on interior nodes, guarded: ``x_i -> (1 - omega) x_i + omega mean(x_j)``.
+
+    The same, bit for bit, as ``guarded_move(nodes, concat(corners, extra), which, (1 - omega) nodes[which] +
+    omega neighbour_mean(nodes, corners, which))``, in one pass over ``corners`` (block by block) that reads each
+    corner's coordinates once for both the neighbour sums and the areas before the move, and one more for the
+    areas after it.
+
+    Parameters
+    ----------
+    nodes : (N, 2) float64
+    corners : (L, 3) int64
+        The elements that have a node of ``which`` as a corner (each such element exactly once), valid.
+    which : (K,) int64
+        0-based interior nodes (see :func:`neighbour_mean`), without repeats.
+    omega : float
+    extra : (L', 3) int64, optional
+        More triangles the move must keep valid (e.g. refinements to come).
+
+    Returns
+    -------
+    GuardedMove
+    """
+    which = np.asarray(which, dtype=np.int64)
+    extra = np.zeros((0, 3), dtype=np.int64) if extra is None else extra
+    n, k = nodes.shape[0], which.size
+    cv = _complex_view(nodes)
+    slot = np.zeros(n, dtype=np.int64)  # 0: not moving, i + 1: which[i]
+    slot[which] = np.arange(1, k + 1)
+    count = np.zeros(k + 1, dtype=np.int64)
+    # The sum over its elements of the two other corners, for each node, per local corner j of the node: added
+    # element by element in order (ufunc.at, like bincount), and the three added in the order neighbour_mean
+    # adds them.
+    sums = np.zeros((3, k + 1), dtype=np.complex128)
+    before = np.empty(corners.shape[0])
+    for i, j in _blocks(corners.shape[0], 4):
+        blk = corners[i:j]
+        p = np.take(cv, blk)
+        before[i:j] = _corner_areas(p)
+        at = np.take(slot, blk)
+        for c in range(3):
+            keep = np.flatnonzero(at[:, c])
+            s = at[keep, c]
+            np.add.at(count, s, 1)
+            np.add.at(sums[c], s, np.take(p[:, (c + 1) % 3] + p[:, (c + 2) % 3], keep))
+    total = np.zeros(k + 1, dtype=np.complex128)
+    for c in range(3):
+        total += sums[c]
+    mean = np.empty((k, 2))
+    half = 2.0 * count[1:]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean[:, 0] = total.real[1:] / half
+        mean[:, 1] = total.imag[1:] / half
+    lonely = count[1:] == 0  # a node in no element of ``corners`` stays put
+    mean[lonely] = nodes[which[lonely]]
+    target = (1 - omega) * nodes[which] + omega * mean
+
+    moved = np.array(nodes, dtype=np.float64)
+    moved[which] = target
+    cm = _complex_view(moved)
+    after = np.empty(corners.shape[0] + extra.shape[0])
+    for i, j in _blocks(corners.shape[0], 4):
+        after[i:j] = _corner_areas(np.take(cm, corners[i:j]))
+    xs, ys = np.ascontiguousarray(nodes[:, 0]), np.ascontiguousarray(nodes[:, 1])
+    threshold = min_area_fraction * np.concatenate([before, _areas(xs, ys, extra)])
+    threshold[threshold <= 0] = -np.inf
+    after[corners.shape[0]:] = _areas(moved[:, 0].copy(), moved[:, 1].copy(), extra)
+    bad = np.flatnonzero(after <= threshold)
+    if not bad.size:
+        return GuardedMove(moved, np.ones(k))
+    tri = np.concatenate([corners, extra])
+    return _halved(nodes, moved[:, 0].copy(), moved[:, 1].copy(), tri, which, target, threshold, bad)
 
 
 @dataclass(frozen=True)
