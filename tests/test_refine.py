@@ -344,12 +344,14 @@ def test_random_marks_stay_conforming(n, seed, frac, cycles):
     # The exact count, whatever mix of red, green and removed green families: a conforming triangulation of
     # a domain with B boundary nodes and N nodes in all has M = 2 N - B - 2 chi elements (Euler; chi = 1 for
     # the convex hull), so each new interior node adds 2 elements and each new boundary node 1. (A marked
-    # green element can add as few as 2: its parent is refined red, reusing the family's midpoint.)
+    # red element splits its three edges; a marked green element as few as one: its parent is refined red,
+    # reusing the family's midpoints, two of them in a family of three.)
     m = random_mesh(n, seed=seed)
     rng = np.random.default_rng(seed)
     r = m
     for _ in range(cycles):
         mesh = r.mesh if isinstance(r, RefineResult) else r
+        green = r.green if isinstance(r, RefineResult) else np.full(mesh.n_elements, -1)
         marks = rng.random(mesh.n_elements) < frac
         r = refine_marked(r, marks, omega=0.1)
         rep = verify(r.mesh)
@@ -358,7 +360,8 @@ def test_random_marks_stay_conforming(n, seed, frac, cycles):
         new_boundary, new_interior = int(on_boundary.sum()), int((~on_boundary).sum())
         assert r.mesh.n_elements - mesh.n_elements == 2 * new_interior + new_boundary
         assert r.mesh.n_nodes - mesh.n_nodes == r.new_nodes.size == r.split_edges
-        assert (r.new_nodes.size >= 2) == bool(marks.any())  # a marked element always splits 2 or 3 edges
+        assert (r.new_nodes.size >= 1) == bool(marks.any())
+        assert r.new_nodes.size >= (3 if (marks & (green < 0)).any() else 0)
         assert len(r.green) == r.mesh.n_elements
         added = sum(len(r.mesh.boundaries[k]) - len(f) for k, f in mesh.boundaries.items())
         assert added == new_boundary  # each split boundary face became two
@@ -455,6 +458,42 @@ def test_parent_maps_of_edge_refinement_and_a_removed_family():
     topo = mesh_edges(m)
     e = refine_edges(m, topo.edges[::3])
     _check_provenance(m, e)
+
+
+@pytest.mark.parametrize("omega", [0.0, 0.1])
+def test_removed_family_children_have_exact_reference_corners(omega):
+    """Children of removed green families get the reference corners refinement placed them at: from the split
+    patterns in the family's triangle, its midpoints at the middle of its faces (wherever smoothing and snapping
+    moved them since), in the frame of the member holding the child's centroid. So they are multiples of 1/4, a
+    corner the child shares with that member is exactly the member's reference corner, and the parent map file
+    is written in short fixed point; with omega = 0 and no curve they are where the nodes are (to rounding)."""
+    import re
+
+    from airfoilmesh.refine.history import ParentMap, parent_map_bytes
+    from airfoilmesh.refine.redgreen import _N_PATTERN_REFS
+
+    rng = np.random.default_rng(11)
+    r = random_mesh(400, seed=11)
+    found = 0
+    for _ in range(3):
+        mesh = r.mesh if isinstance(r, RefineResult) else r
+        new = refine_marked(r, rng.random(mesh.n_elements) < 0.2, omega=omega)
+        ref, parent = new.parent_ref, new.parent
+        family = new.lineage()[2] >= _N_PATTERN_REFS  # the children of removed families
+        found += int(family.sum())
+        assert np.array_equal(4 * ref, np.rint(4 * ref))
+        shared = new.mesh.corners[family][:, :, None] == mesh.corners[parent[family]][:, None, :]
+        k, corner, slot = np.nonzero(shared)
+        assert k.size > 0 or not family.any()
+        assert np.array_equal(ref[family][k, corner], np.array([[0, 0], [1, 0], [0, 1]])[slot])
+        text = parent_map_bytes(ParentMap(parent, ref))
+        assert b"e" not in text and not re.search(rb"\.\d{3}", text)
+        if family.any():
+            placed = _mapped_corners(mesh, new)[family]
+            deviation = np.abs(placed - new.mesh.nodes[new.mesh.corners[family]]).max()
+            assert deviation < 1e-13 if omega == 0 else deviation > 1e-3  # smoothed midpoints are elsewhere
+        r = new
+    assert found > 100
 
 
 # ---------------------------------------------------------------------------------------- angles hold

@@ -430,8 +430,10 @@ class ParentMap:
     ref : (M', 3, 2) float64
         Reference coordinates (xi, eta), in the parent's reference triangle (corners (0, 0), (1, 0), (0, 1),
         ``.gri`` TriLagrange convention), of each element's three corners: the affine map of the child into
-        its parent. Children of a dissolved green family may fall slightly outside [0, 1] (their parent is
-        the input element that holds their centroid).
+        its parent, as refinement placed the child (before snapping and smoothing). Children of a dissolved
+        green family may fall slightly outside [0, 1] (their parent is the input element that holds their
+        centroid); their coordinates come from the split patterns in the family's triangle, with its midpoints
+        where refinement made them (the middle of its faces), so they are exact too.
     n_parents : int or None
         Number of elements of the input mesh (None when unknown, e.g. read from a file).
     """

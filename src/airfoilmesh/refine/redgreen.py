@@ -99,6 +99,7 @@ def _split_patterns() -> tuple[np.ndarray, np.ndarray]:
 
 
 _PATTERN_COUNTS, _PATTERN_KIDS = _split_patterns()
+_KID_SLOTS = _PATTERN_KIDS.reshape(-1, 3).astype(np.int64)  # slots of child j of pattern p, row 4 p + j
 _REF_TABLE = _REF6[_PATTERN_KIDS.astype(np.int64)].reshape(-1, 3, 2)  # reference triangle of child j of pattern p
 _REF_TABLE.flags.writeable = False
 _N_PATTERN_REFS = _REF_TABLE.shape[0]
@@ -187,7 +188,11 @@ class RefineResult:
         Children of a green family that was replaced by its red parent (a parent made of several input
         elements) take as parent the input element holding the child's centroid; their coordinates are with
         respect to that element and may lie outside [0, 1] (the child can reach into its neighbour in the
-        family)."""
+        family). They are where refinement placed the child's corners too: by the split patterns in the
+        family's triangle, its midpoints at the middle of its faces (wherever smoothing or snapping moved them
+        after they were made), so that they are exact (multiples of 1/4) and a corner the child shares with its
+        parent is exactly that reference corner. (With no smoothing and no curve that is also where the nodes
+        are.)"""
         return self._provenance[1]
 
 
@@ -345,11 +350,11 @@ def _children(six: np.ndarray, mask: np.ndarray, first: np.ndarray):
     pat = mask + 8 * first
     counts = _PATTERN_COUNTS[pat]
     total = int(counts.sum())
-    row = np.repeat(np.arange(six.shape[0], dtype=np.int64), counts)
-    j = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
-    code = pat[row] * 4 + j
-    slots = _PATTERN_KIDS.reshape(-1, 3)[code]
-    nodes = np.take(six.ravel(), 6 * row[:, None] + slots)
+    # child j of row r is code 4 pat[r] + j, at position start[r] + j
+    code = np.repeat(4 * pat - (np.cumsum(counts) - counts), counts)
+    code += np.arange(total, dtype=np.int64)
+    at = np.repeat(np.arange(0, 6 * six.shape[0], 6, dtype=np.int64), counts)[:, None]
+    nodes = np.take(six.ravel(), at + np.take(_KID_SLOTS, code, axis=0))
     return counts, nodes, code
 
 
@@ -505,6 +510,7 @@ def _closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.
     dissolved = np.zeros(f, dtype=bool)
     longest = np.full(m, -1, dtype=np.int64)  # the longest edge of each element, found when first needed
     scratch = np.zeros(m, dtype=bool)
+    scratch_e = np.zeros(split.size, dtype=bool)
     new_e = ee[marked & ~member].ravel()
     new_f = np.unique(green[marked & member])
     while new_e.size or new_f.size:
@@ -515,7 +521,7 @@ def _closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.
         if partner is not None and new_e.size:
             p = partner[new_e[new_e < e]]
             new_e = np.concatenate([new_e, p[p >= 0]])
-        new_e = new_e[~split[new_e]]
+        new_e = _unique_small(new_e[~split[new_e]], scratch_e)  # (an edge of two marked elements comes twice)
         split[new_e] = True
         mesh_e = new_e[new_e < e]
         around = topo.elems_of(mesh_e).ravel()
@@ -527,9 +533,7 @@ def _closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.
         check = np.concatenate([hit[dissolved[hit]], (inner - e) // 3, new_f])
         new_f = np.unique(hit[~dissolved[hit]])
 
-        # Elements with a split edge: their longest edge too.
-        er = ee[rows]
-        rows = rows[split[er[:, 0]] | split[er[:, 1]] | split[er[:, 2]]]
+        # Elements with a split edge (all of ``rows``: they are on the edges just split): their longest edge too.
         unknown = rows[longest[rows] < 0]
         if unknown.size:
             longest[unknown] = ee[unknown, _longest_faces(x, corners[unknown])]
@@ -571,6 +575,9 @@ class _Plan:
     split_edges: int
     uniform: bool = False           # every element red, child k of element e at 4 e + k
     touched_corners: np.ndarray | None = None  # (K, 3) corners of ``touched``, when the plan made them
+    # The reference triangles of ``parent_ref`` (by ``ref_code``) where they differ from ``ref_table`` (which
+    # places the children of removed families where their nodes are, for curved placement): exact ones.
+    lineage_table: np.ndarray | None = None
 
     def corners_of_touched(self) -> np.ndarray:
         """(K, 3) corners of the ``touched`` elements."""
@@ -581,8 +588,12 @@ class _Plan:
         return self.base.n_nodes
 
     @property
+    def provenance_table(self) -> np.ndarray:
+        return self.ref_table if self.lineage_table is None else self.lineage_table
+
+    @property
     def parent_ref(self) -> np.ndarray:
-        return np.take(self.ref_table, self.ref_code, axis=0)
+        return np.take(self.provenance_table, self.ref_code, axis=0)
 
 
 def _split_faces(faces: np.ndarray, mid: np.ndarray) -> np.ndarray:
@@ -682,6 +693,26 @@ def _member_refs(x: np.ndarray, corners: np.ndarray, members: np.ndarray, kids: 
     return members[i, best], _reference_coordinates(tri[i, best], y)
 
 
+def _family_refs(six_p: np.ndarray, owner_corners: np.ndarray, red_row: np.ndarray, code: np.ndarray) -> np.ndarray:
+    """The parent-reference corners of children of removed families, exact: as the refinement placed them.
+
+    Each child is a pattern child (``code``, a row of ``_REF_TABLE``) of red child ``red_row % 4`` of the
+    family triangle ``six_p[red_row // 4]`` (its corners and face midpoints, slots 0-5); its owner (a member of
+    the family, ``owner_corners``) is a triangle of slots of the same family. Both are placed in the family
+    triangle's reference frame where refinement put them, its midpoints at the middle of its faces (wherever
+    smoothing or snapping has moved them since), and the child is expressed in the owner's frame: products and
+    quotients of multiples of 1/4 by areas 1/4, 1/2 or 1 (a member is a quarter or a half of the family
+    triangle), so every value is exact.
+
+    six_p : (F, 6) nodes of the families' slots; owner_corners : (K, 3); red_row : (K,); code : (K,)
+    """
+    r = _REF6[_RED3[red_row % 4]]                    # (K, 3, 2) the red child in the family triangle
+    c = np.take(_REF_TABLE, code, axis=0)            # (K, 3, 2) the child in the red child
+    kid = r[:, None, 0] + c[..., :1] * (r[:, None, 1] - r[:, None, 0]) + c[..., 1:] * (r[:, None, 2] - r[:, None, 0])
+    slot = np.argmax(owner_corners[:, :, None] == six_p[red_row // 4][:, None, :], axis=2)
+    return _reference_coordinates(_REF6[slot], kid)
+
+
 def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarray, green: np.ndarray,
           fam: _Families, marked: int, forget: np.ndarray | None = None) -> _Plan:
     """Build the refined corner mesh from the closure's split edges and removed families (``dissolved``: their
@@ -727,13 +758,12 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
     cmid = np.where(ce < e, mid_of_edge[np.minimum(ce, e - 1)] if e else -1, -1)
     cmid[is_inner] = mid_of_inner[ce[is_inner] - e]
     six_r, mask_r, first_r = _six(red_rows, cmid, lambda r: fam.cell_len2[fam_ids].reshape(-1, 3)[r])
-    counts_r, kids_r, _ = _children(six_r, mask_r, first_r)
+    counts_r, kids_r, code_r = _children(six_r, mask_r, first_r)
     fam_counts = counts_r.reshape(-1, 4).sum(axis=1)
 
     # Placement: an element that is not split keeps its index. The first child of a split element takes
     # its index, the others are appended; a removed family's children fill its members' indices first.
-    j = np.arange(kids_w.shape[0]) - np.repeat(np.cumsum(counts_w) - counts_w, counts_w)
-    first_kid = j == 0
+    first_kid = (code_w & 3) == 0  # child j has code 4 p + j
     dest_w = np.empty(kids_w.shape[0], dtype=np.int64)
     dest_w[first_kid] = rows
     extra_w = np.count_nonzero(~first_kid)
@@ -761,7 +791,7 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
     code = np.zeros(total, dtype=np.int64)
     parent[dest_w] = np.repeat(rows, counts_w)
     code[dest_w] = code_w
-    table = _REF_TABLE
+    table = exact = _REF_TABLE
     if kids_r.shape[0]:
         start = np.cumsum(n_slots) - n_slots
         members = slots[start[:, None] + np.minimum(np.arange(3), n_slots[:, None] - 1)]  # (F_d, 3)
@@ -769,6 +799,8 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
         parent[dest_r] = owner
         code[dest_r] = _N_PATTERN_REFS + np.arange(kids_r.shape[0])
         table = np.concatenate([_REF_TABLE, refs])
+        red_row = np.repeat(np.arange(counts_r.size), counts_r)
+        exact = np.concatenate([_REF_TABLE, _family_refs(six_p, corners[owner], red_row, code_r)])
 
     # The green record of the output: kept families, then the new ones.
     kept = np.flatnonzero(~dissolved if forget is None else ~dissolved & ~forget)
@@ -791,7 +823,7 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
     inner = np.concatenate([n + np.flatnonzero(topo.second[split_ids] >= 0), n + ns + np.arange(nv)])
     return _Plan(base, topo, elements, new_x, boundaries, face_mid, periodic, mid_of_edge, out_green,
                  out_parents, out_pmids, gw.size + gr.size, parent, table, code, touched, inner, marked,
-                 ns + nv, touched_corners=touched_corners)
+                 ns + nv, touched_corners=touched_corners, lineage_table=exact)
 
 
 # ------------------------------------------------------------------------------ snapping and smoothing
@@ -965,7 +997,7 @@ def _result(plan: _Plan, mesh: Mesh, off_curve: int, smoothed: int, order: np.nd
     green, parent, code = plan.green, plan.parent, plan.ref_code
     if order is not None:
         green, parent, code = green[order], parent[order], code[order]
-    table, n = plan.ref_table, plan.n_old
+    table, n = plan.provenance_table, plan.n_old
     return RefineResult(mesh, _frozen(green), _frozen(plan.green_parents), _frozen(plan.green_midpoints),
                         new_nodes=np.arange(n, n + plan.split_edges, dtype=np.int64), marked=plan.marked,
                         split_edges=plan.split_edges, guarded_nodes=off_curve + smoothed, off_curve_nodes=off_curve,
