@@ -114,9 +114,9 @@ class Op:
 
 
 def _ours_adapt(fresh: Callable[[], Mesh], curves: dict, tmp: Path) -> list[Op]:
-    """The adaptation loop: one cycle (25 % marked by a smooth indicator peaked at the wall, the history
-    updated), reading a one-value-per-element indicator file, writing the parent map, reading and checking a
-    history."""
+    """The adaptation loop: one cycle (the 25 % of elements nearest the wall marked, by a smooth indicator: minus
+    the centroid's distance to the wall circle, as a boundary-layer indicator would; the history updated),
+    reading a one-value-per-element indicator file, writing the parent map, reading and checking a history."""
     from .formats.gri import write_gri
     from .formats.textio import float_table
     from .refine.adapt import adapt, read_indicator
@@ -124,7 +124,7 @@ def _ours_adapt(fresh: Callable[[], Mesh], curves: dict, tmp: Path) -> list[Op]:
 
     m0 = fresh()
     c = m0.nodes[m0.corners].mean(axis=1)
-    indicator = np.exp(-np.hypot(c[:, 0] - WALL_RADIUS, c[:, 1]))
+    indicator = WALL_RADIUS - np.hypot(c[:, 0], c[:, 1])  # largest at the wall
     ind_file = tmp / "indicator.txt"
     ind_file.write_bytes(float_table(indicator))
     done = {}
