@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..mesh import Mesh, corner_columns
+from .textio import atomic_write_parts, join_columns  # noqa: F401 - the format modules take them from here
 
 __all__ = ["FormatError", "boundary_half_edges", "checked_groups", "counter_clockwise", "face_node_columns",
            "fixed_width_ints", "format_uints", "linear_mesh", "safe_name", "scan_lines"]
@@ -215,21 +216,6 @@ def parse_numbers(text: bytes | memoryview, dtype, count: int) -> np.ndarray | N
     return a if a.size == count else None
 
 
-def join_columns(cols: list[np.ndarray]) -> bytes:
-    """Join (K, w_i) uint8 ASCII column blocks with single spaces and end each row with a newline."""
-    k = cols[0].shape[0]
-    if k == 0:
-        return b""
-    width = sum(c.shape[1] for c in cols) + len(cols)
-    buf = np.full((k, width), 32, dtype=np.uint8)
-    pos = 0
-    for c in cols:
-        buf[:, pos : pos + c.shape[1]] = c
-        pos += c.shape[1] + 1
-    buf[:, -1] = 10
-    return buf.tobytes()
-
-
 def text_column(text: bytes, k: int) -> np.ndarray:
     """(k, len(text)) uint8: the same text on every row (a constant column for :func:`join_columns`)."""
     return np.broadcast_to(np.frombuffer(text, dtype=np.uint8), (k, len(text)))
@@ -419,33 +405,3 @@ def uint_table(a: np.ndarray) -> bytes:
     if a.ndim == 1:
         a = a[:, None]
     return join_columns([format_uints(a[:, i]) for i in range(a.shape[1])]) if len(a) else b""
-
-
-def atomic_write_parts(path, parts: list) -> "os.PathLike":
-    """:func:`textio.atomic_write` for data in pieces (bytes or memoryviews of arrays), written one after
-    another without joining them: a binary mesh file is not copied once more in memory."""
-    import contextlib
-    import tempfile
-    from pathlib import Path
-
-    from .textio import check_output_path
-
-    path = check_output_path(path)
-    tmp = None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        with os.fdopen(fd, "wb") as f:
-            for part in parts:
-                f.write(part)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException as exc:
-        if tmp is not None:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-        if isinstance(exc, OSError) and exc.errno is not None:
-            raise type(exc)(exc.errno, exc.strerror, str(path)) from None
-        raise
-    return Path(path)

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "check_output_path", "check_output_folder", "format_floats", "format_ints", "float_table",
-           "int_table"]
+__all__ = ["atomic_write", "atomic_write_parts", "check_output_path", "check_output_folder", "format_floats",
+           "format_ints", "float_table", "int_table", "join_columns"]
 
 _DIGITS = 17
 _LONG_OK = np.finfo(np.longdouble).nmant >= 63  # 80-bit x87 or binary128: enough guard digits
@@ -59,14 +59,19 @@ def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
     A failure (or an interruption) never leaves a half-written or clobbered file at ``path``. Errors name
     ``path``, never the temporary file.
     """
+    return atomic_write_parts(path, [data.encode() if isinstance(data, str) else data])
+
+
+def atomic_write_parts(path: str | os.PathLike, parts: list) -> Path:
+    """:func:`atomic_write` for data in pieces (bytes or memoryviews of arrays), written one after another
+    without joining them: a binary mesh file is not copied once more in memory."""
     path = check_output_path(path)
-    if isinstance(data, str):
-        data = data.encode()
     tmp = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            for part in parts:
+                f.write(part)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file private; give it the usual permissions
@@ -191,9 +196,11 @@ def format_ints(values: np.ndarray, width: int | None = None) -> np.ndarray:
     return out
 
 
-def _join_columns(cols: list[np.ndarray]) -> bytes:
-    """Join (K, w_i) uint8 column blocks with single spaces and end each row with a newline."""
+def join_columns(cols: list[np.ndarray]) -> bytes:
+    """Join (K, w_i) uint8 ASCII column blocks with single spaces and end each row with a newline."""
     k = cols[0].shape[0]
+    if k == 0:
+        return b""
     width = sum(c.shape[1] for c in cols) + len(cols)
     buf = np.full((k, width), 32, dtype=np.uint8)
     pos = 0
@@ -227,4 +234,4 @@ def int_table(a: np.ndarray) -> bytes:
         a = a[:, None]
     if a.shape[0] == 0:
         return b""
-    return _join_columns([format_ints(a[:, i]) for i in range(a.shape[1])])
+    return join_columns([format_ints(a[:, i]) for i in range(a.shape[1])])

@@ -225,12 +225,12 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
 
 
 def _projection_table(points: np.ndarray, proj, names) -> bytes:
-    from ..formats.textio import _join_columns, format_floats, format_ints
+    from ..formats.textio import format_floats, format_ints, join_columns
 
     legend = ", ".join(f"{i} = {n}" for i, n in enumerate(names, start=1))
     cols = [points[:, 0], points[:, 1], proj.distance, proj.closest[:, 0], proj.closest[:, 1], proj.x_b, proj.t]
     head = f"# x y d x_closest y_closest x_b t wall ({legend})\n".encode()
-    return head + _join_columns([format_floats(c) for c in cols] + [format_ints(proj.wall + 1)])
+    return head + join_columns([format_floats(c) for c in cols] + [format_ints(proj.wall + 1)])
 
 
 # -------------------------------------------------------------------------------------------------- figures
