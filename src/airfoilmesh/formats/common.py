@@ -47,8 +47,7 @@ def boundary_half_edges(mesh: Mesh) -> dict[str, np.ndarray]:
     """The half-edge of every boundary face, per group: ``h = 3 * elem + j`` runs from corner j to corner j+1
     of element ``elem``, so the face is oriented with the domain on its left (0-based).
 
-    Found without the mesh's edge topology: only the element edges whose two nodes are on faces are looked up
-    among the faces (a few thousand among millions), block by block.
+    Found without the mesh's edge topology (:func:`face_edges`).
 
     Raises
     ------
@@ -57,28 +56,8 @@ def boundary_half_edges(mesh: Mesh) -> dict[str, np.ndarray]:
     """
     if not mesh.boundaries:
         return {}
-    corners = np.asarray(mesh.corners)
-    faces = np.concatenate(list(mesh.boundaries.values())) if mesh.boundaries else np.zeros((0, 2), np.int64)
-    base = np.int64(max(mesh.n_nodes, 1))
-    keys = np.minimum(faces[:, 0], faces[:, 1]) * base + np.maximum(faces[:, 0], faces[:, 1])
-    uniq, inverse = np.unique(keys, return_inverse=True)
-    half = np.full(uniq.size, -1, dtype=np.int64)
-    on_face = np.zeros(mesh.n_nodes, dtype=bool)
-    on_face[faces.ravel()] = True
-    step = 1 << 16
-    for i in range(0, corners.shape[0], step):
-        c = corners[i : i + step]
-        flag = np.take(on_face, c)
-        for j in range(3):
-            cand = np.flatnonzero(flag[:, j] & flag[:, (j + 1) % 3])
-            if cand.size == 0 or uniq.size == 0:
-                continue
-            a, b = c[cand, j], c[cand, (j + 1) % 3]
-            k = np.minimum(a, b) * base + np.maximum(a, b)
-            pos = np.minimum(np.searchsorted(uniq, k), uniq.size - 1)
-            hit = uniq[pos] == k
-            half[pos[hit]] = 3 * (i + cand[hit]) + j  # an edge of two elements: either (the check is verify's)
-    h = half[inverse.ravel()]
+    faces = np.concatenate(list(mesh.boundaries.values()))
+    _, h = face_edges(np.asarray(mesh.corners), faces, mesh.n_nodes)
     out, start = {}, 0
     for name, f in mesh.boundaries.items():
         mine = h[start : start + len(f)]
@@ -311,17 +290,26 @@ def counter_clockwise(path: str, nodes: np.ndarray, elements: np.ndarray, corner
     return elements
 
 
-def face_use_counts(corners: np.ndarray, faces: np.ndarray, n_nodes: int) -> np.ndarray:
-    """(K,) how many triangles have each face (a node pair, either direction) as an edge: 1 on the boundary, 2
-    inside, 0 for a pair that is no edge. Cheaper than the full edge topology when there are few faces: the
-    triangles' edges are only looked up among the faces, block by block."""
+def face_edges(corners: np.ndarray, faces: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each face (a node pair, either direction) looked up among the triangles' edges, cheaper than the full edge
+    topology when there are few faces: only the edges whose two nodes are on faces are looked up (a few thousand
+    among millions), block by block.
+
+    Returns
+    -------
+    uses : (K,) int64
+        How many triangles have the face as an edge: 1 on the boundary, 2 inside, 0 for a pair that is no edge.
+    half : (K,) int64
+        The half-edge ``3 * elem + j`` (corner j to corner j+1 of element ``elem``) of one of them, -1 for none.
+    """
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 2)
     base = np.int64(max(n_nodes, 1))
     keys = np.minimum(faces[:, 0], faces[:, 1]) * base + np.maximum(faces[:, 0], faces[:, 1])
     if keys.size == 0:
-        return np.zeros(0, dtype=np.int64)
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     uniq, inverse = np.unique(keys, return_inverse=True)
     uses = np.zeros(uniq.size, dtype=np.int64)
+    half = np.full(uniq.size, -1, dtype=np.int64)
     on_face = np.zeros(max(n_nodes, 1), dtype=bool)
     on_face[faces.ravel()] = True
     step = 1 << 16
@@ -329,7 +317,6 @@ def face_use_counts(corners: np.ndarray, faces: np.ndarray, n_nodes: int) -> np.
         c = corners[i : i + step]
         flag = np.take(on_face, c)
         for j in range(3):
-            # only the edges whose two nodes are on faces are looked up: a few among millions
             cand = np.flatnonzero(flag[:, j] & flag[:, (j + 1) % 3])
             if cand.size == 0:
                 continue
@@ -338,7 +325,14 @@ def face_use_counts(corners: np.ndarray, faces: np.ndarray, n_nodes: int) -> np.
             pos = np.minimum(np.searchsorted(uniq, k), uniq.size - 1)
             hit = uniq[pos] == k
             uses += np.bincount(pos[hit], minlength=uniq.size)
-    return uses[inverse.ravel()]
+            half[pos[hit]] = 3 * (i + cand[hit]) + j  # an edge of two elements: either (the check is verify's)
+    inverse = inverse.ravel()
+    return uses[inverse], half[inverse]
+
+
+def face_use_counts(corners: np.ndarray, faces: np.ndarray, n_nodes: int) -> np.ndarray:
+    """(K,) how many triangles have each face as an edge (the ``uses`` of :func:`face_edges`)."""
+    return face_edges(corners, faces, n_nodes)[0]
 
 
 def checked_groups(path: str, named: list[tuple[str, np.ndarray]], corners: np.ndarray, n_nodes: int,
