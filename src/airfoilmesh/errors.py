@@ -32,15 +32,16 @@ class MeshError(InputError):
     """A mesh that breaks an invariant of :class:`airfoilmesh.Mesh` (shapes, index range, finiteness)."""
 
 
-class GriError(InputError):
-    """A malformed ``.gri`` file.
+class FileInputError(InputError):
+    """Bad content of an input file, reported as ``path:line: message`` (the base of :class:`GriError` and of
+    the other formats' ``FormatError``).
 
     Parameters
     ----------
     path : str or os.PathLike
         The file.
     line : int or None
-        1-based line number where the problem was found (None when it concerns the whole file).
+        1-based line number where the problem was found (None when it concerns the whole file, or a binary file).
     message : str
         What was found and what was expected.
     """
@@ -56,6 +57,10 @@ class GriError(InputError):
         # The default rebuilds from ``self.args`` (the one formatted message), which does not fit __init__:
         # an error raised in a worker process could not be sent back to the parent.
         return (type(self), (self.path, self.line, self.detail), self.__dict__)
+
+
+class GriError(FileInputError):
+    """A malformed ``.gri`` file (``path``, ``line``, ``message`` as :class:`FileInputError`)."""
 
 
 class GeometryError(InputError):

@@ -5,13 +5,12 @@ Kept apart from the formats so that each format module reads as its own grammar 
 
 from __future__ import annotations
 
-import os
 import re
 import warnings
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import FileInputError, InputError
 from ..mesh import Mesh, corner_columns
 from .textio import atomic_write_parts, join_columns  # noqa: F401 - the format modules take them from here
 
@@ -19,28 +18,9 @@ __all__ = ["FormatError", "boundary_half_edges", "checked_groups", "counter_cloc
            "fixed_width_ints", "format_uints", "linear_mesh", "safe_name", "scan_lines"]
 
 
-class FormatError(InputError):
-    """A file that does not follow its format (or that this project cannot represent).
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The file.
-    line : int or None
-        1-based line number of a text file where the problem was found (None: the whole file, or binary).
-    message : str
-        What was found and what was expected.
-    """
-
-    def __init__(self, path: str | os.PathLike, line: int | None, message: str):
-        self.path = os.fspath(path)
-        self.line = line
-        self.detail = message
-        where = f"{self.path}:{line}" if line is not None else self.path
-        super().__init__(f"{where}: {message}")
-
-    def __reduce__(self):
-        return (type(self), (self.path, self.line, self.detail), self.__dict__)
+class FormatError(FileInputError):
+    """A file that does not follow its format (or that this project cannot represent); ``path``, ``line``
+    (None: the whole file, or binary) and ``message`` as :class:`~airfoilmesh.errors.FileInputError`."""
 
 
 def boundary_half_edges(mesh: Mesh) -> dict[str, np.ndarray]:
