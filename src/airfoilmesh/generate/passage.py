@@ -309,20 +309,9 @@ def _view(p: Passage, sizing, walls) -> np.ndarray:
 # -------------------------------------------------------------------------------------------- the mesh
 def _read_out(gmsh, m: _PassageModel):
     """Nodes, triangles, faces per group and periodic pairs per periodic group, 0-based (not yet oriented)."""
-    from .session import _zero_based
+    from .session import _gmsh_arrays, _zero_based
 
-    node_tags, coords, _ = gmsh.model.mesh.getNodes()
-    node_tags = np.asarray(node_tags, dtype=np.int64)
-    coords = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
-    types = gmsh.model.mesh.getElementTypes(2)
-    if list(types) != [2]:
-        raise GeometryError(f"Gmsh made 2D elements of types {list(types)}, expected only 3-node triangles")
-    _, tri = gmsh.model.mesh.getElementsByType(2)
-    tri = np.asarray(tri, dtype=np.int64).reshape(-1, 3)
-    faces = {}
-    for name, tags in m.groups:
-        parts = [np.asarray(gmsh.model.mesh.getElementsByType(1, t)[1], dtype=np.int64) for t in tags]
-        faces[name] = np.concatenate(parts).reshape(-1, 2)
+    node_tags, coords, tri, faces = _gmsh_arrays(gmsh, m.groups)
     lines = dict(enumerate(m.lines, start=1))
 
     def point_node(tag: int) -> int:
@@ -344,32 +333,6 @@ def _read_out(gmsh, m: _PassageModel):
     nodes, tri0, out = _zero_based(node_tags, coords, tri, keyed)
     periodic = [out[f"\0periodic{i}"] for i in range(len(pairs))]
     return nodes, tri0, {k: out[k] for k in faces}, periodic, out["\0corners"].ravel()
-
-
-def _oriented(nodes: np.ndarray, tri: np.ndarray, faces: dict[str, np.ndarray]):
-    """Counter-clockwise triangles and faces with the domain on their left (by the triangles' half-edges)."""
-    p = nodes
-    a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
-    area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-    if not (area2 != 0).all():
-        raise GeometryError(f"Gmsh made {int((area2 == 0).sum())} degenerate (zero-area) triangles")
-    tri = np.where((area2 < 0)[:, None], tri[:, [0, 2, 1]], tri)
-    n = len(p)
-    directed = np.sort(np.concatenate([tri[:, 0] * n + tri[:, 1], tri[:, 1] * n + tri[:, 2],
-                                       tri[:, 2] * n + tri[:, 0]]))
-
-    def has(keys):
-        i = np.minimum(np.searchsorted(directed, keys), len(directed) - 1)
-        return directed[i] == keys
-
-    out = {}
-    for name, f in faces.items():
-        forward = has(f[:, 0] * n + f[:, 1])
-        backward = has(f[:, 1] * n + f[:, 0])
-        if not (forward ^ backward).all():
-            raise GeometryError(f"boundary {name!r} has faces that are not the edge of exactly one triangle")
-        out[name] = np.ascontiguousarray(np.where(forward[:, None], f, f[:, ::-1]))
-    return tri, out
 
 
 def _exact(nodes: np.ndarray, faces: dict[str, np.ndarray], pairs: list[np.ndarray], corners: np.ndarray,
@@ -422,7 +385,7 @@ def generate_passage(passage: Passage, spec: PassageMeshSpec = PassageMeshSpec()
         A passage Gmsh cannot mesh, or periodic lines that do not get matching nodes.
     """
     from . import _search
-    from .session import _gmsh_session
+    from .session import _gmsh_session, _oriented_faces
     from ..sizing import SizingFunction, Walls
 
     if not isinstance(passage, Passage):
@@ -472,7 +435,7 @@ def generate_passage(passage: Passage, spec: PassageMeshSpec = PassageMeshSpec()
         nodes, tri, faces, pairs, corner_nodes = _read_out(gmsh, model)
     for line in log:
         logger.debug("gmsh: %s", line)
-    tri, faces = _oriented(nodes, tri, faces)
+    tri, faces = _oriented_faces(nodes, tri, faces)
     for (bottom, top), pr in zip(PERIODIC_PAIRS, pairs):
         nb, nt = len(faces[bottom]), len(faces[top])
         if nb != nt or len(pr) != nb + 1:

@@ -150,8 +150,9 @@ def _zero_based(node_tags: np.ndarray, coords: np.ndarray, triangles: np.ndarray
     return nodes, index(triangles), {name: index(f) for name, f in faces.items()}
 
 
-def _mesh_arrays(gmsh, model: _Model) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    """Read the 2D mesh out of Gmsh: 0-based nodes, triangles and boundary faces (not yet oriented)."""
+def _gmsh_arrays(gmsh, groups) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Gmsh's mesh as Gmsh node tags (1-based; :func:`_zero_based` converts them): node tags (N,) and their
+    coordinates (N, 3), triangles (M, 3), and the faces (K, 2) of each ``(name, curve tags)`` of ``groups``."""
     node_tags, coords, _ = gmsh.model.mesh.getNodes()
     node_tags = np.asarray(node_tags, dtype=np.int64)
     coords = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
@@ -161,23 +162,29 @@ def _mesh_arrays(gmsh, model: _Model) -> tuple[np.ndarray, np.ndarray, dict[str,
     _, tri = gmsh.model.mesh.getElementsByType(2)
     tri = np.asarray(tri, dtype=np.int64).reshape(-1, 3)
     faces = {}
-    for name, tags in model.groups():
+    for name, tags in groups:
         parts = [np.asarray(gmsh.model.mesh.getElementsByType(1, t)[1], dtype=np.int64) for t in tags]
         faces[name] = np.concatenate(parts).reshape(-1, 2)
-    return _zero_based(node_tags, coords, tri, faces)
+    return node_tags, coords, tri, faces
 
 
-def _oriented(nodes: np.ndarray, tri: np.ndarray, faces: dict[str, np.ndarray], h: float):
-    """Counter-clockwise triangles, faces with the domain on their left, far-field nodes on the square."""
+def _mesh_arrays(gmsh, model: _Model) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Read the 2D mesh out of Gmsh: 0-based nodes, triangles and boundary faces (not yet oriented)."""
+    return _zero_based(*_gmsh_arrays(gmsh, model.groups()))
+
+
+def _oriented_faces(nodes: np.ndarray, tri: np.ndarray, faces: dict[str, np.ndarray], chains: bool = False):
+    """Counter-clockwise triangles and faces with the domain on their left (by the triangles' half-edges).
+
+    ``chains``: a group whose faces were all reversed is also reversed in order, so that it stays a chain in
+    traversal order.
+    """
     p = nodes
     a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
     area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-    tri = tri.copy()
-    flip = area2 < 0
-    tri[flip] = tri[flip][:, [0, 2, 1]]
     if not (area2 != 0).all():
         raise GeometryError(f"Gmsh made {int((area2 == 0).sum())} degenerate (zero-area) triangles")
-
+    tri = np.where((area2 < 0)[:, None], tri[:, [0, 2, 1]], tri)
     n = len(p)
     directed = np.sort(np.concatenate([tri[:, 0] * n + tri[:, 1], tri[:, 1] * n + tri[:, 2],
                                        tri[:, 2] * n + tri[:, 0]]))
@@ -193,13 +200,16 @@ def _oriented(nodes: np.ndarray, tri: np.ndarray, faces: dict[str, np.ndarray], 
         if not (forward ^ backward).all():
             raise GeometryError(f"boundary {name!r} has faces that are not the edge of exactly one triangle")
         f = np.where(forward[:, None], f, f[:, ::-1])
-        if not forward.any():
-            f = f[::-1]  # the whole group was reversed: keep it a chain in traversal order
+        if chains and not forward.any():
+            f = f[::-1]
         out[name] = np.ascontiguousarray(f)
+    return tri, out
 
+
+def _oriented(nodes: np.ndarray, tri: np.ndarray, faces: dict[str, np.ndarray], h: float):
+    """Counter-clockwise triangles, faces with the domain on their left, far-field nodes on the square."""
+    tri, out = _oriented_faces(nodes, tri, faces, chains=True)
     nodes = nodes.copy()
     for name, axis, value in (("Bottom", 1, -h), ("Right", 0, h), ("Left", 0, -h), ("Top", 1, h)):
         nodes[out[name].ravel(), axis] = value  # straight sides: exact, whatever Gmsh's parametrisation did
     return nodes, tri, out
-
-
