@@ -481,6 +481,20 @@ def _midpoints(topo: EdgeTopology, ids: np.ndarray, x: np.ndarray, out: np.ndarr
     np.multiply(s.view(np.float64).reshape(-1, 2), 0.5, out=out)
 
 
+def _elements_on(topo: EdgeTopology, ids: np.ndarray, scratch: np.ndarray) -> np.ndarray:
+    """The elements on edges ``ids``, sorted and unique (``scratch``: all False, (M,) bool, left so)."""
+    a = topo.first[ids] // 3
+    s = topo.second[ids]
+    b = s[s >= 0] // 3
+    if (a.size + b.size) * 32 < scratch.size:
+        return np.unique(np.concatenate([a, b]))
+    scratch[a] = True
+    scratch[b] = True
+    out = np.flatnonzero(scratch)
+    scratch[out] = False
+    return out
+
+
 def _longest_faces(x: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """(K,) local index of the longest face of each triangle (ties: the lower index)."""
     p = np.take(_complex_view(x), corners)
@@ -523,9 +537,7 @@ def _closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.
             new_e = np.concatenate([new_e, p[p >= 0]])
         new_e = _unique_small(new_e[~split[new_e]], scratch_e)  # (an edge of two marked elements comes twice)
         split[new_e] = True
-        mesh_e = new_e[new_e < e]
-        around = topo.elems_of(mesh_e).ravel()
-        around = _unique_small(around[around >= 0], scratch)
+        around = _elements_on(topo, new_e[new_e < e], scratch)
         is_member = member[around]
         rows = around[~is_member]
         hit = green[around[is_member]]
@@ -536,7 +548,7 @@ def _closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.
         # Elements with a split edge (all of ``rows``: they are on the edges just split): their longest edge too.
         unknown = rows[longest[rows] < 0]
         if unknown.size:
-            longest[unknown] = ee[unknown, _longest_faces(x, corners[unknown])]
+            longest[unknown] = np.take(ee.ravel(), 3 * unknown + _longest_faces(x, corners[unknown]))
         lo = longest[rows]
         need = [lo[~split[lo]]]
         # Red children of removed families with a split edge: the same (a half face not yet an edge excepted).
