@@ -32,13 +32,15 @@ import math
 import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from .errors import ConfigError, GeometryError, InputError, quote
 
-__all__ = ["Walls", "WallProjection", "SizingFunction", "project_walls", "SIZING_DEFAULTS", "MAX_SIZED_ELEMENTS"]
+__all__ = ["Walls", "WallProjection", "SizingFunction", "project_walls", "projection_table", "SIZING_DEFAULTS",
+           "MAX_SIZED_ELEMENTS"]
 
 _DENSE = 8          # dense samples per spline piece (the starting points of Newton)
 _NEWTON_STEPS = 16  # per piece; from a dense sample 3 to 5 are needed
@@ -137,6 +139,7 @@ class Walls:
         self._next = np.concatenate(nxt).astype(np.int64)
         self._prev = np.concatenate(prv).astype(np.int64)
         self._length = np.array([float(c.length) for c in self.curves])
+        self._median_width = float(np.median(self._width))
         s = self._width.size
         frac = np.arange(_DENSE) / _DENSE
         self._sample_seg = np.repeat(np.arange(s), _DENSE)
@@ -168,6 +171,14 @@ class Walls:
 
             self._tree = cKDTree(self._samples)
         return self._tree
+
+    @cached_property
+    def _own_tree(self):
+        """The samples' k-d tree for points' own nearest samples, its cells not shrunk to the samples (shrunk
+        to samples along a curve, they make queries from points away from it about 6 times slower)."""
+        from scipy.spatial import cKDTree
+
+        return cKDTree(self._samples, compact_nodes=False)
 
     def _piece(self, seg: np.ndarray):
         """The cubic coefficients of pieces ``seg`` as eight 1-D arrays (x0..x3, y0..y3), highest power first."""
@@ -229,9 +240,26 @@ class Walls:
 
         Returns the final pieces, local parameters, closest points and squared distances.
         """
+        return self._walk(qx, qy, seg, u)[:4]
+
+    def _walk_on(self, q: np.ndarray, seg: np.ndarray, u: np.ndarray):
+        """:meth:`_newton` for points ``q`` (k, 2), walks that ran out of pieces going on from where they
+        stopped until every one has reached its minimum (the distance falls at every move, so they end)."""
+        seg, u, pos, f, late = self._walk(q[:, 0], q[:, 1], seg, u)
+        while late.any():
+            r = np.flatnonzero(late)
+            seg[r], u[r], pos[r], f[r], again = self._walk(q[r, 0], q[r, 1], seg[r], u[r])
+            late[:] = False
+            late[r] = again
+        return seg, u, pos, f
+
+    def _walk(self, qx: np.ndarray, qy: np.ndarray, seg: np.ndarray, u: np.ndarray):
+        """:meth:`_newton`, and whether each point was still moving on after ``_HOPS`` pieces (its point is on
+        the wall but not yet the closest)."""
         seg = seg.copy()
         u = u.copy()
         todo = np.arange(qx.size)
+        unfinished = np.zeros(qx.size, dtype=bool)
         noise = 4e-16 * (self._scale + float(max(np.abs(qx).max(initial=0), np.abs(qy).max(initial=0))))
         for _ in range(_HOPS):
             if todo.size == 0:
@@ -269,9 +297,11 @@ class Walls:
             seg[moving] = nb[go]
             u[moving] = nu[go]
             todo = moving
+        else:  # out of hops: the points that moved on at the last one are not at their minimum
+            unfinished[todo] = True
         pos, _ = self._evaluate(seg, u)
         dxy = pos - np.stack([qx, qy], axis=1)
-        return seg, u, pos, np.einsum("ij,ij->i", dxy, dxy)
+        return seg, u, pos, np.einsum("ij,ij->i", dxy, dxy), unfinished
 
     def _grid(self, p: np.ndarray):
         """The grid of seeds over the points' box: its origin, cell size, nodes per row, the (C, 4) samples of
@@ -314,6 +344,10 @@ class Walls:
 
     def _project_splines(self, p: np.ndarray):
         grid = self._grid(p)
+        # Pieces much shorter than the grid's cells (a dense spline, e.g. a NACA section of 4,001 points): a
+        # walk from a grid node's sample would cross many pieces, so each point starts from its own 4 nearest
+        # samples instead (a k-d tree query per point; 4, so that both sides of a medial axis are among them).
+        own = grid[1] > 4 * self._median_width
         seg = np.empty(len(p), dtype=np.int64)
         u = np.empty(len(p))
         pos = np.empty_like(p)
@@ -321,13 +355,21 @@ class Walls:
         for i in range(0, len(p), _CHUNK):  # block by block: the temporaries stay in the cache
             sl = slice(i, i + _CHUNK)
             q = p[sl]
-            first, split, more = self._seeds(q, grid)
-            s, uu, pp, ff = self._newton(q[:, 0], q[:, 1], self._sample_seg[first], self._sample_u[first])
-            for k in range(more.shape[1] if split.size else 0):
-                s0 = more[:, k]
-                s2, u2, pos2, f2 = self._newton(q[split, 0], q[split, 1], self._sample_seg[s0], self._sample_u[s0])
-                better = f2 < ff[split]
-                j = split[better]
+            rows = np.arange(len(q))
+            if own:
+                near = self._own_tree.query(q, k=min(4, len(self._samples)))[1].reshape(len(q), -1)
+                starts = [(rows, near[:, k]) for k in range(near.shape[1])]
+            else:
+                first, split, more = self._seeds(q, grid)
+                starts = [(rows, first)] + [(split, more[:, k]) for k in range(more.shape[1] if split.size else 0)]
+            s = uu = pp = ff = None
+            for r, s0 in starts:
+                s2, u2, pos2, f2 = self._walk_on(q[r], self._sample_seg[s0], self._sample_u[s0])
+                if s is None:
+                    s, uu, pp, ff = s2, u2, pos2, f2
+                    continue
+                better = f2 < ff[r]
+                j = r[better]
                 s[j], uu[j], pp[j], ff[j] = s2[better], u2[better], pos2[better], f2[better]
             seg[sl], u[sl], pos[sl], f[sl] = s, uu, pp, ff
         wall = self._owner[seg]
@@ -363,6 +405,19 @@ class Walls:
 def project_walls(points: Any, curves: Mapping[str, Any] | Sequence[Any], axial: Any = (1.0, 0.0)) -> WallProjection:
     """Project points onto the nearest of several wall curves; see :class:`Walls`."""
     return Walls(curves, axial).project(points)
+
+
+def projection_table(points: np.ndarray, projection: WallProjection, names: Sequence[str]) -> bytes:
+    """The projection of ``points`` (n, 2) as text (``airfoilmesh project``, the passage study's
+    ``projections.txt``): a header naming the walls, then ``x y d x_closest y_closest x_b t wall`` per point,
+    floats to 17 digits, ``wall`` 1-based in the order of ``names``."""
+    from .formats.textio import format_floats, format_ints, join_columns
+
+    p = projection
+    legend = ", ".join(f"{i} = {name}" for i, name in enumerate(names, start=1))
+    head = f"# x y d x_closest y_closest x_b t wall ({legend})\n".encode()
+    cols = [points[:, 0], points[:, 1], p.distance, p.closest[:, 0], p.closest[:, 1], p.x_b, p.t]
+    return head + join_columns([format_floats(c) for c in cols] + [format_ints(p.wall + 1)])
 
 
 # ----------------------------------------------------------------------------------------- sizing function

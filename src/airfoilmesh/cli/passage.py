@@ -112,8 +112,8 @@ def _cmd_project(args) -> int:
     import numpy as np
 
     from ..formats.gri import read_gri
-    from ..formats.textio import atomic_write, check_output_path, format_floats, format_ints, join_columns
-    from ..sizing import Walls
+    from ..formats.textio import atomic_write, check_output_path
+    from ..sizing import Walls, projection_table
     from .refine import _curves
 
     check_output_path(args.output)
@@ -125,11 +125,7 @@ def _cmd_project(args) -> int:
     points = _read_points(args.points) if args.points is not None else np.asarray(mesh.nodes)
     walls = Walls(curves, args.axial)
     proj = walls.project(points)
-    cols = [points[:, 0], points[:, 1], proj.distance, proj.closest[:, 0], proj.closest[:, 1], proj.x_b, proj.t]
-    legend = ", ".join(f"{i} = {name}" for i, name in enumerate(walls.names, start=1))
-    head = f"# x y d x_closest y_closest x_b t wall ({legend})\n".encode()
-    body = join_columns([format_floats(c) for c in cols] + [format_ints(proj.wall + 1)]) if len(points) else b""
-    atomic_write(args.output, head + body)
+    atomic_write(args.output, projection_table(points, proj, walls.names))
     print(f"projected {len(points):,} points onto {', '.join(walls.names)}: wall distance "
           f"{proj.distance.min():.6g} to {proj.distance.max():.6g}")
     print(f"wrote {args.output}")

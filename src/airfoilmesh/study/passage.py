@@ -141,7 +141,7 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
     from ..generate.passage import generate_passage, write_passage
     from ..refine import refine_uniform
     from ..refine.size import refine_size, refine_size_to
-    from ..sizing import Walls
+    from ..sizing import Walls, projection_table
     from ..topology import connectivity, write_connectivity_tables
     from .seed import _FigurePool, _Progress, _worker_count
 
@@ -206,7 +206,7 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
                 write_sidecar(folder / f"{name}.gri", curves)
             for name in ("coarse", "refined"):
                 write_connectivity_tables(connectivity(meshes[name]), folder / name)
-            atomic_write(folder / "projections.txt", _projection_table(points, proj, walls.names))
+            atomic_write(folder / "projections.txt", projection_table(points, proj, walls.names))
             for name in names:
                 path = folder / f"{name}.gri"
                 result.meshes[name] = path
@@ -222,15 +222,6 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
                                                  target or PASSAGE_REFINED_ELEMENTS))
     result.timings = list(progress.timings)
     return result
-
-
-def _projection_table(points: np.ndarray, proj, names) -> bytes:
-    from ..formats.textio import format_floats, format_ints, join_columns
-
-    legend = ", ".join(f"{i} = {n}" for i, n in enumerate(names, start=1))
-    cols = [points[:, 0], points[:, 1], proj.distance, proj.closest[:, 0], proj.closest[:, 1], proj.x_b, proj.t]
-    head = f"# x y d x_closest y_closest x_b t wall ({legend})\n".encode()
-    return head + join_columns([format_floats(c) for c in cols] + [format_ints(proj.wall + 1)])
 
 
 # -------------------------------------------------------------------------------------------------- figures
