@@ -460,6 +460,29 @@ def test_parent_maps_of_edge_refinement_and_a_removed_family():
     _check_provenance(m, e)
 
 
+@pytest.mark.parametrize("n, seed, frac", [(51, 340, 0.25), (60, 3, 0.3), (40, 8, 0.4)])
+def test_every_green_family_can_be_refined_red(n, seed, frac):
+    """After every cycle, the red refinement of each green family's triangle (its midpoints, and the middles of
+    its unsplit faces where its corners are now) is valid, so that removing the family later inverts nothing;
+    also for the families made inside a removed family, whose corners are new nodes that smoothing moves
+    (random_mesh(51, seed=340) inverted an element in its third cycle when the guard checked those middles
+    where the corners had been)."""
+    rng = np.random.default_rng(seed)
+    r = random_mesh(n, seed=seed)
+    for _ in range(3):
+        mesh = r.mesh if isinstance(r, RefineResult) else r
+        r = refine_marked(r, rng.random(mesh.n_elements) < frac, omega=0.1)
+        assert verify(r.mesh).ok
+        p, q = r.green_parents, r.green_midpoints
+        x = r.mesh.nodes
+        faces = np.stack([p[:, [1, 2]], p[:, [2, 0]], p[:, [0, 1]]], axis=1)
+        mid = np.where((q >= 0)[..., None], x[np.maximum(q, 0)], 0.5 * (x[faces[..., 0]] + x[faces[..., 1]]))
+        six = np.concatenate([x[p], mid], axis=1)  # (F, 6, 2)
+        red = six[:, [[0, 5, 4], [1, 3, 5], [2, 4, 3], [5, 3, 4]]]  # (F, 4, 3, 2)
+        u, v = red[..., 1, :] - red[..., 0, :], red[..., 2, :] - red[..., 0, :]
+        assert (u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0] > 0).all()
+
+
 @pytest.mark.parametrize("omega", [0.0, 0.1])
 def test_removed_family_children_have_exact_reference_corners(omega):
     """Children of removed green families get the reference corners refinement placed them at: from the split

@@ -54,7 +54,7 @@ from ..errors import InputError, MeshError
 from ..geometry.curve import BoundaryCurve
 from ..mesh import Mesh
 from ..topology import EdgeTopology, _blocks, _periodic_face_pairs, match_faces, mesh_edges
-from .smooth import check_omega, guarded_move, relax_guarded
+from .smooth import MIN_AREA_FRACTION, _areas, check_omega, guarded_move, relax_guarded
 
 __all__ = ["refine_uniform", "refine_uniform_result", "refine_local", "refine_marked", "refine_edges",
            "RefineResult", "elements_in_circles", "check_curves"]
@@ -918,14 +918,69 @@ def _virtual_red_children(x: np.ndarray, parents: np.ndarray, pmids: np.ndarray)
     """The red children of green parents, with the straight midpoints of their unsplit faces appended as
     extra nodes.
 
-    Returns the coordinates (N + V, 2) and the children (4 F, 3), counter-clockwise.
+    Returns the coordinates (N + V, 2), the children (4 F, 3), counter-clockwise, and the (V, 2) nodes whose
+    middle each extra node is.
     """
     missing = pmids < 0
     faces = np.stack([parents[:, [1, 2]], parents[:, [2, 0]], parents[:, [0, 1]]], axis=1)[missing]
     mids = np.array(pmids, copy=True)
     mids[missing] = x.shape[0] + np.arange(faces.shape[0])
-    xv = np.concatenate([x, 0.5 * (x[faces[:, 0]] + x[faces[:, 1]])])
-    return xv, np.concatenate([parents, mids], axis=1)[:, _RED].reshape(-1, 3)
+    return _with_middles(x, faces), np.concatenate([parents, mids], axis=1)[:, _RED].reshape(-1, 3), faces
+
+
+def _signed_areas(x: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Signed areas of triangles ``tri``, as the guard computes them."""
+    return _areas(np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]), tri)
+
+
+def _with_middles(x: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``x`` with the middles of the node pairs ``faces`` appended."""
+    return np.concatenate([x, 0.5 * (x[faces[:, 0]] + x[faces[:, 1]])])
+
+
+def _families_kept_valid(x0: np.ndarray, x1: np.ndarray, sub: np.ndarray, virtual: np.ndarray,
+                         faces: np.ndarray, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Undo moves (``x0`` -> ``x1``, real nodes) that would make the red refinement of a new green parent invalid.
+
+    The guard checks those refinements (``virtual``) with the straight midpoints of the parents' unsplit faces
+    where they were before the move; but a parent's corner may be a node that moved (a parent made inside a
+    removed family has new midpoints for corners), and its straight midpoints move with it. Where such a
+    refinement is invalid once they are put back in the middle, the moved nodes of its parent go back to ``x0``
+    (and so do those of any element of ``sub`` that this makes invalid, until none is: all back is ``x0``,
+    valid). Returns the coordinates and the (K,) bool of the ``moving`` nodes sent back.
+    """
+    n = x0.shape[0]
+    back = np.zeros(moving.size, dtype=bool)
+    if not virtual.size:
+        return x1, back
+    slot = np.full(n, -1, dtype=np.int64)
+    slot[moving] = np.arange(moving.size)
+    # the nodes a virtual child depends on: its real corners, and the ends of its appended midpoints
+    extra = np.maximum(virtual - n, 0)
+    dep = np.concatenate([np.where(virtual < n, virtual, faces[extra, 0]),
+                          np.where(virtual < n, virtual, faces[extra, 1])], axis=1)
+    threshold_v = MIN_AREA_FRACTION * _signed_areas(_with_middles(x0, faces), virtual)
+    threshold_v[threshold_v <= 0] = -np.inf
+    threshold_s = None
+    check_s = np.zeros(0, dtype=np.int64)
+    while True:
+        bad = [dep[_signed_areas(_with_middles(x1, faces), virtual) <= threshold_v]]
+        if check_s.size:
+            bad.append(sub[check_s][_signed_areas(x1, sub[check_s]) <= threshold_s[check_s]])
+        s = slot[np.concatenate([b.ravel() for b in bad])]
+        s = np.unique(s[s >= 0])
+        s = s[~back[s]]
+        if not s.size:
+            return x1, back
+        if threshold_s is None:
+            threshold_s = MIN_AREA_FRACTION * _signed_areas(x0, sub)
+            threshold_s[threshold_s <= 0] = -np.inf
+        x1 = x1.copy()
+        x1[moving[s]] = x0[moving[s]]
+        back[s] = True
+        at = np.zeros(n, dtype=bool)
+        at[moving[s]] = True
+        check_s = np.flatnonzero(at[sub[:, 0]] | at[sub[:, 1]] | at[sub[:, 2]])
 
 
 def _smooth_new(x: np.ndarray, sub: np.ndarray, inner: np.ndarray, w: float, iterations: int,
@@ -935,16 +990,18 @@ def _smooth_new(x: np.ndarray, sub: np.ndarray, inner: np.ndarray, w: float, ite
     ``sub`` holds the corners of every element with a new node (the plan's touched elements; those without a
     node of ``inner`` add nothing to the sums and cannot be made invalid). The guard also keeps valid the red
     refinement each new green parent (``parents``, ``pmids``) would get later, when its family is removed: that
-    refinement reuses the midpoints smoothed here.
+    refinement reuses the midpoints smoothed here (and the straight midpoints of the parent's other faces, which
+    move with its corners: :func:`_families_kept_valid`).
     Returns the coordinates and the (K,) bool of the nodes whose move was reduced.
     """
     n = x.shape[0]
-    xv, virtual = _virtual_red_children(x, parents, pmids)
+    xv, virtual, faces = _virtual_red_children(x, parents, pmids)
     reduced = np.zeros(inner.size, dtype=bool)
     for _ in range(iterations):
         g = relax_guarded(xv, sub, inner, w, virtual)
-        xv = g.nodes
-        reduced |= g.reduced
+        x1, back = _families_kept_valid(xv[:n], g.nodes[:n], sub, virtual, faces, inner)
+        reduced |= g.reduced | back
+        xv = _with_middles(x1, faces) if back.any() else g.nodes
     return xv[:n], reduced
 
 
