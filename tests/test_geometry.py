@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import course_file as _course_file
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import cKDTree
@@ -18,19 +19,19 @@ from airfoilmesh.geometry import (
     AirfoilElement,
     BoundaryCurve,
     CircleCurve,
+    NacaCurve,
     check_elements,
     check_outline,
     curve_from_dict,
-    segment_crossings,
     naca4,
+    naca4_section,
     normalized,
     place,
     preset,
     read_coordinates,
+    segment_crossings,
     three_element,
 )
-
-from conftest import course_file as _course_file
 
 
 def course_file(name: str) -> Path:
@@ -42,19 +43,9 @@ def signed_area(xy: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
-def polyline_distance(a: np.ndarray, b: np.ndarray) -> float:
-    """Smallest distance between two closed outlines that do not cross: from a vertex of one to a segment of
-    the other."""
-
-    def vertex_to_segments(p, v):
-        s0, s1 = v, np.roll(v, -1, axis=0)
-        keep = (s1 != s0).any(axis=1)  # a repeated closing point is no segment
-        s0, d = s0[keep], (s1 - s0)[keep]
-        t = np.clip(np.einsum("psk,sk->ps", p[:, None] - s0[None], d) / np.einsum("sk,sk->s", d, d), 0, 1)
-        gap = p[:, None] - (s0[None] + t[..., None] * d[None])
-        return float(np.hypot(gap[..., 0], gap[..., 1]).min())
-
-    return min(vertex_to_segments(a, b), vertex_to_segments(b, a))
+def curve_distance(a, b) -> float:
+    """Smallest distance between two elements: from a point of one to the other's curve (its projection)."""
+    return min(float(b.curve.project(a.points)[2].min()), float(a.curve.project(b.points)[2].min()))
 
 
 def unit_normals(curve, t: np.ndarray) -> np.ndarray:
@@ -129,6 +120,61 @@ class TestNaca4:
             naca4("2412", 3)
         with pytest.raises(GeometryError, match="thickness"):
             naca4("2412", thickness="diagonal")
+
+
+class TestNaca4Section:
+    """The dense section behind a NACA element's curve, with its joints (x = p on both surfaces, the LE)."""
+
+    def test_joints_at_max_camber_and_leading_edge(self):
+        xy, joints = naca4_section("2412", 4001)
+        assert xy.shape == (4001, 2) and joints == (joints[0], 2000, 4000 - joints[0])
+        upper, nose, lower = xy[list(joints)]
+        assert upper[0] == lower[0] == 0.4 and upper[1] > 0 > lower[1]  # x = p exactly, on both surfaces
+        np.testing.assert_array_equal(nose, [0.0, 0.0])
+        np.testing.assert_array_equal(xy[:, 0], xy[::-1, 0])  # the lower surface at the upper one's x
+        # the cosine angle is uniform on each side of x = p, nearly as naca4's (0.18 % apart)
+        theta = np.arccos(np.clip(2 * xy[:2001, 0] - 1, -1, 1))
+        for part in (theta[: joints[0] + 1], theta[joints[0]:]):
+            np.testing.assert_allclose(np.diff(part), np.diff(part).mean(), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(np.diff(theta), np.pi / 2000, rtol=2e-3)
+
+    def test_symmetric_and_even_sections(self):
+        xy, joints = naca4_section("0012", 201)
+        np.testing.assert_array_equal(xy, naca4("0012", 201))  # naca4's points; only the nose is a joint
+        assert joints == (100,)
+        xy, joints = naca4_section("2412", 200)  # even n: no point at the nose, so no joint there
+        assert len(joints) == 2 and xy[joints[0], 0] == xy[joints[1], 0] == 0.4
+        assert naca4_section("2412", 11)[1] == (5,)  # too coarse for 3 intervals round x = p
+        assert naca4_section("2412", 13)[1] == (3, 6, 9)
+
+    def test_the_curvature_jumps_at_the_joints(self):
+        """The section itself: y'' of both surfaces jumps at x = p (the camber parabolas), and the curvature
+        has a kink at the nose (in the smooth nose parameter u = +-sqrt(x), y has a u |u| term)."""
+        m, p = 0.02, 0.4
+        jump = 2 * m * (1 / p**2 - 1 / (1 - p) ** 2)  # y'' aft minus y'' fore (yc'' = -2m/p^2, -2m/(1-p)^2)
+        c = NacaCurve("2412")
+        eps = 1e-7
+        for t in c.joints[[0, 2]]:
+            d1 = c.evaluate([t - eps, t + eps], 1)
+            d2 = c.evaluate([t - eps, t + eps], 2)
+            assert np.abs(d1[1] - d1[0]).max() < 1e-4  # tangent-continuous
+            x1, y1 = d1[1]
+            ypp = (d2[:, 1] * x1 - d2[:, 0] * y1) / x1**3  # y''(x) from the parametric derivatives
+            aft = 0 if x1 < 0 else 1  # the upper surface runs forward (x falls with t), the lower one aft
+            assert ypp[aft] - ypp[1 - aft] == pytest.approx(jump, rel=1e-3)
+        t = c.joints[1] + np.array([-1e-4, 0, 1e-4])
+        d1, d2 = c.evaluate(t, 1), c.evaluate(t, 2)
+        kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.hypot(*d1.T) ** 3
+        before, after = (kappa[1] - kappa[0]) / 1e-4, (kappa[2] - kappa[1]) / 1e-4
+        assert after - before == pytest.approx(1700, rel=0.05)  # a kink: dkappa/ds jumps by ~1,700 per chord^2
+
+    def test_joints_make_the_spline_the_section(self):
+        """Through the same 4,001 points, the spline with joints lies within 1e-11 of the section (10,000 times
+        closer than one C2 spline, which smears the curvature jumps over a few knots)."""
+        reference = naca4("8420", 100_001)
+        c = NacaCurve("8420")
+        assert c.project(reference)[2].max() < 1e-11
+        assert BoundaryCurve(c.points).project(reference)[2].max() > 1e-9
 
 
 # -- placement -----------------------------------------------------------------------------------------------
@@ -262,8 +308,8 @@ class TestReadCoordinates:
         as_is = AirfoilElement.from_file("Flap", path)
         np.testing.assert_array_equal(as_is.points, raw)
         placed = AirfoilElement.from_file("Flap", path, chord=0.25, leading_edge=(1.04, -0.02), angle=25)
-        want = AirfoilElement.from_naca("Flap", "4415", 0.25, (1.04, -0.02), 25, n=101)
-        np.testing.assert_allclose(placed.points, want.points, atol=1e-12)
+        want = place(naca4("4415", 101), 0.25, (1.04, -0.02), 25)
+        np.testing.assert_allclose(placed.points, want, atol=1e-12)
 
 
 # -- the preset against the seed's data ----------------------------------------------------------------------
@@ -307,11 +353,12 @@ class TestThreeElement:
         elements = three_element()
         assert check_elements(elements, farfield_half_width=100.0) is None
         # what the checks promise, measured without them: the outlines are apart by the seed's gaps (main
-        # TE (1, 0) to flap LE (1.04, -0.02)), none holds a point of another, all well inside the far field
+        # TE (1, 0) to flap LE (1.04, -0.02), 0.0447214, less the 2e-6 by which the flap's nose bulges towards
+        # the main TE), none holds a point of another, all well inside the far field
         slat, main, flap = elements
-        assert polyline_distance(slat.points, main.points) == pytest.approx(0.0286391, abs=1e-6)
-        assert polyline_distance(main.points, flap.points) == pytest.approx(np.hypot(0.04, 0.02), abs=1e-9)
-        assert polyline_distance(slat.points, flap.points) > 1.0
+        assert curve_distance(slat, main) == pytest.approx(0.0286381, abs=1e-6)
+        assert curve_distance(main, flap) == pytest.approx(np.hypot(0.04, 0.02) - 2.0e-6, abs=1e-7)
+        assert curve_distance(slat, flap) > 1.0
         for a in elements:
             for b in elements:
                 if a is not b:
@@ -411,6 +458,84 @@ class TestBoundaryCurve:
             curve_from_dict({"type": "bezier"})
         with pytest.raises(GeometryError, match="lacks"):
             curve_from_dict({"type": "circle", "center": [0, 0]})
+
+
+class TestJoints:
+    def test_pieces_meet_with_one_tangent(self):
+        xy, joints = naca4_section("4415", 801)
+        c = BoundaryCurve(xy, joints)
+        np.testing.assert_array_equal(c.evaluate(c.joints), xy[list(joints)])  # through the joint points
+        seg = np.hypot(*np.diff(xy, axis=0).T)
+        np.testing.assert_allclose(c.joints, np.cumsum(seg)[np.asarray(joints) - 1], rtol=1e-15)
+        # each piece's polynomial at the joint: same point, same first derivative (to rounding)
+        pp = c._pp
+        for t in c.joints:
+            i = int(np.searchsorted(pp.x, t))
+            left, right = pp.c[:, i - 1], pp.c[:, i]
+            w = pp.x[i] - pp.x[i - 1]
+            value = ((left[0] * w + left[1]) * w + left[2]) * w + left[3]
+            slope = (3 * left[0] * w + 2 * left[1]) * w + left[2]
+            np.testing.assert_allclose(value, right[3], rtol=0, atol=1e-15)
+            np.testing.assert_allclose(slope, right[2], rtol=0, atol=1e-15)  # the clamped tangent, rounded
+        assert repr(c).startswith("BoundaryCurve(801 points, closed corner, 3 joint(s)")
+
+    def test_sample_keeps_joints(self):
+        c = NacaCurve("2412", n=801)
+        for spacing in (0.5, 0.05, lambda xy: 0.01 + 0.1 * np.abs(xy[:, 1])):
+            s = c.sample(spacing)
+            for point in c.evaluate(c.joints):
+                assert (s == point).all(axis=1).any()
+            _, t, dist = c.project(s)
+            assert np.all(np.diff(t) > 0) and dist.max() <= 1e-12
+
+    def test_without_joints_nothing_changes(self):
+        xy = naca4("2412", 201)
+        a, b = BoundaryCurve(xy), BoundaryCurve(xy, joints=())
+        assert a.joints.size == 0 and "joints" not in a.to_dict()
+        t = np.linspace(0, a.length, 333)
+        np.testing.assert_array_equal(a.evaluate(t), b.evaluate(t))
+
+    @pytest.mark.parametrize("joints, found", [((1,), "1 interval"), ((100, 101), "1 interval"),
+                                               ((198,), "2 interval"), ((250,), "-50 interval"),
+                                               ((10.5,), "whole"), (("a",), "indices")])
+    def test_bad_joints(self, joints, found):
+        with pytest.raises(GeometryError, match=found):
+            BoundaryCurve(naca4("2412", 201), joints)
+
+    def test_open_outline_with_joints(self):
+        xy, joints = naca4_section("2412", 201, closed_te=False)
+        c = BoundaryCurve(xy, joints)
+        assert len(c.corners) == 2 and len(c.joints) == 3 and c.joints[-1] < c.corners[1]
+        s = c.sample(0.02)
+        assert any((s == xy[-1]).all(axis=1)) and all(any((s == xy[j]).all(axis=1)) for j in joints)
+
+    def test_naca_curve_is_stored_as_its_construction(self):
+        from airfoilmesh.formats.sidecar import sidecar_bytes
+
+        c = NacaCurve("8420", 0.2, (-0.19, -0.1), -35.0)
+        d = json.loads(json.dumps(c.to_dict()))
+        assert d == {"type": "naca", "code": "8420", "chord": 0.2, "leading_edge": [-0.19, -0.1], "angle": -35.0,
+                     "points": 4001, "closed_te": True, "thickness": "vertical"}
+        back = curve_from_dict(d)
+        assert isinstance(back, NacaCurve) and isinstance(back, BoundaryCurve)
+        np.testing.assert_array_equal(back.points, c.points)
+        t = np.linspace(0, c.length, 1001)
+        np.testing.assert_array_equal(back.evaluate(t), c.evaluate(t))
+        np.testing.assert_array_equal(back.joints, c.joints)
+        assert len(sidecar_bytes({e.name: e.curve for e in three_element()})) < 1000  # not 12,000 points
+        with pytest.raises(GeometryError, match="lacks the key 'chord'"):
+            curve_from_dict({k: v for k, v in d.items() if k != "chord"})
+        with pytest.raises(GeometryError, match="NACA code"):
+            curve_from_dict({**d, "code": "84x0"})
+        # a sidecar of an earlier version (the 201 points) still reads, as the spline through them
+        old = curve_from_dict({"type": "spline", "points": naca4("2412", 201).tolist()})
+        assert old.joints.size == 0 and len(old.points) == 201
+
+    def test_preset_curves(self):
+        for e in three_element():
+            assert isinstance(e.curve, NacaCurve) and len(e.curve.joints) == 3
+            assert e.points is not None and len(e.points) == 4001
+            np.testing.assert_array_equal(e.points, e.curve.points)
 
 
 class TestProjection:

@@ -44,7 +44,7 @@ import numpy as np
 
 from .errors import QUOTE_LIMIT, ConfigError, InputError, quote
 from .generate import MeshSpec
-from .geometry import AirfoilElement, CircleCurve, three_element
+from .geometry import NACA_POINTS, AirfoilElement, CircleCurve, three_element
 from .geometry.presets import THREE_ELEMENT
 
 __all__ = ["Config", "Spot", "StudySpec", "load_config", "preset_config", "config_toml", "default_spots",
@@ -190,7 +190,7 @@ def _element(t: Mapping, i: int, base: Path) -> AirfoilElement:
         return AirfoilElement.circle(name, center, float(radius))
     if kinds[0] == "naca":
         code = _get(t, "naca", where, str)
-        n = _get(t, "points", where, int, 201)
+        n = _get(t, "points", where, int, NACA_POINTS)
         closed = _get(t, "closed_te", where, bool, True)
         thickness = _get(t, "thickness", where, str, "vertical")
         return AirfoilElement.from_naca(name, code, chord=float(chord if chord is not None else 1.0),

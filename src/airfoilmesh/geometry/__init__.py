@@ -1,22 +1,26 @@
 """Airfoil geometry: NACA sections, coordinate files, placement, boundary curves and checks.
 
 Knows nothing about meshes. An :class:`AirfoilElement` is a named, placed outline with its exact boundary
-curve (a :class:`BoundaryCurve` spline keeping the trailing-edge corner, or a :class:`CircleCurve`).
+curve (a :class:`BoundaryCurve` spline keeping the trailing-edge corner and any joints, a :class:`NacaCurve`
+for a NACA section, or a :class:`CircleCurve`).
 """
 
 from .checks import check_elements, check_outline, points_in_polygon, segment_crossings, self_intersections
 from .coordinates import read_coordinates
 from .curve import BoundaryCurve, CircleCurve, curve_from_dict
-from .naca import naca4
-from .placement import AirfoilElement, normalized, place
+from .naca import NACA_POINTS, naca4, naca4_section
+from .placement import AirfoilElement, NacaCurve, normalized, place
 from .presets import PRESETS, preset, three_element
 
 __all__ = [
     "AirfoilElement",
     "BoundaryCurve",
+    "NacaCurve",
     "CircleCurve",
     "curve_from_dict",
     "naca4",
+    "naca4_section",
+    "NACA_POINTS",
     "read_coordinates",
     "place",
     "normalized",

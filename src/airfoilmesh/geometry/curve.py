@@ -6,6 +6,7 @@ Both curves share one interface: ``length``, ``points``, ``evaluate(t)``, ``samp
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from functools import cached_property
 from typing import Any, Union
@@ -71,15 +72,53 @@ def _signed_area(xy: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
+def _joint_indices(joints, last: int) -> tuple[int, ...]:
+    """Check the joints of an outline whose spline runs over points 0..``last``; their indices, increasing."""
+    try:
+        cuts = np.asarray(joints if joints is not None else (), dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        raise GeometryError(f"joints = {joints!r}; expected 0-based point indices") from None
+    if cuts.size and (not np.all(np.isfinite(cuts)) or np.any(cuts != np.round(cuts))):
+        raise GeometryError(f"joints = {joints!r}; expected whole 0-based point indices")
+    ends = np.concatenate([[0], cuts.astype(np.int64), [last]])
+    short = np.flatnonzero(np.diff(ends) < 3)
+    if short.size:
+        a, b = int(ends[short[0]]), int(ends[short[0] + 1])
+        raise GeometryError(f"joints = {[int(c) for c in cuts]}: the piece from point {a} to point {b} (0-based) "
+                            f"is {b - a} interval(s) long; expected increasing joints between 0 and {last}, "
+                            "pieces of at least 3 intervals")
+    return tuple(int(c) for c in cuts)
+
+
+def _piecewise_spline(t: np.ndarray, xy: np.ndarray, cuts: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic coefficients (4, n - 1, 2) and breakpoints (n,) of the spline through ``xy`` at ``t``: one
+    not-a-knot spline without ``cuts``; else one per piece between them, clamped at each cut to a common
+    tangent (the mean of the two pieces' own not-a-knot end tangents there)."""
+    if not cuts:
+        spline = CubicSpline(t, xy, axis=0)
+        return spline.c, spline.x
+    ends = (0, *cuts, len(t) - 1)
+    pieces = [slice(a, b + 1) for a, b in itertools.pairwise(ends)]
+    free = [CubicSpline(t[sl], xy[sl], axis=0) for sl in pieces]
+    tangent = [0.5 * (free[k](t[c], 1) + free[k + 1](t[c], 1)) for k, c in enumerate(cuts)]
+    coeffs = []
+    for k, sl in enumerate(pieces):
+        left = "not-a-knot" if k == 0 else (1, tangent[k - 1])
+        right = "not-a-knot" if k == len(pieces) - 1 else (1, tangent[k])
+        coeffs.append(CubicSpline(t[sl], xy[sl], axis=0, bc_type=(left, right)).c)
+    return np.concatenate(coeffs, axis=1), t.copy()
+
+
 class Curve:
     """Shared behaviour of closed boundary curves parameterised by ``t`` in ``[0, length]``.
 
     Subclasses provide ``length``, ``evaluate`` and ``_pieces`` (the dense parameter tables of the smooth
-    pieces between corners, in order, covering ``[0, length]``).
+    pieces between corners and joints, in order, covering ``[0, length]``).
     """
 
     _length: float
     _corners: np.ndarray
+    _joints: np.ndarray = np.zeros(0)
 
     @property
     def length(self) -> float:
@@ -90,6 +129,13 @@ class Curve:
     def corners(self) -> np.ndarray:
         """(c,) parameters of the corners, where the curve's tangent jumps; always kept by ``sample``."""
         return self._corners
+
+    @property
+    def joints(self) -> np.ndarray:
+        """(j,) parameters of the joints (C1 breaks), where the curve stays tangent-continuous but its
+        curvature jumps (the two smooth pieces meeting there are splined separately); always kept by ``sample``,
+        like the corners. Empty for most curves."""
+        return self._joints
 
     def evaluate(self, t, nu: int = 0) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -117,7 +163,7 @@ class Curve:
         -------
         (m, 2) ndarray of float64
             Points in curve order; ``[0]`` is the curve's start (the trailing-edge corner of an airfoil),
-            every corner is a point, the last point is not repeated; ``m >= 8``.
+            every corner and every joint is a point, the last point is not repeated; ``m >= 8``.
         """
         pieces = self._pieces()
         tables = []
@@ -136,7 +182,7 @@ class Curve:
         for (t_dense, count), k in zip(tables, cells):
             targets = np.arange(k) * (count[-1] / k)
             t_out.append(np.interp(targets, count, t_dense))
-            t_out[-1][0] = t_dense[0]  # the corner itself, not an interpolation of it
+            t_out[-1][0] = t_dense[0]  # the corner (or joint) itself, not an interpolation of it
         out = self.evaluate(np.concatenate(t_out))
         out[0] = self.evaluate(0.0)[0]
         return out
@@ -155,12 +201,20 @@ class BoundaryCurve(Curve):
     differs from the first (an open, blunt trailing edge), the outline is closed by the straight segment
     from the last point back to the first, which is part of the curve; both its ends are corners.
 
+    Where the outline's own curvature jumps (a NACA 4-digit section at its maximum-camber position), one C2
+    spline would smear the jump over a few knots; such points can be given as ``joints``: the outline is then
+    splined piece by piece between them, each piece C2, the pieces meeting with a common tangent (the mean of
+    the two pieces' not-a-knot end tangents, imposed on both as a clamped end).
+
     Parameters
     ----------
     points : (n, 2) array_like of float
         The outline, full resolution, starting at the corner. The first point may be repeated at the end
         (a closed trailing edge); a last point within 1e-10 of the outline's size from the first counts
         as a repeat.
+    joints : sequence of int, optional
+        0-based indices into ``points`` of the joints (C1 breaks), increasing, each piece between the corner,
+        the joints and the end at least 3 intervals long. None by default.
 
     Attributes
     ----------
@@ -171,9 +225,11 @@ class BoundaryCurve(Curve):
         length of the spline).
     corners : (c,) ndarray
         Parameters of the corners (``0``, and the start of the closing segment of an open outline).
+    joints : (j,) ndarray
+        Parameters of the joints (the chord length up to each joint's point).
     """
 
-    def __init__(self, points):
+    def __init__(self, points, joints=()):
         pts = _as_points(points)
         knots = pts
         extent = float(np.max(np.ptp(pts, axis=0))) if len(pts) else 0.0
@@ -192,25 +248,28 @@ class BoundaryCurve(Curve):
                 "expected distinct consecutive points"
             )
         t = np.concatenate([[0.0], np.cumsum(seg)])
+        last = len(loop) - 1 if closed else len(knots) - 1  # the index where the spline ends
+        cuts = _joint_indices(joints, last)
+        spline_c, spline_x = _piecewise_spline(t[: last + 1], loop[: last + 1], cuts)
         if closed:
-            spline = CubicSpline(t, loop, axis=0)
-            coeffs, breaks = spline.c, spline.x
+            coeffs, breaks = spline_c, spline_x
         else:
             # Spline through the outline; then the straight closing segment, unit speed like chord length.
-            spline = CubicSpline(t[:-1], knots, axis=0)
             line = np.zeros((4, 1, 2))
             line[2, 0] = (knots[0] - knots[-1]) / seg[-1]
             line[3, 0] = knots[-1]
-            coeffs = np.concatenate([spline.c, line], axis=1)
+            coeffs = np.concatenate([spline_c, line], axis=1)
             breaks = t
         self._points = _readonly(pts)
         self._closed = closed
+        self._joint_index = tuple(int(i) for i in cuts)
         self._breaks = _readonly(breaks)
         self._coeffs = _readonly(coeffs)
         self._pp = PPoly(self._coeffs, self._breaks, extrapolate=False)
         self._start = knots[0].copy()
         self._length = float(breaks[-1])
         self._corners = _readonly([0.0] if closed else [0.0, t[-2]])
+        self._joints = _readonly(t[list(cuts)])
 
     # -- basic queries ------------------------------------------------------------------------------------
     @property
@@ -225,7 +284,8 @@ class BoundaryCurve(Curve):
 
     def __repr__(self) -> str:
         kind = "closed" if self._closed else "open"
-        return f"BoundaryCurve({len(self._points)} points, {kind} corner, length={self.length:.6g})"
+        joints = f", {len(self._joints)} joint(s)" if len(self._joints) else ""
+        return f"BoundaryCurve({len(self._points)} points, {kind} corner{joints}, length={self.length:.6g})"
 
     def evaluate(self, t, nu: int = 0) -> np.ndarray:
         """Point (or derivative ``nu`` with respect to t) on the curve.
@@ -249,11 +309,11 @@ class BoundaryCurve(Curve):
         return out
 
     def _pieces(self) -> list[np.ndarray]:
+        # Split at the corners and joints (each is a breakpoint of the spline, so a dense parameter exactly).
         dense = self._dense_params
-        if self._closed:
-            return [np.append(dense, self.length)]
-        split = int(np.searchsorted(dense, self.corners[1]))
-        return [np.append(dense[:split], self.corners[1]), np.append(dense[split:], self.length)]
+        ends = np.concatenate([np.sort(np.concatenate([self.corners[1:], self.joints])), [self.length]])
+        cuts = np.searchsorted(dense, ends[:-1])
+        return [np.append(part, end) for part, end in zip(np.split(dense, cuts), ends)]
 
     @cached_property
     def _dense_params(self) -> np.ndarray:
@@ -406,8 +466,12 @@ class BoundaryCurve(Curve):
         return 1 if _signed_area(knots) > 0 else -1
 
     def to_dict(self) -> dict:
-        """JSON-serialisable description: ``{"type": "spline", "points": [[x, y], ...]}``."""
-        return {"type": "spline", "points": self._points.tolist()}
+        """JSON-serialisable description: ``{"type": "spline", "points": [[x, y], ...]}``, with
+        ``"joints": [i, ...]`` (0-based point indices) when the curve has joints."""
+        out: dict = {"type": "spline", "points": self._points.tolist()}
+        if self._joint_index:
+            out["joints"] = list(self._joint_index)
+        return out
 
 
 class CircleCurve(Curve):
@@ -497,7 +561,7 @@ class CircleCurve(Curve):
 
 
 def curve_from_dict(d: dict) -> BoundaryCurve | CircleCurve:
-    """Rebuild a curve from :meth:`BoundaryCurve.to_dict` or :meth:`CircleCurve.to_dict`.
+    """Rebuild a curve from :meth:`BoundaryCurve.to_dict`, ``NacaCurve.to_dict`` or :meth:`CircleCurve.to_dict`.
 
     Raises
     ------
@@ -509,9 +573,13 @@ def curve_from_dict(d: dict) -> BoundaryCurve | CircleCurve:
     kind = d["type"]
     try:
         if kind == "spline":
-            return BoundaryCurve(d["points"])
+            return BoundaryCurve(d["points"], d.get("joints", ()))
+        if kind == "naca":
+            from .placement import NacaCurve  # placement builds on this module
+
+            return NacaCurve.from_dict(d)
         if kind == "circle":
             return CircleCurve(d["center"], d["radius"])
     except KeyError as exc:
         raise GeometryError(f"curve description of type {kind!r} lacks the key {exc.args[0]!r}") from None
-    raise GeometryError(f"curve type {kind!r}: expected 'spline' or 'circle'")
+    raise GeometryError(f"curve type {kind!r}: expected 'spline', 'naca' or 'circle'")

@@ -1,4 +1,12 @@
-"""NACA 4-digit sections."""
+"""NACA 4-digit sections: the seed's cosine-spaced coordinates, and the dense section of a preset's curve.
+
+A 4-digit section is not smooth everywhere: a cambered section's camber line is two parabolas that meet at its
+maximum-camber position x = p with a common slope but not a common curvature, so both surfaces jump in curvature
+there; and at the leading edge the thickness term a1 x, which is a1 u |u| in the nose's smooth parameter u = +-sqrt(x),
+puts a kink in the curvature (its rate of change along the wall jumps, by about 1,700 per chord squared for 12 %
+thickness). :func:`naca4_section` puts x = p on a point of each surface and names those points and the leading
+edge, the joints of the section's spline, so that a mesh keeps them as nodes.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +16,11 @@ import numpy as np
 
 from ..errors import GeometryError, quote
 
-__all__ = ["naca4", "parse_naca4"]
+__all__ = ["naca4", "naca4_section", "parse_naca4", "NACA_POINTS"]
+
+#: Points of the section behind a NACA element's curve (preset and config): a knot spacing well below the
+#: wall spans of the study's finest meshes (see :func:`naca4_section`).
+NACA_POINTS = 4001
 
 # Thickness polynomial coefficients a0..a4 of yt = 5 t (a0 sqrt(x) + a1 x + a2 x^2 + a3 x^3 + a4 x^4).
 _OPEN_TE = (0.2969, -0.1260, -0.3516, 0.2843, -0.1015)
@@ -88,6 +100,37 @@ def naca4(code: str, n: int = 201, closed_te: bool = True, thickness: str = "ver
     GeometryError
         For a bad code, ``n`` or ``thickness``.
     """
+    return _section(code, n, closed_te, thickness, joints=False)[0]
+
+
+def naca4_section(code: str, n: int = NACA_POINTS, closed_te: bool = True,
+                  thickness: str = "vertical") -> tuple[np.ndarray, tuple[int, ...]]:
+    """A NACA 4-digit section with its maximum-camber position on a point of each surface, and the points where
+    the section is not smooth: the section a spline is built from (:class:`~airfoilmesh.geometry.NacaCurve`).
+
+    The points are those of :func:`naca4` except that the cosine angle is stretched linearly on each side of
+    x = p so that x = p is one of them on both surfaces (uniform in the angle between the trailing edge, x = p
+    and the leading edge); a symmetric section (no camber) has exactly :func:`naca4`'s points.
+
+    Parameters
+    ----------
+    code, n, closed_te, thickness
+        As for :func:`naca4`; ``n`` defaults to :data:`NACA_POINTS`.
+
+    Returns
+    -------
+    xy : (n, 2) ndarray of float64
+        The section, laid out as :func:`naca4`'s.
+    joints : tuple of int
+        0-based indices, increasing, of the points where the section is not smooth: x = p on the upper surface
+        (the curvature jumps), the leading edge (the curvature has a kink) and x = p on the lower surface. A
+        symmetric section has no x = p joints, nor has one too coarse to keep 3 intervals on each side of them
+        (n < 13); the leading edge is a joint when it is a point (odd n).
+    """
+    return _section(code, n, closed_te, thickness, joints=True)
+
+
+def _section(code: str, n: int, closed_te: bool, thickness: str, joints: bool):
     m, p, t = parse_naca4(code)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 5:
         raise GeometryError(f"NACA {code}: n = {n!r} points; expected an integer >= 5")
@@ -97,14 +140,21 @@ def naca4(code: str, n: int = 201, closed_te: bool = True, thickness: str = "ver
     # lower one LE -> TE; x = (1 + cos theta) / 2 is cosine spacing on both and puts theta = pi (the LE)
     # on a point exactly when n is odd.
     theta = np.linspace(0.0, 2 * np.pi, int(n))
+    cut = _joint_point(theta, p) if joints and m > 0 else None
+    if cut is not None:
+        theta = _stretched(theta, cut, float(np.arccos(2 * p - 1)))
     x = 0.5 * (1 + np.cos(theta))
     x[(n + 1) // 2 :] = x[: n // 2][::-1]  # the lower surface at exactly the upper surface's x
     x[0] = x[-1] = 1.0
     if n % 2 == 1:
         x[n // 2] = 0.0
+    if cut is not None:
+        x[cut] = x[n - 1 - cut] = p  # exactly, not cos(arccos(2p - 1))
     side = np.where(theta <= np.pi, 1.0, -1.0)
     yt = _thickness(x, t, closed_te)
     yc, slope = _camber(x, m, p)
+    if cut is not None:
+        yc[[cut, n - 1 - cut]] = m  # the front parabola's value; the aft one's differs in the last bit
     if thickness == "vertical":
         xy = np.column_stack([x, yc + side * yt])
     else:
@@ -113,4 +163,22 @@ def naca4(code: str, n: int = 201, closed_te: bool = True, thickness: str = "ver
     if closed_te:
         # yt(1) is ~1e-17 rather than 0 in floating point: make the corner one point.
         xy[0] = xy[-1] = (1.0, 0.0)
-    return xy
+    at_p = () if cut is None else (cut, int(n) - 1 - cut)
+    nose = (int(n) // 2,) if joints and n % 2 == 1 else ()
+    return xy, tuple(sorted(at_p + nose))
+
+
+def _joint_point(theta: np.ndarray, p: float) -> int | None:
+    """Index of the upper-surface point to move to x = p (3 intervals at least from both ends), or None."""
+    upper = int(np.searchsorted(theta, np.pi, side="right")) - 1  # the last point with theta <= pi
+    k = int(np.argmin(np.abs(theta[: upper + 1] - np.arccos(2 * p - 1))))
+    if upper < 6:
+        return None
+    return min(max(k, 3), upper - 3)
+
+
+def _stretched(theta: np.ndarray, k: int, theta_p: float) -> np.ndarray:
+    """The angles mapped piecewise linearly (0 -> 0, theta[k] -> theta_p, pi -> pi, mirrored about pi)."""
+    fold = np.minimum(theta, 2 * np.pi - theta)  # the upper surface's angle of every point
+    mapped = np.interp(fold, [0.0, theta[k], np.pi], [0.0, theta_p, np.pi])
+    return np.where(theta <= np.pi, mapped, 2 * np.pi - mapped)

@@ -1,4 +1,5 @@
-"""Placing sections (scale, rotate about the leading edge, translate; and the inverse) and placed elements."""
+"""Placing sections (scale, rotate about the leading edge, translate; and the inverse), placed NACA curves and
+placed elements."""
 
 from __future__ import annotations
 
@@ -11,9 +12,9 @@ from ..errors import GeometryError
 from .checks import check_outline
 from .coordinates import read_coordinates
 from .curve import BoundaryCurve, CircleCurve
-from .naca import naca4
+from .naca import NACA_POINTS, naca4_section
 
-__all__ = ["place", "normalized", "leading_edge_index", "trailing_edge", "AirfoilElement"]
+__all__ = ["place", "normalized", "leading_edge_index", "trailing_edge", "NacaCurve", "AirfoilElement"]
 
 
 def _xy(points, what: str = "points") -> np.ndarray:
@@ -110,6 +111,52 @@ def normalized(points) -> np.ndarray:
     return ((xy - le) @ _rotation(-angle).T) / chord
 
 
+# -- placed NACA curves ---------------------------------------------------------------------------------------
+class NacaCurve(BoundaryCurve):
+    """The spline of a placed NACA 4-digit section: a :class:`BoundaryCurve` through :func:`naca4_section`'s
+    points, placed with :func:`place`, with the section's joints (the leading edge and, cambered, x = p on both
+    surfaces) as its joints.
+
+    Its description (:meth:`to_dict`, what a geometry sidecar stores) is the construction, a few numbers, not
+    its thousands of points; :func:`~airfoilmesh.geometry.curve_from_dict` rebuilds the same curve, bit for bit.
+
+    Parameters
+    ----------
+    code : str
+        The four digits, as for :func:`naca4`.
+    chord, leading_edge, angle
+        The placement, as for :func:`place`.
+    n : int
+        Points of the section (default :data:`NACA_POINTS`).
+    closed_te, thickness
+        As for :func:`naca4`.
+    """
+
+    def __init__(self, code: str, chord: float = 1.0, leading_edge=(0.0, 0.0), angle: float = 0.0,
+                 n: int = NACA_POINTS, closed_te: bool = True, thickness: str = "vertical"):
+        section, joints = naca4_section(code, n=n, closed_te=closed_te, thickness=thickness)
+        placed = place(section, chord, leading_edge, angle)  # checks the placement
+        super().__init__(placed, joints)
+        le = np.asarray(leading_edge, dtype=np.float64)
+        self._recipe = {"code": str(code), "chord": float(chord), "leading_edge": [float(le[0]), float(le[1])],
+                        "angle": float(angle), "points": int(n), "closed_te": bool(closed_te),
+                        "thickness": str(thickness)}
+
+    def __repr__(self) -> str:
+        r = self._recipe
+        return (f"NacaCurve({r['code']!r}, chord={r['chord']!r}, leading_edge={tuple(r['leading_edge'])!r}, "
+                f"angle={r['angle']!r}, {r['points']} points, {len(self.joints)} joint(s))")
+
+    def to_dict(self) -> dict:
+        """``{"type": "naca", "code", "chord", "leading_edge", "angle", "points", "closed_te", "thickness"}``."""
+        return {"type": "naca", **self._recipe}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> NacaCurve:
+        """The curve of a :meth:`to_dict` description (a missing key raises ``KeyError``)."""
+        return cls(d["code"], d["chord"], d["leading_edge"], d["angle"], d["points"], d["closed_te"], d["thickness"])
+
+
 # -- placed elements -----------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class AirfoilElement:
@@ -122,7 +169,7 @@ class AirfoilElement:
     points : (n, 2) array_like of float64
         The placed outline at full resolution (stored as a read-only copy), trailing edge first.
     curve : BoundaryCurve or CircleCurve
-        The exact boundary, through ``points``.
+        The exact boundary, through ``points`` (a :class:`NacaCurve` for a NACA element).
 
     Use the constructors :meth:`from_naca`, :meth:`from_file` and :meth:`circle`.
     """
@@ -161,13 +208,15 @@ class AirfoilElement:
         chord: float = 1.0,
         leading_edge=(0.0, 0.0),
         angle: float = 0.0,
-        n: int = 201,
+        n: int = NACA_POINTS,
         closed_te: bool = True,
         thickness: str = "vertical",
     ) -> AirfoilElement:
-        """A NACA 4-digit element, placed; see :func:`naca4` and :func:`place` for the parameters."""
-        section = naca4(code, n=n, closed_te=closed_te, thickness=thickness)
-        return cls.from_points(name, place(section, chord, leading_edge, angle))
+        """A NACA 4-digit element, placed: its curve is the :class:`NacaCurve` of the parameters (see
+        :func:`naca4_section` and :func:`place`), its points that curve's; checked not to cross itself."""
+        curve = NacaCurve(code, chord, leading_edge, angle, n=n, closed_te=closed_te, thickness=thickness)
+        check_outline(curve.points, name=f"element {name!r}")
+        return cls(name, curve.points, curve)
 
     @classmethod
     def from_file(

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ..errors import GeometryError
+from .naca import NACA_POINTS
 from .placement import AirfoilElement
 
 __all__ = ["three_element", "PRESETS", "preset", "THREE_ELEMENT"]
@@ -17,11 +18,12 @@ THREE_ELEMENT = (
 )
 
 
-def three_element(n: int = 201) -> list[AirfoilElement]:
+def three_element(n: int = NACA_POINTS) -> list[AirfoilElement]:
     """The seed's three-element airfoil: slat, main element and flap.
 
-    NACA 4-digit sections with the closed trailing edge and vertical thickness, which reproduce the
-    seed's coordinate files to 1e-4 chord (``docs/geometry.md``):
+    NACA 4-digit sections with the closed trailing edge and vertical thickness, whose curves pass within 1e-4
+    chord of the seed's coordinate files (``docs/geometry.md``); each is a :class:`NacaCurve` through a dense
+    section (``n`` points, joints at the leading edge and at x = p on both surfaces):
 
     ====  =========  =====  ==============  ===========================================
     name  section    chord  leading edge    rotation about the leading edge
@@ -34,7 +36,7 @@ def three_element(n: int = 201) -> list[AirfoilElement]:
     Parameters
     ----------
     n : int
-        Points per element (the seed's files have 201).
+        Points per element (default :data:`~airfoilmesh.geometry.naca.NACA_POINTS`; the seed's files have 201).
 
     Returns
     -------
