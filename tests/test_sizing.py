@@ -104,7 +104,7 @@ def test_three_element_walls_and_circles():
     rng = np.random.default_rng(2)
     p = np.column_stack([rng.uniform(-0.5, 1.5, 20_000), rng.uniform(-0.5, 0.5, 20_000)])
     proj = project_walls(p, curves)
-    ref, _ = _reference(curves, p)
+    ref, _ = _reference(curves, p, per_piece=16)  # 4,000 pieces a section: samples 2e-6 to 5e-5 apart
     assert np.abs(proj.distance - ref).max() <= 1e-12
     circle = CircleCurve((3.0, 0.0), 0.5)
     both = Walls({**curves, "Cylinder": circle}).project(p + [2.0, 0.0])
@@ -157,3 +157,17 @@ def test_sizing_function_must_be_positive(walls, key, value, match):
 def test_unknown_sizing_key(walls):
     with pytest.raises(ConfigError, match="unknown sizing key 'wal'"):
         SizingFunction.for_walls(walls, wal=0.1)
+
+
+def test_walks_that_run_out_of_hops_go_on(passage, walls, monkeypatch):
+    """One hop per walk: every walk that crosses a piece stops early and goes on from there, to the same
+    closest points."""
+    import airfoilmesh.sizing as sizing
+
+    rng = np.random.default_rng(7)
+    p = np.column_stack([rng.uniform(-26.5, 26.4, 5000), rng.uniform(-13.3, 16.8, 5000)])
+    want = walls.project(p)
+    monkeypatch.setattr(sizing, "_HOPS", 1)
+    got = Walls(passage.walls, axial=passage.axial).project(p)
+    np.testing.assert_allclose(got.distance, want.distance, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got.closest, want.closest, rtol=0, atol=1e-12)

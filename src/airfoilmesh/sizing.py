@@ -11,6 +11,9 @@ grid; each grid node gets its nearest dense sample of the walls (a k-d tree quer
 thousand); a point starts Newton from the sample of its cell's nearest corner when the four corners agree
 (their samples within two spline intervals of each other on one wall), and from all four corners' samples
 otherwise (cells crossed by the medial axis, where the closest wall point jumps), keeping the nearest result.
+When the walls' pieces are much shorter than the grid's cells (a dense spline, such as the preset's NACA
+sections of 4,001 points), a walk from a grid node's sample would cross many pieces: each point then starts
+from its own 4 nearest samples instead. A walk that runs out of its hops goes on from where it stopped.
 Newton runs on one cubic piece at a time (safeguarded: a Gauss-Newton step where the squared distance is not
 convex, halved where it would grow) and moves to the neighbouring piece when the minimum lies beyond the
 piece's end, so corners (a trailing edge) are handled: a point in a corner's wedge projects onto the corner.
