@@ -282,3 +282,22 @@ def test_sliding_step_is_the_mean_of_the_two_neighbours_projected(omega):
     assert angle == pytest.approx({0.5: 96.6704369, 0.25: 98.5758722}[omega], abs=1e-6)
     assert r.guarded_nodes == 0 and r.moved.tolist() == [2]
     np.testing.assert_array_equal(np.delete(r.mesh.nodes, 2, axis=0), np.delete(m.nodes, 2, axis=0))
+
+
+def test_sliding_keeps_the_joints_of_a_naca_curve():
+    """A NACA curve's joints (x = p on both surfaces, the leading edge) are wall nodes of a generated mesh and
+    stay put when the wall nodes slide; their neighbours move."""
+    from airfoilmesh.generate import generate
+    from airfoilmesh.generate.spec import MeshSpec
+    from airfoilmesh.geometry import AirfoilElement
+
+    g = generate([AirfoilElement.from_naca("Wing", "2412")], MeshSpec(elements=600))
+    curve = g.curves["Wing"]
+    wall = np.unique(g.mesh.boundaries["Wing"])
+    joints = [wall[(g.mesh.nodes[wall] == point).all(axis=1)] for point in curve.evaluate(curve.joints)]
+    assert [len(j) for j in joints] == [1, 1, 1]  # each joint is a node
+    joints = np.concatenate(joints)
+    slid = smooth(g.mesh, 0.5, iterations=3, curves=g.curves).mesh
+    np.testing.assert_array_equal(slid.nodes[joints], g.mesh.nodes[joints])
+    moved = np.hypot(*(slid.nodes[wall] - g.mesh.nodes[wall]).T) > 1e-9
+    assert moved.sum() > len(wall) // 2

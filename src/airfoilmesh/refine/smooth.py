@@ -337,7 +337,7 @@ def _sliding(mesh: Mesh, curves: Mapping[str, Any], allowed: np.ndarray):
 
     Returns a list of (name, nodes (S,) int64, faces (K, 2) of the group, curve, parameters (S,) of the nodes).
     A node slides when it is in exactly one group and two of its faces, in no periodic pair, allowed, and
-    not at a corner of the curve.
+    not at a corner or joint of the curve.
     """
     n = mesh.n_nodes
     groups_of = np.zeros(n, dtype=np.int64)
@@ -359,7 +359,9 @@ def _sliding(mesh: Mesh, curves: Mapping[str, Any], allowed: np.ndarray):
         if cand.size == 0:
             continue
         _, t, _ = curve.project(mesh.nodes[cand])
-        corner_t = np.concatenate([np.asarray(curve.corners, dtype=np.float64), [curve.length]])
+        # Corners and joints (where the curvature jumps, e.g. a NACA section's x = p) stay mesh nodes.
+        corner_t = np.concatenate([np.asarray(curve.corners, dtype=np.float64),
+                                   np.asarray(getattr(curve, "joints", ()), dtype=np.float64), [curve.length]])
         near_corner = (np.abs(t[:, None] - corner_t[None, :]) <= 1e-9 * curve.length).any(axis=1)
         if (~near_corner).any():
             plan.append((name, cand[~near_corner], faces, curve, t[~near_corner]))
