@@ -93,7 +93,8 @@ class _WallTable:
 
 def _wall_table(element, spec: MeshSpec, box, gaps) -> _WallTable:
     """Wall spacing of one element: wall, box and gap sizes, ``wall_angle`` of turning per span at most
-    (curvature), changing along the wall by at most ``growth`` per unit length."""
+    (curvature; that limit growing along the wall by at most ``curvature_growth`` per unit length, if > 0),
+    changing along the wall by at most ``growth`` per unit length."""
     fine = np.asarray(element.curve.sample(min(spec.wall_size, spec.gap_size) / 8), dtype=float)
     seg = np.roll(fine, -1, axis=0) - fine
     seg_len = np.hypot(*seg.T)
@@ -110,7 +111,13 @@ def _wall_table(element, spec: MeshSpec, box, gaps) -> _WallTable:
         kappa[corner] = 0.0
         kappa[corner] = np.maximum(np.roll(kappa, 1), np.roll(kappa, -1))[corner]
         with np.errstate(divide="ignore"):
-            size = np.minimum(size, np.radians(spec.wall_angle) / kappa)
+            turn_limit = np.radians(spec.wall_angle) / kappa
+        if spec.curvature_growth > 0:
+            # Behind a leading edge the curvature halves within a few percent of the chord: spans that grow
+            # as fast as the turn allows are long against the length over which the curvature changes, and
+            # curved (high-order) wall edges there converge below their order until refined several times.
+            turn_limit = _lipschitz_along(turn_limit, arc, length, spec.curvature_growth)
+        size = np.minimum(size, turn_limit)
     size = _lipschitz_along(size, arc, length, spec.growth)
     return _WallTable(fine, size, length / MIN_WALL_POINTS)
 

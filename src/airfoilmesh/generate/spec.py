@@ -91,6 +91,12 @@ class MeshSpec:
     wall_angle : float
         Largest turn of the wall across one span, in degrees: the spacing is at most ``wall_angle`` (in
         radians) times the local radius of curvature, so leading edges get finer spans. 0 turns it off.
+    curvature_growth : float
+        Largest growth of that curvature limit along the wall, per unit length: behind a leading edge the
+        spans then lengthen by at most this fraction of the distance travelled, so that they stay short
+        against the length over which the curvature changes. For meshes to be curved (order q > 1): with
+        ``wall_angle = 20`` and ``curvature_growth = 0.1`` the preset's curved walls converge at order q + 1
+        from the coarse mesh on (README, accuracy table). 0 (the default, the seed's sizing) turns it off.
     farfield_size : float
         Largest cell size, reached far from the airfoil (``SizeMax``/``VOut`` of every field).
     growth : float
@@ -120,15 +126,17 @@ class MeshSpec:
     # adds about 4.3 elements per marked one). Most of the count is in an even box reaching half a chord
     # round the airfoil; the leading edges (28 degrees of turn per span) and the narrow slat gap (a ball
     # just wider than the gap, ~3 cells across it) are finer, but not so fine that the spots hold more than
-    # the seed's share.
+    # the seed's share. (gap_size was 0.0085 until the preset's curves went through dense sections with
+    # joints: the wall nodes moved a little, the local count with them, and 0.0081 brings it back.)
     wall_size: float = 0.04
     box: tuple[float, float, float, float] | None = None
     box_margin: float = 0.5
     box_size: float = 0.065
-    gap_size: float = 0.0085
+    gap_size: float = 0.0081
     gap_radius: float = 0.02
     gaps: tuple[tuple[float, float, float], ...] | None = None
     wall_angle: float = 28.0
+    curvature_growth: float = 0.0
     farfield_size: float = 50.0
     growth: float = 0.5
     algorithm: int | str = 5
@@ -144,6 +152,7 @@ class MeshSpec:
                      "farfield_size", "growth"):
             put(name, _number(name, getattr(self, name)))
         put("box_margin", _number("box_margin", self.box_margin, allow_zero=True))
+        put("curvature_growth", _number("curvature_growth", self.curvature_growth, allow_zero=True))
         put("wall_angle", _number("wall_angle", self.wall_angle, allow_zero=True))
         if self.wall_angle > 90:
             raise ConfigError(f"wall_angle is the largest turn per wall span in degrees, <= 90; got "
