@@ -142,6 +142,24 @@ def test_preset_is_deterministic(preset):
     assert again.geo == preset.geo
 
 
+def test_curvature_growth_grades_the_spans_behind_leading_edges(preset):
+    """The seed's sizing doubles the main element's wall spans from one to the next behind its nose; with
+    curvature_growth = 0.1 neighbouring spans differ by less than 25 %, at the same count."""
+
+    def largest_step(g, name):
+        c = g.curves[name]
+        t = np.sort(c.project(g.mesh.nodes[np.unique(g.mesh.boundaries[name])])[1])
+        span = np.diff(np.append(t, c.length))
+        ratio = span / np.roll(span, 1)
+        return float(np.maximum(ratio, 1 / ratio)[1:-1].max())  # not across the trailing-edge corner
+
+    graded = generate_preset(curvature_growth=0.1)
+    assert count_ok(graded, 1554)
+    for name in ("Main", "Flap"):
+        assert largest_step(preset, name) > 1.9 and largest_step(graded, name) < 1.25, name
+        assert len(graded.mesh.boundaries[name]) > len(preset.mesh.boundaries[name])
+
+
 def test_another_target():
     result = generate_preset(elements=5000)
     assert count_ok(result, 5000)
@@ -301,6 +319,7 @@ def test_box_outside_the_far_field(no_gmsh):
     ("elements", 2.5), ("elements", 0), ("elements", True), ("tolerance", 0.6), ("algorithm", 3),
     ("algorithm", "bogus"), ("box", (1.0, 0.0, 0.0, 1.0)), ("box", (0, 1, 2)), ("gaps", [(0.0, 0.0)]),
     ("gaps", [(0.0, 0.0, -1.0)]), ("seed", -1), ("smoothing", 1.5), ("split_above", 10), ("wall_angle", 120),
+    ("curvature_growth", -0.1), ("curvature_growth", "slow"),
 ])
 def test_bad_spec_values(field, value):
     with pytest.raises(ConfigError, match=field):
