@@ -23,7 +23,8 @@ import numpy as np
 from ..errors import InputError
 from ..mesh import Mesh
 from ..quality import QualityReport, quality
-from ..verify import VerifyReport, verify
+from ..verify import verify
+from .seed import _numbered, _quality_tasks, _report_end, _StudyOutputs
 
 __all__ = ["run_passage_study", "PassageStudyResult", "tiled", "sample_points", "passage_figure", "PASSAGE_MESHES"]
 
@@ -36,17 +37,9 @@ _UNIT = "mm"
 
 
 @dataclass
-class PassageStudyResult:
+class PassageStudyResult(_StudyOutputs):
     """What :func:`run_passage_study` made: files, counts, checks, the refinement loop, timings."""
 
-    folder: Path
-    meshes: dict[str, Path] = field(default_factory=dict)
-    counts: dict[str, int] = field(default_factory=dict)
-    checks: dict[str, VerifyReport] = field(default_factory=dict)
-    qualities: dict[str, QualityReport] = field(default_factory=dict)
-    figures: list[tuple[Path, str]] = field(default_factory=list)
-    timings: list[tuple[str, float]] = field(default_factory=list)
-    report: Path | None = None
     loop: Any = None
     """The :class:`~airfoilmesh.refine.size.SizeRefineResult` of the refinement to the sizing function."""
     loop_seconds: float = 0.0
@@ -227,8 +220,6 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
 # -------------------------------------------------------------------------------------------------- figures
 def _figure_tasks(passage, meshes: dict[str, Mesh], fine: Mesh, h_fine: np.ndarray, points, proj, levels: int,
                   qualities: dict[str, QualityReport]):
-    from .seed import _FigureTask
-
     t = passage.translation
     coarse, refined = meshes["coarse"], meshes["refined"]
     tiles = {name: tiled(mesh, t) for name, mesh in meshes.items()}
@@ -238,7 +229,7 @@ def _figure_tasks(passage, meshes: dict[str, Mesh], fine: Mesh, h_fine: np.ndarr
     figs: list[tuple[str, str, str, dict[str, Any], int]] = []
 
     def add(name, caption, kind, cost, **kw):
-        figs.append((name, caption, kind, kw, cost))
+        figs.append((name, caption, "passage_figure", dict(kind=kind, **kw), cost))
 
     add("coarse", f"The coarse mesh ({coarse.n_elements:,} elements, the same size everywhere: no clustering) with the "
         "neighbouring passages tiled above and below: the periodic lines (coloured) match node for node.",
@@ -270,15 +261,7 @@ def _figure_tasks(passage, meshes: dict[str, Mesh], fine: Mesh, h_fine: np.ndarr
             "grid_figure", drawn // 20, meshes=[tiles[n] for n in uniform] * 2,
             labels=[f"level {k}" for k in range(1, levels + 1)] * 2, window=[le] * len(uniform) + [seam] * len(uniform),
             ncols=len(uniform), title="Uniform refinement at the leading edge and a periodic seam")
-    digits = max(2, len(str(len(figs))))
-    tasks = [_FigureTask(f"fig{k:0{digits}d}_{name}.png", caption, "passage_figure", dict(kind=kind, **kw), cost,
-                         module=__name__) for k, (name, caption, kind, kw, cost) in enumerate(figs, 1)]
-    for name, mesh in meshes.items():
-        tasks.append(_FigureTask(f"quality_{name}.png", f"Quality of the {name} mesh: angles, aspect ratios, "
-                                 "neighbour area ratios.", "quality_figure",
-                                 dict(report=qualities[name], title=f"Quality of the {name} mesh"),
-                                 mesh.n_elements // 4))
-    return tasks
+    return _numbered(figs, __name__) + _quality_tasks(meshes, qualities)
 
 
 # --------------------------------------------------------------------------------------------------- report
@@ -286,7 +269,6 @@ def _report(cfg, result: PassageStudyResult, meshes: dict[str, Mesh], names, siz
     from ..geometry.passage import PASSAGE_GROUPS, PERIODIC_PAIRS
 
     p = cfg.passage
-    folder = result.folder
     loop = result.loop
     c = p.corners
     lines = ["# airfoilmesh passage study", "",
@@ -367,17 +349,7 @@ def _report(cfg, result: PassageStudyResult, meshes: dict[str, Mesh], names, siz
                           + ", ".join(f"[{t}]({name}/{t})"
                                       for t in ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt"))
                           for name in cc) + ". The Gmsh model: [coarse.geo](coarse.geo).", ""]
-    if result.figures:
-        lines += ["## Figures", ""]
-        for path, caption in result.figures:
-            rel = path.relative_to(folder).as_posix()
-            lines += [f"![{caption}]({rel})", "", f"*{caption}*", ""]
-    lines += ["## Time of each step", "", "| step | seconds |", "|---|---|"]
-    lines += [f"| {name} | {dt:.2f} |" for name, dt in result.timings]
-    total = sum(dt for _, dt in result.timings)
-    lines += [f"| total (before this report) | {total:.2f} |", "", "## Config used", "", "```toml",
-              cfg.source.rstrip(), "```", ""]
-    return "\n".join(lines)
+    return "\n".join(lines + _report_end(result, cfg.source))
 
 
 def connectivity_counts(mesh: Mesh) -> tuple[int, int, int]:

@@ -102,8 +102,9 @@ def spot_quality(mesh: Mesh, spot: Spot, label: str) -> SpotQuality:
 
 
 @dataclass
-class StudyResult:
-    """What :func:`run_study` made: file paths, counts, checks and the time of each step."""
+class _StudyOutputs:
+    """What a study (the seed's, the passage's) made: its folder, mesh files and counts, checks, quality, figures,
+    the time of each step and the report."""
 
     folder: Path
     meshes: dict[str, Path] = field(default_factory=dict)
@@ -113,6 +114,12 @@ class StudyResult:
     figures: list[tuple[Path, str]] = field(default_factory=list)
     timings: list[tuple[str, float]] = field(default_factory=list)
     report: Path | None = None
+
+
+@dataclass
+class StudyResult(_StudyOutputs):
+    """What :func:`run_study` made: file paths, counts, checks and the time of each step."""
+
     smoothing: list[SpotQuality] = field(default_factory=list)
     """At the first spot: the coarse mesh, then local refinement smoothed with ``omega_compare`` and with
     ``omega`` (empty when ``omega_compare`` is None)."""
@@ -411,15 +418,24 @@ def _figure_tasks(cfg: Config, curves, meshes: dict[str, Mesh], compare: Mesh | 
         figs.append(_curved_figure(coarse, curved, spots))
     if adaptation is not None:
         figs.append(adaptation_figure(adaptation))
+    return _numbered(figs) + _quality_tasks(meshes, qualities)
+
+
+def _numbered(figs: list[tuple[str, str, str, dict[str, Any], int]], module: str = _FigureTask.module
+              ) -> list[_FigureTask]:
+    """``(name, caption, function, kwargs, cost)`` as tasks of ``module``'s functions, in order, their files
+    numbered ``fig01_NAME.png``, ``fig02_...`` (with more digits past 99): the numbers never skip."""
     digits = max(2, len(str(len(figs))))
-    tasks = [_FigureTask(f"fig{k:0{digits}d}_{name}.png", caption, function, kwargs, cost)
-             for k, (name, caption, function, kwargs, cost) in enumerate(figs, 1)]
-    for name, mesh in meshes.items():
-        tasks.append(_FigureTask(f"quality_{name}.png", f"Quality of the {name} mesh: angles, aspect ratios, "
-                                 "neighbour area ratios.", "quality_figure",
-                                 dict(report=qualities[name], title=f"Quality of the {name} mesh"),
-                                 mesh.n_elements // 4))
-    return tasks
+    return [_FigureTask(f"fig{k:0{digits}d}_{name}.png", caption, function, kwargs, cost, module)
+            for k, (name, caption, function, kwargs, cost) in enumerate(figs, 1)]
+
+
+def _quality_tasks(meshes: dict[str, Mesh], qualities: dict[str, QualityReport]) -> list[_FigureTask]:
+    """The quality figure of each mesh (angles, aspect ratios, neighbour area ratios), ``quality_NAME.png``."""
+    return [_FigureTask(f"quality_{name}.png", f"Quality of the {name} mesh: angles, aspect ratios, neighbour "
+                        "area ratios.", "quality_figure",
+                        dict(report=qualities[name], title=f"Quality of the {name} mesh"), mesh.n_elements // 4)
+            for name, mesh in meshes.items()]
 
 
 def _curved_figure(coarse: Mesh, curved: CurveResult, spots) -> tuple[str, str, str, dict[str, Any], int]:
@@ -564,7 +580,6 @@ def _ordered_loop(faces: np.ndarray) -> np.ndarray:
 
 
 def _report(cfg: Config, result: StudyResult, spots, names, levels) -> str:
-    folder = result.folder
     lines = ["# airfoilmesh study", "",
              "The seed's mesh study (AE623 Project 1, \"Mesh Generation\") made in one command: a coarse Delaunay "
              "mesh from Gmsh around the airfoil elements, local refinement at the spots below with smoothing, "
@@ -595,17 +610,22 @@ def _report(cfg: Config, result: StudyResult, spots, names, levels) -> str:
               + ". The Gmsh model: [coarse.geo](coarse.geo).", ""]
     if result.smoothing:
         lines += _smoothing_section(result, spots[0], cfg.study)
+    return "\n".join(lines + _report_end(result, cfg.source))
+
+
+def _report_end(result: _StudyOutputs, source: str) -> list[str]:
+    """The end of a study's report: the figures with their captions, the time of each step, the config used."""
+    lines = []
     if result.figures:
         lines += ["## Figures", ""]
         for path, caption in result.figures:
-            rel = path.relative_to(folder).as_posix()
+            rel = path.relative_to(result.folder).as_posix()
             lines += [f"![{caption}]({rel})", "", f"*{caption}*", ""]
     lines += ["## Time of each step", "", "| step | seconds |", "|---|---|"]
     lines += [f"| {name} | {dt:.2f} |" for name, dt in result.timings]
     total = sum(dt for _, dt in result.timings)
-    lines += [f"| total (before this report) | {total:.2f} |", "", "## Config used", "", "```toml",
-              cfg.source.rstrip(), "```", ""]
-    return "\n".join(lines)
+    return lines + [f"| total (before this report) | {total:.2f} |", "", "## Config used", "", "```toml",
+                    source.rstrip(), "```", ""]
 
 
 def _curved_section(result: StudyResult) -> list[str]:
