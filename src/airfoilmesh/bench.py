@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import returning_errors
 from .geometry import CircleCurve
 from .mesh import Mesh
 
@@ -580,28 +581,10 @@ def _environ(extra: dict[str, str]):
                 os.environ[k] = v
 
 
-def _returning_errors(fn: Callable, args: tuple) -> tuple[bool, object]:
-    """``(True, fn(*args))``, or ``(False, error)``: runs in a worker process.
-
-    An exception the parent could not unpickle would kill the pool's result thread and leave the parent
-    waiting forever, so an error that does not survive a pickle round trip is sent as a RuntimeError naming it.
-    """
-    import pickle
-
-    try:
-        return True, fn(*args)
-    except Exception as exc:
-        try:
-            pickle.loads(pickle.dumps(exc))
-        except Exception:
-            exc = RuntimeError(f"{type(exc).__name__}: {exc}")
-        return False, exc
-
-
 def _in_child(pool, fn: Callable, args: tuple, timeout: float | None):
     """``fn(*args)`` in ``pool``'s worker; its error is raised here; TimeoutError after ``timeout`` seconds."""
     try:
-        ok, value = pool.apply_async(_returning_errors, (fn, args)).get(timeout)
+        ok, value = pool.apply_async(returning_errors, (fn, args)).get(timeout)
     except multiprocessing.TimeoutError:
         raise TimeoutError(f"bench: a worker process gave no answer within {timeout:g} s") from None
     if not ok:

@@ -24,6 +24,25 @@ def quote(value: object, limit: int = QUOTE_LIMIT) -> str:
     return text if len(text) <= limit else f"{text[: limit - 3]}..."
 
 
+def returning_errors(fn, args: tuple = ()) -> tuple[bool, object]:
+    """``(True, fn(*args))``, or ``(False, error)``: what a worker process runs, so that its error is raised in
+    the parent.
+
+    An exception the parent could not unpickle would kill the pool's result thread and leave the parent
+    waiting forever, so an error that does not survive a pickle round trip is sent as a RuntimeError naming it.
+    """
+    import pickle
+
+    try:
+        return True, fn(*args)
+    except Exception as exc:
+        try:
+            pickle.loads(pickle.dumps(exc))
+        except Exception:
+            exc = RuntimeError(f"{type(exc).__name__}: {exc}")
+        return False, exc
+
+
 class InputError(ValueError):
     """Bad input given by the user (a file, a config, an argument)."""
 

@@ -18,7 +18,6 @@ import importlib
 import logging
 import multiprocessing
 import os
-import pickle
 import signal
 import sys
 import threading
@@ -34,7 +33,7 @@ import numpy as np
 
 from ..config import Config, Spot, default_spots, preset_config
 from ..curving import CurveResult, curve_result
-from ..errors import InputError
+from ..errors import InputError, returning_errors
 from ..generate import PRESET_ELEMENTS, generate, write_generated
 from ..formats.gri import read_gri, write_gri
 from ..geometry import three_element
@@ -455,20 +454,9 @@ def _curved_figure(coarse: Mesh, curved: CurveResult, spots) -> tuple[str, str, 
             2 * (coarse.n_elements + curved.mesh.n_elements))
 
 
-def _draw_in_worker(task: _FigureTask, path: Path) -> tuple[bool, Any]:
-    """``(True, path written)`` or ``(False, error)``; runs in a worker process.
-
-    An error that would not survive the trip back to the parent is sent as a RuntimeError naming it.
-    """
-    try:
-        function = getattr(importlib.import_module(task.module), task.function)
-        return True, function(path=path, **task.kwargs)
-    except Exception as exc:
-        try:
-            pickle.loads(pickle.dumps(exc))
-        except Exception:
-            exc = RuntimeError(f"{type(exc).__name__}: {exc}")
-        return False, exc
+def _draw(task: _FigureTask, path: Path) -> Path:
+    """Draw ``task`` into ``path``; runs in a worker process (through :func:`~airfoilmesh.errors.returning_errors`)."""
+    return getattr(importlib.import_module(task.module), task.function)(path=path, **task.kwargs)
 
 
 def _import_plot() -> None:
@@ -545,7 +533,7 @@ class _FigurePool:
         if timeout is None:
             timeout = _TIMEOUT_BASE + _TIMEOUT_PER_ELEMENT * sum(t.cost for t in tasks)
         order = sorted(range(len(tasks)), key=lambda i: -tasks[i].cost)
-        futures = {self._pool.submit(_draw_in_worker, tasks[i], folder / tasks[i].file): i for i in order}
+        futures = {self._pool.submit(returning_errors, _draw, (tasks[i], folder / tasks[i].file)): i for i in order}
         failed = None
         try:
             for future in as_completed(futures, timeout=timeout):
