@@ -140,6 +140,17 @@ def _as_points(points: Any) -> np.ndarray:
     return pts
 
 
+def _factors(q: int, points: Any):
+    """The 1D factors of the order-q basis at reference points: :func:`_silvester` of l1 = xi, l2 = eta and
+    l0 = 1 - xi - eta, and the indices (i, j, k = q - i - j) of each node's factors, in ``.gri`` order."""
+    _check_order(q)
+    pts = _as_points(points)
+    xi, eta = pts[:, 0], pts[:, 1]
+    ij = _lattice(q)
+    i, j = ij[:, 0], ij[:, 1]
+    return _silvester(q, xi), _silvester(q, eta), _silvester(q, 1.0 - xi - eta), (i, j, q - i - j)
+
+
 def lagrange(q: int, points: Any) -> np.ndarray:
     """The order-q Lagrange basis at reference points.
 
@@ -154,15 +165,8 @@ def lagrange(q: int, points: Any) -> np.ndarray:
     -------
     (P, n) float64: column k is the basis function of local node k (0-based, ``.gri`` order).
     """
-    _check_order(q)
-    pts = _as_points(points)
-    xi, eta = pts[:, 0], pts[:, 1]
-    p1, _ = _silvester(q, xi)
-    p2, _ = _silvester(q, eta)
-    p0, _ = _silvester(q, 1.0 - xi - eta)
-    ij = _lattice(q)
-    i, j = ij[:, 0], ij[:, 1]
-    return (p1[i] * p2[j] * p0[q - i - j]).T
+    (p1, _), (p2, _), (p0, _), (i, j, k) = _factors(q, points)
+    return (p1[i] * p2[j] * p0[k]).T
 
 
 def lagrange_gradients(q: int, points: Any) -> np.ndarray:
@@ -172,15 +176,7 @@ def lagrange_gradients(q: int, points: Any) -> np.ndarray:
     -------
     (P, n, 2) float64: ``[p, k, 0]`` is d phi_k / d xi at point p, ``[p, k, 1]`` is d phi_k / d eta.
     """
-    _check_order(q)
-    pts = _as_points(points)
-    xi, eta = pts[:, 0], pts[:, 1]
-    p1, d1 = _silvester(q, xi)
-    p2, d2 = _silvester(q, eta)
-    p0, d0 = _silvester(q, 1.0 - xi - eta)
-    ij = _lattice(q)
-    i, j = ij[:, 0], ij[:, 1]
-    k = q - i - j
+    (p1, d1), (p2, d2), (p0, d0), (i, j, k) = _factors(q, points)
     dxi = d1[i] * p2[j] * p0[k] - p1[i] * p2[j] * d0[k]
     deta = p1[i] * d2[j] * p0[k] - p1[i] * p2[j] * d0[k]
     return np.stack([dxi.T, deta.T], axis=-1)
