@@ -9,6 +9,12 @@ nodes on the curve). At each level:
 - area: the relative error of the area each wall encloses (-integral of x dy over its faces, along their traces,
   by an exact Gauss rule) against the curve's own (pi r^2; a spline's by Gauss on each of its cubic pieces).
 
+The preset is measured twice: on the seed's coarse mesh (the study's), and on the same geometry meshed for
+curving (``wall_angle = 20``, ``curvature_growth = 0.1``: spans behind each leading edge that grow slowly). Its
+curves are :class:`~airfoilmesh.geometry.NacaCurve` splines through 4,001 points of each section with joints
+where the section is not smooth (x = p on both surfaces, the leading edge), which the wall sampling keeps as
+nodes.
+
 ``python tests/test_accuracy.py`` prints the README's table.
 """
 
@@ -91,12 +97,26 @@ def circle():
     return bench_mesh(400)
 
 
-@pytest.fixture(scope="module")
-def preset():
+#: The preset meshed for curving: the seed's sizes, but leading edges of at most 20 degrees per span with the
+#: curvature limit growing by at most 0.1 per unit length behind them.
+FOR_CURVING = {"wall_angle": 20.0, "curvature_growth": 0.1}
+
+
+def preset_case(**spec):
     from airfoilmesh.generate import generate_preset
 
-    g = generate_preset()
+    g = generate_preset(**spec)
     return g.mesh, dict(g.curves)
+
+
+@pytest.fixture(scope="module")
+def preset():
+    return preset_case()
+
+
+@pytest.fixture(scope="module")
+def preset_for_curving():
+    return preset_case(**FOR_CURVING)
 
 
 @pytest.mark.parametrize("q", [1, 2, 3])
@@ -114,23 +134,49 @@ def test_higher_order_is_closer_to_the_circle(circle):
         assert dist[3][k] < dist[2][k] < 1e-2 * dist[1][k]
 
 
-def test_preset_converges_at_the_rate_its_geometry_allows(preset):
-    """The preset's walls are C2 cubic splines through NACA 4-digit points (whose camber line also jumps in
-    curvature at x = p): the distance falls at every level and with the order, at a rate of at least 2 for the
-    curved meshes over these levels, but q = 3 does not reach q + 1 there (see the README's table)."""
+@pytest.mark.parametrize("q", [1, 2, 3])
+def test_preset_meshed_for_curving_converges_at_q_plus_1(preset_for_curving, q):
+    """Over the table's three uniform levels (four meshes), and over the first three meshes alone."""
+    rows = levels(*preset_for_curving, q, 3)
+    dist, area = [r[1] for r in rows], [r[2] for r in rows]
+    assert rate(dist) >= q + 0.8, dist
+    assert rate(dist[:3]) >= q + 0.8, dist
+    assert rate(area) >= q + 0.8, area
+    assert np.all(np.diff(dist) < 0) and np.all(np.diff(area) < 0)
+
+
+def test_seed_mesh_is_short_of_the_asymptotic_range_at_its_leading_edges(preset):
+    """The seed's coarse mesh turns 35-39 degrees per span at the main element's nose and doubles its spans
+    behind it: its worst wall edges (just behind the noses) converge at a rate that rises towards q + 1 level by
+    level, reaching q + 0.7 only at the third (see the README's table)."""
     dist = {q: [r[1] for r in levels(*preset, q, 3)] for q in (1, 2, 3)}
     for q in (1, 2, 3):
-        assert np.all(np.diff(dist[q]) < 0), (q, dist[q])
+        per_level = -np.diff(np.log2(dist[q]))
+        assert np.all(per_level > 0) and per_level[-1] > per_level[0] + 0.1, (q, per_level)
+        assert q + 0.7 <= per_level[-1] < q + 1.05, (q, per_level)
     for k in range(4):
         assert dist[3][k] < dist[2][k] < dist[1][k]
-    assert rate(dist[1]) >= 1.5 and rate(dist[2]) >= 2.2 and rate(dist[3]) >= 2.2
+
+
+def test_joints_are_what_lets_q_2_and_3_converge(preset_for_curving):
+    """The same 4,001 points splined as one C2 curve (no joints, so no wall node at x = p or at the nose): the
+    edges across x = p see the jump in curvature, and q = 2 and 3 stall near rate 2."""
+    from airfoilmesh.generate import generate
+    from airfoilmesh.generate.spec import MeshSpec
+    from airfoilmesh.geometry import AirfoilElement, BoundaryCurve, three_element
+
+    plain = [AirfoilElement(e.name, e.points, BoundaryCurve(e.points)) for e in three_element()]
+    g = generate(plain, MeshSpec(**FOR_CURVING))
+    for q in (2, 3):
+        dist = [r[1] for r in levels(g.mesh, dict(g.curves), q, 3)]
+        assert rate(dist) < 2.5, (q, dist)
+        with_joints = [r[1] for r in levels(*preset_for_curving, q, 3)]
+        assert with_joints[-1] < dist[-1] / 4  # at the finest level, 4 (q = 2) and 58 (q = 3) times closer
 
 
 def _table() -> str:
-    from airfoilmesh.generate import generate_preset
-
-    g = generate_preset()
-    cases = {"circle": bench_mesh(400), "preset": (g.mesh, dict(g.curves))}
+    cases = {"circle": bench_mesh(400), "preset": preset_case(),
+             "preset, meshed for curving": preset_case(**FOR_CURVING)}
     lines = ["| wall | q | elements (levels 0-3) | largest distance to the curve | rate | area error | rate |",
              "|---|---|---|---|---|---|---|"]
     for name, (mesh, curves) in cases.items():
