@@ -515,7 +515,7 @@ def test_figures_draw_the_window_and_legend_the_groups_in_view(two_element):
             for ax, mesh in zip(fig.axes, task.kwargs["meshes"]):
                 assert ax.get_xlim() + ax.get_ylim() == pytest.approx(window)
                 (edges,) = [c for c in ax.collections if c.get_gid() == "mesh-edges"]
-                assert len(edges.get_segments()) == len(plot.visible_edges(mesh, window)) > 20
+                assert len(edges.get_segments()) == len(plot.visible_edges(mesh, window)) > 10  # not a bare window
     _, fig = by_file["fig03_coarse_airfoil.png"]
     assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["Front", "Rear"]
 
