@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from math import pi
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from airfoilmesh import Mesh
+from airfoilmesh import CircleCurve, Mesh
 
 DATA = Path(__file__).resolve().parent / "data"
 COURSE = DATA / "course"
@@ -24,6 +25,13 @@ def course_file(name: str) -> Path:
 @pytest.fixture
 def test_gri() -> Path:
     return course_file("test.gri")
+
+
+def write(tmp_path: Path, text: str | bytes, name: str = "m.gri") -> Path:
+    """Write ``text`` (str or bytes) to ``tmp_path / name``; returns the path."""
+    p = tmp_path / name
+    p.write_bytes(text.encode() if isinstance(text, str) else text)
+    return p
 
 
 def random_mesh(n_points: int = 200, seed: int = 0, shuffle: bool = True) -> Mesh:
@@ -66,3 +74,32 @@ def random_mesh(n_points: int = 200, seed: int = 0, shuffle: bool = True) -> Mes
 @pytest.fixture
 def rmesh() -> Mesh:
     return random_mesh(300, seed=1)
+
+
+def circle_annulus(move=None, n_wall: int = 12, rings=(1.0, 1.5, 2.2, 3.2)) -> tuple[Mesh, CircleCurve]:
+    """A coarse structured annulus around the unit circle (group 'Wall', 12 faces of 30 degrees by default;
+    'Farfield' the outer ring) and its circle; ``move = (node, xy)`` moves one node.
+
+    Node k*n_wall + j is node j of ring k; element 0 is (wall node 0, wall node 1, ring-1 node 0).
+    """
+    from airfoilmesh.topology import element_areas
+
+    pts = []
+    for k, r in enumerate(rings):
+        a = 2 * pi * (np.arange(n_wall) + 0.5 * (k % 2)) / n_wall
+        pts.append(r * np.column_stack([np.cos(a), np.sin(a)]))
+    pts = np.concatenate(pts)
+    tris, n = [], n_wall
+    for k in range(len(rings) - 1):
+        for j in range(n):
+            a, b, c, d = k * n + j, k * n + (j + 1) % n, (k + 1) * n + j, (k + 1) * n + (j + 1) % n
+            tris += [(a, b, c), (b, d, c)] if k % 2 == 0 else [(a, b, d), (a, d, c)]
+    tri = np.array(tris)
+    if move is not None:
+        pts[move[0]] = move[1]
+    cw = element_areas(pts, tri) < 0
+    tri[cw] = tri[cw][:, [0, 2, 1]]
+    assert (element_areas(pts, tri) > 0).all()
+    wall = np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)[:, ::-1]
+    outer = (len(rings) - 1) * n + np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)
+    return Mesh(pts, tri, {"Wall": wall, "Farfield": outer}), CircleCurve((0.0, 0.0), 1.0)

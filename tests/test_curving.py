@@ -6,13 +6,14 @@ from math import pi
 
 import numpy as np
 import pytest
+from conftest import circle_annulus
 
 from airfoilmesh import BoundaryCurve, CircleCurve, Mesh
 from airfoilmesh import highorder as ho
 from airfoilmesh.bench import bench_mesh
 from airfoilmesh.curving import curve, curve_result, curved_groups, fit_curves
 from airfoilmesh.errors import InputError
-from airfoilmesh.topology import element_areas, match_faces, mesh_edges
+from airfoilmesh.topology import match_faces, mesh_edges
 
 ORDERS = (1, 2, 3, 4)
 
@@ -29,32 +30,6 @@ def preset():
 @pytest.fixture(scope="module")
 def annulus_mesh():
     return bench_mesh(4000)
-
-
-def annulus(move=None, n_wall: int = 12, rings=(1.0, 1.5, 2.2, 3.2)) -> tuple[Mesh, CircleCurve]:
-    """A coarse structured annulus around the unit circle (group 'Wall'); ``move = (node, xy)`` moves one node.
-
-    Node k*n_wall + j is node j of ring k; element 0 is (wall node 0, wall node 1, ring-1 node 0).
-    """
-    pts = []
-    for k, r in enumerate(rings):
-        a = 2 * pi * (np.arange(n_wall) + 0.5 * (k % 2)) / n_wall
-        pts.append(r * np.column_stack([np.cos(a), np.sin(a)]))
-    pts = np.concatenate(pts)
-    tris, n = [], n_wall
-    for k in range(len(rings) - 1):
-        for j in range(n):
-            a, b, c, d = k * n + j, k * n + (j + 1) % n, (k + 1) * n + j, (k + 1) * n + (j + 1) % n
-            tris += [(a, b, c), (b, d, c)] if k % 2 == 0 else [(a, b, d), (a, d, c)]
-    tri = np.array(tris)
-    if move is not None:
-        pts[move[0]] = move[1]
-    cw = element_areas(pts, tri) < 0
-    tri[cw] = tri[cw][:, [0, 2, 1]]
-    assert (element_areas(pts, tri) > 0).all()
-    wall = np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)[:, ::-1]
-    outer = (len(rings) - 1) * n + np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)
-    return Mesh(pts, tri, {"Wall": wall, "Farfield": outer}), CircleCurve((0.0, 0.0), 1.0)
 
 
 def wall_face_nodes(out: Mesh, name: str) -> np.ndarray:
@@ -215,7 +190,7 @@ def test_curved_meshes_are_certified_valid_and_closer_to_the_true_area(preset, a
 
 def test_a_skinny_wall_element_is_fixed_by_relaxing_its_neighbours():
     # ring-1 node 0 pulled next to wall node 0: element 0 has a tiny angle where the 30-degree arc leaves node 0
-    mesh, circle = annulus(move=(12, (1.05, 0.0)))
+    mesh, circle = circle_annulus(move=(12, (1.05, 0.0)))
     for q in (2, 3, 4):
         with pytest.raises(InputError, match=r"element 1 \(1-based"):
             curve_result(mesh, {"Wall": circle}, q, fix=False)
@@ -231,7 +206,7 @@ def test_a_skinny_wall_element_is_fixed_by_relaxing_its_neighbours():
 def test_an_element_that_cannot_be_made_valid_is_named():
     # ring-1 node 0 between the chord of wall face (0, 1) and its arc: no curved element can be valid there
     a = 2 * pi / 24
-    mesh, circle = annulus(move=(12, 0.99 * np.array([np.cos(a), np.sin(a)])))
+    mesh, circle = circle_annulus(move=(12, 0.99 * np.array([np.cos(a), np.sin(a)])))
     with pytest.raises(InputError) as info:
         curve(mesh, {"Wall": circle}, 2)
     msg = str(info.value)
@@ -288,7 +263,7 @@ def test_a_face_off_the_curve_is_an_input_error(annulus_mesh):
 def test_curved_groups_are_the_airfoils_not_the_far_field(preset, annulus_mesh):
     mesh, curves = preset
     assert curved_groups(mesh) == list(curves)
-    assert curved_groups(annulus(n_wall=24)[0]) == ["Wall", "Farfield"]  # a polygonal far field bends too
+    assert curved_groups(circle_annulus(n_wall=24)[0]) == ["Wall", "Farfield"]  # a polygonal far field bends too
 
 
 def test_fit_follows_the_wall_nodes_and_keeps_the_trailing_edge(preset):
@@ -448,7 +423,7 @@ def test_cli_an_element_that_cannot_be_made_valid_exits_2_writing_nothing(tmp_pa
     from airfoilmesh.formats.sidecar import write_sidecar
 
     a = 2 * pi / 24
-    mesh, circle = annulus(move=(12, 0.99 * np.array([np.cos(a), np.sin(a)])))
+    mesh, circle = circle_annulus(move=(12, 0.99 * np.array([np.cos(a), np.sin(a)])))
     path = tmp_path / "thin.gri"
     write_gri(mesh, path)
     write_sidecar(path, {"Wall": circle})

@@ -5,7 +5,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import random_mesh
+from conftest import random_mesh, write
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -31,12 +31,6 @@ SQUARE = """4 2 2
 1 2 3
 2 4 3
 """
-
-
-def write(tmp_path, text, name="m.gri"):
-    p = tmp_path / name
-    p.write_bytes(text.encode() if isinstance(text, str) else text)
-    return p
 
 
 def same_mesh(a: Mesh, b: Mesh):

@@ -15,7 +15,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from conftest import COURSE, random_mesh
+from conftest import COURSE, random_mesh, write
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -26,12 +26,6 @@ from airfoilmesh.topology import edge_topology, element_areas, match_faces
 
 SQUARE = (COURSE / "test.gri").read_text().rstrip("\n") + "\n"  # the seed's two triangles, lines 1..17
 MESSAGE_LIMIT = 400  # characters of a message after "file:line: " (it quotes at most ~80 of the file)
-
-
-def write(tmp_path, text, name="m.gri"):
-    p = tmp_path / name
-    p.write_bytes(text.encode() if isinstance(text, str) else text)
-    return p
 
 
 def error_of(tmp_path, text, name="bad.gri") -> GriError:

@@ -7,41 +7,23 @@ from math import pi
 
 import numpy as np
 import pytest
+from conftest import circle_annulus
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.path import Path as MplPath
 
-from airfoilmesh import CircleCurve, Mesh, write_gri
+from airfoilmesh import write_gri
 from airfoilmesh import highorder as ho
 from airfoilmesh.cli import main
 from airfoilmesh.curving import curve, curve_result
 from airfoilmesh.study import plot
-from airfoilmesh.topology import element_areas, match_faces, mesh_edges
-
-
-def annulus(n_wall: int = 12, rings=(1.0, 1.5, 2.2, 3.2)) -> tuple[Mesh, dict]:
-    """A coarse structured annulus round the unit circle (group 'Wall', 12 faces: 30 degrees each)."""
-    pts = []
-    for k, r in enumerate(rings):
-        a = 2 * pi * (np.arange(n_wall) + 0.5 * (k % 2)) / n_wall
-        pts.append(r * np.column_stack([np.cos(a), np.sin(a)]))
-    pts = np.concatenate(pts)
-    tris, n = [], n_wall
-    for k in range(len(rings) - 1):
-        for j in range(n):
-            a, b, c, d = k * n + j, k * n + (j + 1) % n, (k + 1) * n + j, (k + 1) * n + (j + 1) % n
-            tris += [(a, b, c), (b, d, c)] if k % 2 == 0 else [(a, b, d), (a, d, c)]
-    tri = np.array(tris)
-    cw = element_areas(pts, tri) < 0
-    tri[cw] = tri[cw][:, [0, 2, 1]]
-    wall = np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)[:, ::-1]
-    outer = (len(rings) - 1) * n + np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)
-    return Mesh(pts, tri, {"Wall": wall, "Farfield": outer}), {"Wall": CircleCurve((0.0, 0.0), 1.0)}
+from airfoilmesh.topology import match_faces, mesh_edges
 
 
 @pytest.fixture(scope="module")
 def meshes():
-    mesh, curves = annulus()
+    mesh, circle = circle_annulus()
+    curves = {"Wall": circle}
     return mesh, curve(mesh, curves, 3), curves
 
 
