@@ -78,6 +78,7 @@ def _error_examples() -> dict:
     examples = {
         errors.InputError: errors.InputError("bad input"),
         errors.MeshError: errors.MeshError("elements refer to node 9, outside 0..3"),
+        errors.FileInputError: errors.FileInputError("case.gri", 7, "found 'x'; expected a number"),
         errors.GriError: errors.GriError("case.gri", 7, "found 'x'; expected a number"),
         errors.GeometryError: errors.GeometryError("NACA code '24x2'"),
         errors.ConfigError: errors.ConfigError("unknown key mesh.elemnts"),
@@ -98,7 +99,7 @@ def test_every_error_survives_a_pickle_round_trip(cls):
     back = pickle.loads(pickle.dumps(err))
     assert type(back) is cls and str(back) == str(err) and back.args == err.args
     assert vars(back) == vars(err)
-    if cls.__name__ == "GriError":
+    if cls.__name__ in ("FileInputError", "GriError"):
         assert (back.path, back.line, back.detail) == ("case.gri", 7, "found 'x'; expected a number")
         assert str(back) == "case.gri:7: found 'x'; expected a number"
         none = pickle.loads(pickle.dumps(cls("whole.gri", None, "the file is empty")))
