@@ -239,7 +239,8 @@ def relax_guarded(nodes: np.ndarray, corners: np.ndarray, which: np.ndarray, ome
     ----------
     nodes : (N, 2) float64
     corners : (L, 3) int64
-        The elements that have a node of ``which`` as a corner (each such element exactly once), valid.
+        Every element that has a node of ``which`` as a corner, once, valid (others may be listed too: they add
+        nothing to the sums and stay valid).
     which : (K,) int64
         0-based interior nodes (see :func:`neighbour_mean`), without repeats.
     omega : float
