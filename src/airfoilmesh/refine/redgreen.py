@@ -953,34 +953,46 @@ def _families_kept_valid(x0: np.ndarray, x1: np.ndarray, sub: np.ndarray, virtua
     back = np.zeros(moving.size, dtype=bool)
     if not virtual.size:
         return x1, back
+    threshold_v = MIN_AREA_FRACTION * _virtual_areas(x0, virtual, faces)
+    threshold_v[threshold_v <= 0] = -np.inf
+    bad_v = _virtual_areas(x1, virtual, faces) <= threshold_v
+    if not bad_v.any():  # the usual case
+        return x1, back
     slot = np.full(n, -1, dtype=np.int64)
     slot[moving] = np.arange(moving.size)
     # the nodes a virtual child depends on: its real corners, and the ends of its appended midpoints
     extra = np.maximum(virtual - n, 0)
     dep = np.concatenate([np.where(virtual < n, virtual, faces[extra, 0]),
                           np.where(virtual < n, virtual, faces[extra, 1])], axis=1)
-    threshold_v = MIN_AREA_FRACTION * _signed_areas(_with_middles(x0, faces), virtual)
-    threshold_v[threshold_v <= 0] = -np.inf
-    threshold_s = None
+    threshold_s = MIN_AREA_FRACTION * _signed_areas(x0, sub)
+    threshold_s[threshold_s <= 0] = -np.inf
     check_s = np.zeros(0, dtype=np.int64)
     while True:
-        bad = [dep[_signed_areas(_with_middles(x1, faces), virtual) <= threshold_v]]
-        if check_s.size:
-            bad.append(sub[check_s][_signed_areas(x1, sub[check_s]) <= threshold_s[check_s]])
-        s = slot[np.concatenate([b.ravel() for b in bad])]
+        bad = np.concatenate([dep[bad_v].ravel(),
+                              sub[check_s][_signed_areas(x1, sub[check_s]) <= threshold_s[check_s]].ravel()])
+        s = slot[bad]
         s = np.unique(s[s >= 0])
         s = s[~back[s]]
         if not s.size:
             return x1, back
-        if threshold_s is None:
-            threshold_s = MIN_AREA_FRACTION * _signed_areas(x0, sub)
-            threshold_s[threshold_s <= 0] = -np.inf
         x1 = x1.copy()
         x1[moving[s]] = x0[moving[s]]
         back[s] = True
         at = np.zeros(n, dtype=bool)
         at[moving[s]] = True
         check_s = np.flatnonzero(at[sub[:, 0]] | at[sub[:, 1]] | at[sub[:, 2]])
+        bad_v = _virtual_areas(x1, virtual, faces) <= threshold_v
+
+
+def _virtual_areas(x: np.ndarray, virtual: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Signed areas of the virtual red children (``x``: the real nodes; node ``N + i`` is the middle of
+    ``faces[i]``), as the guard computes them."""
+    n = x.shape[0]
+    p = x[np.minimum(virtual, n - 1)]
+    extra = virtual >= n
+    f = faces[virtual[extra] - n]
+    p[extra] = 0.5 * (x[f[:, 0]] + x[f[:, 1]])
+    return _areas(p[:, :, 0].ravel(), p[:, :, 1].ravel(), np.arange(3 * virtual.shape[0]).reshape(-1, 3))
 
 
 def _smooth_new(x: np.ndarray, sub: np.ndarray, inner: np.ndarray, w: float, iterations: int,
