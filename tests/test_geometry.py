@@ -569,6 +569,22 @@ class TestProjection:
         d_local = np.linalg.norm(c.evaluate(local.ravel()).reshape(*local.shape, 2) - q[:, None], axis=2)
         assert np.all(dist <= d_local.min(axis=1) + 1e-12)
 
+    def test_points_round_the_centre_of_a_noses_curvature(self):
+        """Points within 0.02 of a NACA curve's nose, inside it too: near the nose's centre of curvature (radius
+        0.0159) the squared distance is barely convex along the curve (its second derivative a few percent of
+        the Gauss-Newton one), so only Newton steps converge; the closest point still, to rounding."""
+        c = NacaCurve("2412")
+        rng = np.random.default_rng(4)
+        t0 = c.joints[1] + rng.uniform(-2e-3, 2e-3, 2000)
+        q = c.evaluate(t0) + rng.uniform(-0.02, 0.02, len(t0))[:, None] * unit_normals(c, t0)  # the nose: r 0.0159
+        closest, t, dist = c.project(q)
+        local = t[:, None] + np.linspace(-1e-4, 1e-4, 401)[None, :]
+        d_local = np.linalg.norm(c.evaluate(local.ravel()).reshape(*local.shape, 2) - q[:, None], axis=2)
+        assert np.all(dist <= d_local.min(axis=1) + 1e-14)
+        tangent = c.evaluate(t, 1)
+        tangent /= np.linalg.norm(tangent, axis=1)[:, None]
+        assert np.max(np.abs(np.sum((q - closest) * tangent, axis=1))) < 1e-14
+
     def test_points_near_corner(self, spline_2412):
         # behind the sharp trailing edge the closest point is the corner itself
         closest, t, dist = spline_2412.project([[1.05, 0.0], [1.001, 0.0]])

@@ -353,7 +353,8 @@ class BoundaryCurve(Curve):
         -----
         Starts from the nearest points of a dense sampling (k-d tree), then runs safeguarded Newton steps
         on squared distance, clamped to each candidate spline interval; the candidates are the intervals
-        of the few nearest samples and their neighbours (cyclically, so the corner is handled).
+        of the few nearest samples and their neighbours (cyclically, so the corner is handled). Where the
+        best candidate ends at an end of its interval, the search walks on along the curve from there.
         """
         p = _as_points(points)
         closest = np.empty_like(p)
@@ -386,7 +387,26 @@ class BoundaryCurve(Curve):
         width = np.diff(self._breaks)[segs]
         u0_own = self._dense_params[idx] - self._breaks[own]
         u = np.concatenate([width[:, :k], u0_own, np.zeros_like(u0_own)], axis=1)
-        closest, t, _, _ = self._newton(p, segs, u)
+        closest, t, best, u_best = self._newton(p, segs, u)
+        # Near a centre of curvature (inside a nose) the nearest samples are all about as near and may miss the
+        # interval of the minimum, so the best candidate stops at an end of its interval: walk on from there,
+        # interval by interval (the distance falls at every step), until the minimum is inside the window.
+        rows = np.arange(len(p))
+        seg = segs[rows, best]
+        low, high = u_best <= 0, u_best >= width[rows, best]
+        # ... only where the distance falls into the neighbouring interval too (else the end, e.g. a corner, is
+        # the minimum): the tangent there against the residual.
+        nb = np.where(low, (seg - 1) % n_seg, (seg + 1) % n_seg)
+        w_nb = np.where(low, np.diff(self._breaks)[nb], 0.0)[:, None]
+        c = self._coeffs[:, nb]  # (4, K, 2)
+        tangent = (3 * c[0] * w_nb + 2 * c[1]) * w_nb + c[2]
+        g = np.einsum("ij,ij->i", closest - p, tangent)
+        walk = np.flatnonzero((low & (g > 0)) | (high & (g < 0))) if n_seg >= 3 else np.zeros(0, dtype=np.int64)
+        for _ in range(n_seg):
+            if walk.size == 0:
+                break
+            closest[walk], t[walk], _, ok = self._project_near(p[walk], t[walk])
+            walk = walk[~ok]
         return closest, t, np.hypot(*(closest - p).T)
 
     def _project_near(self, p: np.ndarray, guess: np.ndarray):
@@ -428,8 +448,10 @@ class BoundaryCurve(Curve):
             g = np.sum(r * d1, axis=-1)
             speed2 = np.sum(d1 * d1, axis=-1)
             hess = speed2 + np.sum(r * d2, axis=-1)
-            # Newton where the squared distance is convex, else a Gauss-Newton step (always descends).
-            hess = np.where(hess > 0.1 * speed2, hess, speed2)
+            # Newton where the squared distance is convex, else a Gauss-Newton step (always descends). Only
+            # nearly flat counts as not convex: near a centre of curvature (inside a nose) hess is a few percent
+            # of speed2, where Gauss-Newton steps would be ten times too short to converge.
+            hess = np.where(hess > 1e-6 * speed2, hess, speed2)
             u_new = np.clip(u - g / hess, 0.0, width)
             pos_new, d1_new, d2_new = curve(u_new)
             f_new = np.sum((pos_new - q) ** 2, axis=-1)
