@@ -202,7 +202,10 @@ def _permute_by_sort(order: np.ndarray, values: np.ndarray, idx_bits: int) -> np
     Packs (order, value) and sorts: on millions of entries a sort streams through memory, where the
     scatter it replaces misses the cache on every write."""
     value_bits = _bits(values.max(initial=0))
-    if idx_bits + value_bits > 63 or values.size < (1 << 20):  # small: the scatter is in cache, and quicker
+    # Below some 8M entries (a 2.8M-element mesh's half-edges) the scatter is the quicker here: 15-23 ms against
+    # 30 ms for the 3M half-edges of a 1M-element mesh, 51 against 63 ms for 6M random ones; 160 against 131 ms
+    # for 12M (a 4M-element mesh).
+    if idx_bits + value_bits > 63 or values.size < (1 << 23):
         out = np.empty_like(values)
         out[order] = values
         return out
