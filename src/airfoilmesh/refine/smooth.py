@@ -219,10 +219,10 @@ def _complex_view(x: np.ndarray) -> np.ndarray:
 
 
 def _corner_areas(p: np.ndarray) -> np.ndarray:
-    """Signed areas (B,) of triangles with corners p (B, 3) complex: the same operations as :func:`_areas`."""
-    x0, y0 = p[:, 0].real, p[:, 0].imag
-    a = (p[:, 1].real - x0) * (p[:, 2].imag - y0)
-    a -= (p[:, 1].imag - y0) * (p[:, 2].real - x0)
+    """Signed areas (B,) of triangles with corners p (3, B) complex: the same operations as :func:`_areas`."""
+    x0, y0 = p[0].real, p[0].imag
+    a = (p[1].real - x0) * (p[2].imag - y0)
+    a -= (p[1].imag - y0) * (p[2].real - x0)
     return 0.5 * a
 
 
@@ -255,7 +255,7 @@ def relax_guarded(nodes: np.ndarray, corners: np.ndarray, which: np.ndarray, ome
     extra = np.zeros((0, 3), dtype=np.int64) if extra is None else extra
     n, k = nodes.shape[0], which.size
     cv = _complex_view(nodes)
-    slot = np.zeros(n, dtype=np.int64)  # 0: not moving, i + 1: which[i]
+    slot = np.zeros(n, dtype=np.int32 if k < 2**31 - 1 else np.int64)  # 0: not moving, i + 1: which[i]
     slot[which] = np.arange(1, k + 1)
     count = np.zeros(k + 1, dtype=np.int64)
     # The sum over its elements of the two other corners, for each node, per local corner j of the node: added
@@ -264,15 +264,17 @@ def relax_guarded(nodes: np.ndarray, corners: np.ndarray, which: np.ndarray, ome
     sums = np.zeros((3, k + 1), dtype=np.complex128)
     before = np.empty(corners.shape[0])
     for i, j in _blocks(corners.shape[0], 4):
-        blk = corners[i:j]
+        blk = corners[i:j].T  # (3, B): corner c of each element is row c
         p = np.take(cv, blk)
         before[i:j] = _corner_areas(p)
         at = np.take(slot, blk)
         for c in range(3):
-            keep = np.flatnonzero(at[:, c])
-            s = at[keep, c]
+            keep = np.flatnonzero(at[c])
+            s = np.take(at[c], keep)
             np.add.at(count, s, 1)
-            np.add.at(sums[c], s, np.take(p[:, (c + 1) % 3] + p[:, (c + 2) % 3], keep))
+            w = np.take(p[(c + 1) % 3], keep)
+            w += np.take(p[(c + 2) % 3], keep)
+            np.add.at(sums[c], s, w)
     total = np.zeros(k + 1, dtype=np.complex128)
     for c in range(3):
         total += sums[c]
@@ -290,7 +292,7 @@ def relax_guarded(nodes: np.ndarray, corners: np.ndarray, which: np.ndarray, ome
     cm = _complex_view(moved)
     after = np.empty(corners.shape[0] + extra.shape[0])
     for i, j in _blocks(corners.shape[0], 4):
-        after[i:j] = _corner_areas(np.take(cm, corners[i:j]))
+        after[i:j] = _corner_areas(np.take(cm, corners[i:j].T))
     xs, ys = np.ascontiguousarray(nodes[:, 0]), np.ascontiguousarray(nodes[:, 1])
     threshold = min_area_fraction * np.concatenate([before, _areas(xs, ys, extra)])
     threshold[threshold <= 0] = -np.inf
