@@ -203,6 +203,26 @@ def test_parent_map_text_reads_back_exactly(k, seed, kind):
     assert np.array_equal(back.ref, ref)  # exact, every value
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 80), st.integers(0, 2**32 - 1), st.sampled_from(["halves", "mixed", "any", "dyadic"]))
+def test_parent_map_of_codes_writes_the_same_text(k, seed, kind):
+    """A map given as rows of a table (as refinement makes it) writes the same bytes as the same map given
+    whole, whatever rows the table holds that no element uses; its ref is the table's rows."""
+    rng = np.random.default_rng(seed)
+    table = _halves(rng, 12)
+    if kind == "dyadic":
+        table = rng.integers(-2**20 + 1, 2**20, size=(12, 3, 2)) / 2.0**rng.integers(0, 11)
+    if kind in ("mixed", "any"):
+        rows = rng.random(12) < (1.0 if kind == "any" else 0.3)
+        table[rows] = rng.normal(size=(int(rows.sum()), 3, 2))
+    table = np.concatenate([table, [[[1000.0, 2.0**-10], [-3.0, 0.0], [0.0, 0.0]]]])  # never used
+    code = rng.integers(0, 12, size=k)
+    parent = rng.integers(0, 10**6, size=k)
+    coded = ParentMap.of_codes(parent, table, code, 10**6)
+    assert parent_map_bytes(coded) == parent_map_bytes(ParentMap(parent, table[code]))
+    assert np.array_equal(coded.ref, table[code]) and coded.n_parents == 10**6 and len(coded) == k
+
+
 def test_parent_map_identity_and_empty():
     pm = identity_parent_map(3)
     assert parent_map_bytes(pm).decode().split() == ["1", "0.0", "0.0", "1.0", "0.0", "0.0", "1.0",

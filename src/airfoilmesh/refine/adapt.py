@@ -490,7 +490,7 @@ def adapt(mesh: Mesh, indicator: Any, fraction: float | None = None, threshold: 
         same = unchanged_history(history)
         return AdaptResult(mesh, identity_parent_map(m), same, marked, None)
     result = refine_marked(history.refine_input(mesh), marked, omega=omega, curves=curves)
-    parents = ParentMap(result.parent, result.parent_ref, m)
+    parents = ParentMap.of_codes(*result.provenance, m)
     return AdaptResult(result.mesh, parents, advance_history(history, result), marked, result)
 
 
@@ -501,7 +501,7 @@ def _parent_map(result: Any) -> ParentMap:
     if isinstance(result, AdaptResult):
         return result.parents
     if isinstance(result, RefineResult):
-        return ParentMap(np.asarray(result.parent), np.asarray(result.parent_ref), None)
+        return ParentMap.of_codes(*result.provenance, None)
     raise InputError(f"expected an AdaptResult, a ParentMap or a RefineResult, got {type(result).__name__}")
 
 

@@ -419,9 +419,11 @@ def check_history(h: History, mesh: Mesh, path: str | os.PathLike | None = None,
 
 
 # -------------------------------------------------------------------------------------------- parent map
-@dataclass(frozen=True, eq=False)
 class ParentMap:
     """Where every element of an adapted mesh comes from.
+
+    ``ParentMap(parent, ref, n_parents=None)``, or :meth:`of_codes` (the reference corners as rows of a small
+    table, made into ``ref`` when first asked: a refinement's children take a few dozen different ones).
 
     Attributes
     ----------
@@ -438,9 +440,36 @@ class ParentMap:
         Number of elements of the input mesh (None when unknown, e.g. read from a file).
     """
 
-    parent: np.ndarray
-    ref: np.ndarray
-    n_parents: int | None = None
+    __slots__ = ("parent", "n_parents", "_ref", "_codes")
+
+    def __init__(self, parent: np.ndarray, ref: np.ndarray, n_parents: int | None = None):
+        object.__setattr__(self, "parent", parent)
+        object.__setattr__(self, "n_parents", n_parents)
+        object.__setattr__(self, "_ref", ref)
+        object.__setattr__(self, "_codes", None)
+
+    @classmethod
+    def of_codes(cls, parent: np.ndarray, table: np.ndarray, code: np.ndarray,
+                 n_parents: int | None = None) -> ParentMap:
+        """The map whose ``ref`` is ``table[code]``: table (T, 3, 2) float64, code (M',) int in 0..T-1."""
+        pm = cls(parent, None, n_parents)
+        object.__setattr__(pm, "_codes", (table, code))
+        return pm
+
+    @property
+    def ref(self) -> np.ndarray:
+        if self._ref is None:
+            table, code = self._codes
+            object.__setattr__(self, "_ref", _frozen(np.take(table, code, axis=0)))
+        return self._ref
+
+    @property
+    def codes(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(table, code)`` when the map was made by :meth:`of_codes`, else None."""
+        return self._codes
+
+    def __setattr__(self, name, value):
+        raise AttributeError("ParentMap is immutable")
 
     def __len__(self) -> int:
         return int(self.parent.shape[0])
@@ -448,8 +477,8 @@ class ParentMap:
 
 def identity_parent_map(n_elements: int) -> ParentMap:
     """Every element its own parent, with the reference triangle's corners."""
-    return ParentMap(_frozen(np.arange(n_elements, dtype=np.int64)),
-                     _frozen(np.broadcast_to(CORNERS, (n_elements, 3, 2))), n_elements)
+    return ParentMap.of_codes(_frozen(np.arange(n_elements, dtype=np.int64)), _frozen(CORNERS[None]),
+                              _frozen(np.zeros(n_elements, dtype=np.int64)), n_elements)
 
 
 def parents_path(gri_path: str | os.PathLike) -> Path:
@@ -549,13 +578,15 @@ def _scan_short(ref: np.ndarray):
     return short, max(1, _SHORT_BITS - zeros), lo, hi
 
 
-def _short_rows(parent1: np.ndarray, ref: np.ndarray, d: int, lo: int, hi: int) -> np.ndarray:
+def _short_rows(parent1: np.ndarray, vals: np.ndarray, index: np.ndarray | None, d: int, lo: int,
+                hi: int) -> np.ndarray:
     """The lines (K, W) uint8 of rows whose values are all multiples of 2^-d (``parent1`` the 1-based parents):
-    the parent, then the six values in fixed point. All six fields of a line come from one table of the
-    combinations of the values that occur (lo..hi, in units of 2^-10), or one field at a time when there are
-    too many; the line is laid out in 8-byte words (spaces pad the parent's field on the left and the
-    values' on the left), so the table rows are copied as words."""
-    k = ref.shape[0]
+    the parent, then the six values in fixed point; line i's values are ``vals[i]``, or ``vals[index[i]]``
+    (``vals`` then the few different rows). All six fields of a line come from one table of the combinations
+    of the values that occur (lo..hi, in units of 2^-10), or one field at a time when there are too many; the
+    line is laid out in 8-byte words (spaces pad the parent's field on the left and the values' on the left),
+    so the table rows are copied as words."""
+    k = parent1.shape[0]
     shift = _SHORT_BITS - d
     base = lo >> shift
     r = (hi >> shift) - base + 1
@@ -588,15 +619,23 @@ def _short_rows(parent1: np.ndarray, ref: np.ndarray, d: int, lo: int, hi: int) 
     # partial sum is an integer below 2^53, so it is exact in any order of summation.
     weights = (float(r) ** np.arange(5, -1, -1)) * 2.0**d
     offset = base * float(r) ** np.arange(5, -1, -1)
+
+    def codes(v):
+        with np.errstate(invalid="ignore"):
+            return (v @ weights - offset.sum()).astype(np.int64)
+
+    def units(v):
+        with np.errstate(invalid="ignore"):
+            return (v * 2.0**d).astype(np.int64) - base
+
+    if index is not None:  # each different row once, then a gather per line
+        of_row = codes(vals) if g == 6 else units(vals)
     for i in range(0, k, _ROWS):
-        blk = ref[i : i + _ROWS]
         if g == 6:
-            with np.errstate(invalid="ignore"):
-                code = (blk @ weights - offset.sum()).astype(np.int64)
+            code = codes(vals[i : i + _ROWS]) if index is None else np.take(of_row, index[i : i + _ROWS])
             out64[i : i + _ROWS, wi // 8 :] = np.take(table64, code, axis=0, mode="clip")  # clip: long rows
         else:
-            with np.errstate(invalid="ignore"):
-                n = (blk * 2.0**d).astype(np.int64) - base
+            n = units(vals[i : i + _ROWS]) if index is None else np.take(of_row, index[i : i + _ROWS], axis=0)
             rows = out[i : i + _ROWS]
             for c in range(6):
                 at = wi + pad + c * wf
@@ -621,19 +660,31 @@ def parent_map_text(pm: ParentMap) -> memoryview:
     k = parent.shape[0]
     if k == 0:
         return memoryview(b"")
-    ref = np.ascontiguousarray(pm.ref, dtype=np.float64).reshape(k, 6)
-    short, d, lo, hi = _scan_short(ref)
+    if pm.codes is not None:  # the few different rows, scanned once each
+        table, code = pm.codes
+        code = np.asarray(code, dtype=np.int64)
+        used = np.flatnonzero(np.bincount(code, minlength=table.shape[0]))
+        row = np.full(table.shape[0], -1, dtype=np.int64)
+        row[used] = np.arange(used.size)
+        vals = np.ascontiguousarray(np.take(table, used, axis=0), dtype=np.float64).reshape(-1, 6)
+        index = row[code]
+    else:
+        vals, index = np.ascontiguousarray(pm.ref, dtype=np.float64).reshape(k, 6), None
+    short, d, lo, hi = _scan_short(vals)
     if (hi - lo) >> (_SHORT_BITS - d) >= 1 << 16:  # too many different values for a table (never in practice)
         short[:] = False
+    if index is not None:
+        short = short[index]
     if short.all():
-        return memoryview(_short_rows(parent + 1, ref, d, lo, hi)).cast("B")
+        return memoryview(_short_rows(parent + 1, vals, index, d, lo, hi)).cast("B")
     if not short.any():
+        ref = vals if index is None else vals[index]
         return memoryview(_long_rows(parent + 1, ref + 0.0)).cast("B")  # + 0.0: no "-0.0" in the file
     # Both kinds of line, kept in element order: runs of short lines (made for every row, the few long ones
     # then left out) and of long lines, joined.
-    sb = memoryview(_short_rows(parent + 1, ref, d, lo, hi)).cast("B")
+    sb = memoryview(_short_rows(parent + 1, vals, index, d, lo, hi)).cast("B")
     li = np.flatnonzero(~short)
-    lb = memoryview(_long_rows(parent[li] + 1, ref[li] + 0.0)).cast("B")
+    lb = memoryview(_long_rows(parent[li] + 1, (vals[li] if index is None else vals[index[li]]) + 0.0)).cast("B")
     ws, wl = len(sb) // k, len(lb) // li.size
     change = np.flatnonzero(short[1:] != short[:-1]) + 1
     start = np.concatenate([[0], change])

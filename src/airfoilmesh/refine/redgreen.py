@@ -165,18 +165,29 @@ class RefineResult:
         return int(np.count_nonzero(self.green >= 0))
 
     @cached_property
-    def _provenance(self) -> tuple[np.ndarray, np.ndarray]:
+    def provenance(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(parent, table, code)``: ``parent`` and ``parent_ref = table[code]`` without making the (M, 3, 2)
+        array; ``table`` (T, 3, 2) holds the reference triangles, ``code`` (M,) int64 the row of each element."""
         if self.lineage is None:
             m = self.mesh.n_elements
-            return _frozen(np.arange(m, dtype=np.int64)), _frozen(np.broadcast_to(_REF6[:3], (m, 3, 2)))
+            return (_frozen(np.arange(m, dtype=np.int64)), _frozen(_REF6[None, :3]),
+                    _frozen(np.zeros(m, dtype=np.int64)))
         parent, table, code = self.lineage()
-        return _frozen(np.asarray(parent, dtype=np.int64)), _frozen(np.take(table, code, axis=0))
+        return (_frozen(np.asarray(parent, dtype=np.int64)), _frozen(np.asarray(table, dtype=np.float64)),
+                _frozen(np.asarray(code, dtype=np.int64)))
+
+    @cached_property
+    def _parent_ref(self) -> np.ndarray:
+        _, table, code = self.provenance
+        if self.lineage is None:
+            return _frozen(np.broadcast_to(_REF6[:3], (code.size, 3, 2)))
+        return _frozen(np.take(table, code, axis=0))
 
     @property
     def parent(self) -> np.ndarray:
         """(M,) int64: for each element of ``mesh``, the 0-based element of the input mesh it comes from (an
         unrefined element is its own parent)."""
-        return self._provenance[0]
+        return self.provenance[0]
 
     @property
     def parent_ref(self) -> np.ndarray:
@@ -193,7 +204,7 @@ class RefineResult:
         after they were made), so that they are exact (multiples of 1/4) and a corner the child shares with its
         parent is exactly that reference corner. (With no smoothing and no curve that is also where the nodes
         are.)"""
-        return self._provenance[1]
+        return self._parent_ref
 
 
 # --------------------------------------------------------------------------------------------- inputs
