@@ -17,6 +17,7 @@ from airfoilmesh.formats.sidecar import read_sidecar, sidecar_path, write_sideca
 from airfoilmesh.geometry import CircleCurve
 from airfoilmesh.mesh import corner_columns
 from airfoilmesh.refine import RefineResult, refine_edges, refine_local, refine_marked, refine_uniform_result
+from airfoilmesh.refine.redgreen import _N_PATTERN_REFS
 from airfoilmesh.topology import mesh_edges
 
 from test_refine import periodic_strip, thin_gap_mesh
@@ -45,6 +46,30 @@ def _distance(mesh: Mesh, curves) -> float:
 def _closure(mesh: Mesh) -> float:
     sums, perimeter = ho.curved_closure(mesh)
     return float((np.hypot(*sums.T) / perimeter).max())
+
+
+def _face_gap(mesh: Mesh, points: int = 7) -> float:
+    """The largest distance between the two sides of an interior face: each element's face curve (its map on the
+    face, whatever its order) at ``points`` parameters from one end of the face to the other, compared."""
+    topo = mesh_edges(mesh)
+    two = np.flatnonzero(topo.second >= 0)
+    t = np.linspace(0.0, 1.0, points)
+    ref = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    starts = np.cumsum([0] + [len(g) for g in mesh.element_groups])
+
+    def on_face(half_edges, t):
+        e, f = half_edges // 3, np.array([2, 0, 1])[half_edges % 3]  # face f runs from corner f+1 to corner f+2
+        out = np.empty((e.size, t.size, 2))
+        for g, (grp, q) in enumerate(zip(mesh.element_groups, mesh.orders)):
+            sel = np.flatnonzero((e >= starts[g]) & (e < starts[g + 1]))
+            a, b = ref[(f[sel] + 1) % 3], ref[(f[sel] + 2) % 3]
+            pts = a[:, None] + t[None, :, None] * (b - a)[:, None]
+            phi = ho.lagrange(q, pts.reshape(-1, 2)).reshape(sel.size, t.size, -1)
+            out[sel] = np.einsum("kpj,kjd->kpd", phi, mesh.nodes[grp[e[sel] - starts[g]]])
+        return out
+
+    # the two half-edges of a face run in opposite directions
+    return float(np.abs(on_face(topo.first[two], t) - on_face(topo.second[two], t[::-1])).max())
 
 
 def _elements(mesh: Mesh):
@@ -160,23 +185,58 @@ def test_groups_keep_their_order_and_their_children(annulus):
 
 
 # --------------------------------------------------------------------------------------- local and marked
-def test_preset_curved_to_q3_and_locally_refined_stays_valid(preset):
+@pytest.fixture(scope="module")
+def preset_q3_local(preset):
     from airfoilmesh.config import default_spots, preset_config
 
     curves = dict(preset.curves)
     c = curve_result(preset.mesh, curves, 3)
     circles = [(s.x, s.y, s.r) for s in default_spots(preset_config().elements)]
-    r = refine_local(c.mesh, circles, omega=0.1, curves=curves)
-    rng = np.random.default_rng(5)
-    for _ in range(3):
+    return refine_local(c.mesh, circles, omega=0.1, curves=curves), curves
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_preset_curved_to_q3_and_locally_refined_stays_valid(preset_q3_local, seed):
+    # Removing green families made children whose faces next to an order-1 element came out curved by 2e-5 (their
+    # nodes on one member's map, extrapolated over the rest of the family's triangle): 11 of these 12 seeds failed
+    # verify's area check, and seed 6 passed it with 19 such faces.
+    r, curves = preset_q3_local
+    rng = np.random.default_rng(seed)
+    scale = np.abs(r.mesh.nodes).max()
+    for _ in range(4):
         out = r.mesh
         assert out.orders == (3, 1)
         b = ho.jacobian_bounds(out)
         assert b.valid and b.scaled.min() > 0.5
         assert verify(out).ok and _closure(out) <= 1e-14
+        assert _face_gap(out) <= 64 * np.finfo(float).eps * scale
         assert _distance(out, curves) <= 1e-12
         r = refine_marked(r, rng.random(out.n_elements) < 0.25, omega=0.1, curves=curves)
     assert r.n_green > 0
+
+
+@pytest.mark.parametrize("q", [2, 3])
+@pytest.mark.parametrize("scope", ["wall", "all"])
+def test_removed_families_keep_the_mesh_conforming(annulus, q, scope):
+    """After marked cycles that remove green families, both sides of every interior face are the same curve (to
+    rounding), next to order-1 elements too, and verify's area check holds: a removed family's children are on
+    the piecewise map of its members (each node on the member holding it)."""
+    mesh, curves = annulus
+    r = curve(mesh, curves, q, scope)
+    rng = np.random.default_rng(q)
+    scale = np.abs(mesh.nodes).max()
+    family_children = 0
+    for _ in range(4):
+        m = r.mesh if isinstance(r, RefineResult) else r
+        c = m.nodes[m.corners].mean(axis=1)
+        marks = (rng.random(m.n_elements) < 0.15) & (np.hypot(*c.T) < 1.2)  # the wall and a ring above it
+        r = refine_marked(r, marks, omega=0.1, curves=curves)
+        family_children += int((r.provenance[2] >= _N_PATTERN_REFS).sum())  # children of removed families
+        out = r.mesh
+        assert _face_gap(out) <= 64 * np.finfo(float).eps * scale
+        assert verify(out).ok and ho.jacobian_bounds(out).valid
+        assert _distance(out, curves) <= 1e-12
+    assert family_children > 100 and r.n_green > 0
 
 
 def test_smoothing_moves_the_high_order_nodes_with_the_corners(annulus):

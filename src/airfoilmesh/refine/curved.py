@@ -8,6 +8,10 @@ each child its parent and the child's corners in the parent's reference triangle
   of the parent's nodes) at the child's reference nodes carried into the parent's reference triangle, so the
   children of a curved element tile it exactly, and a new corner node is the parent's map at the edge's middle,
   on the curved edge (not at the chord's midpoint). A child of an order-1 parent stays of order 1.
+- A child of a removed green family lies in the family's triangle, the union of its 2-3 members (input elements,
+  whose maps agree on the edges they share): each of its nodes is the map of the member that contains the node's
+  straight position, at its coordinates there (:func:`_family_child_nodes`), so a child's face on a face of the
+  family's triangle is on that member's face, and on its neighbour's (the mesh stays conforming).
 - Edge nodes are shared between the two children on an edge: they are numbered by the child mesh's edge
   topology (:func:`airfoilmesh.topology.mesh_edges`), once per edge, never matched by coordinates.
 - New wall nodes (on the faces of curved boundary groups) are then projected onto their curve, and the inner
@@ -23,11 +27,10 @@ each child its parent and the child's corners in the parent's reference triangle
   bound of what rounding can change; the parent's bound is known on a mesh this module made (cached on it), is
   twice the area for an element at its straight positions, and is otherwise certified by
   :func:`airfoilmesh.highorder.jacobian_bounds`, which also certifies every child that snapping, smoothing or a
-  wall moved (and those of removed green families, which reach outside the input element they are mapped
-  from). Where smoothing made a child invalid, the smoothing of its corners is undone; where snapping did, its
-  neighbourhood is relaxed as :func:`airfoilmesh.curving.curve` relaxes it (a relaxed order-1 neighbour joins
-  the first order-q group); an element nothing makes valid is an :class:`~airfoilmesh.errors.InputError` naming
-  it.
+  wall moved (and those of removed green families, on a piecewise map). Where smoothing made a child invalid,
+  the smoothing of its corners is undone; where snapping did, its neighbourhood is relaxed as
+  :func:`airfoilmesh.curving.curve` relaxes it (a relaxed order-1 neighbour joins the first order-q group); an
+  element nothing makes valid is an :class:`~airfoilmesh.errors.InputError` naming it.
 
 Layout: element group g of the output holds the children of group g of the input, in the order of the order-1
 refinement (so the result's ``green``, ``parent`` and ``parent_ref`` follow that order, group by group). Nodes: the
@@ -129,10 +132,11 @@ def _child_matrix(tri: np.ndarray, q: int) -> np.ndarray:
 
 def _child_nodes(Xp: np.ndarray, parents: np.ndarray, codes: np.ndarray, table: np.ndarray, q: int,
                  uniform: bool) -> np.ndarray:
-    """(K, n, 2) the parent's map at each child's reference nodes: one matrix per reference triangle of the
-    split patterns (a few dozen), one evaluation per child for the others (children of removed families). The
-    map is taken relative to the parent's first node, so its rounding is relative to the element's size.
-    ``uniform``: the children are the red ones of the rows of Xp, four by four."""
+    """(K, n, 2) the parent's map at each child's reference nodes, one matrix per reference triangle of the
+    split patterns (a few dozen); the rows of children of removed families (codes from ``_N_PATTERN_REFS``) are
+    left for :func:`_family_child_nodes`. The map is taken relative to the parent's first node, so its rounding
+    is relative to the element's size. ``uniform``: the children are the red ones of the rows of Xp, four by
+    four."""
     n = Xp.shape[1]
     if uniform:
         L = np.concatenate([_child_matrix(table[c], q) for c in rg._RED_CODES])  # (4 n, n)
@@ -143,8 +147,7 @@ def _child_nodes(Xp: np.ndarray, parents: np.ndarray, codes: np.ndarray, table: 
             X[i:i + _BLOCK] += P[:, :1]
         return X.reshape(-1, n, 2)
     X = np.empty((parents.size, n, 2))
-    pattern = codes < rg._N_PATTERN_REFS
-    rows = np.flatnonzero(pattern)
+    rows = np.flatnonzero(codes < rg._N_PATTERN_REFS)
     order = rows[np.argsort(codes[rows], kind="stable")]
     kinds, cuts = np.unique(codes[order], return_index=True)
     cuts = np.append(cuts, order.size)
@@ -155,13 +158,47 @@ def _child_nodes(Xp: np.ndarray, parents: np.ndarray, codes: np.ndarray, table: 
         P -= P0
         X[sel] = np.matmul(_child_matrix(table[code], q), P)
         X[sel] += P0
-    rest = np.flatnonzero(~pattern)
-    if rest.size:
-        pts = _mapped_reference_nodes(table[codes[rest]], q)  # (R, n, 2)
-        L = ho.lagrange(q, pts.reshape(-1, 2)).reshape(rest.size, n, n)
-        P = Xp[parents[rest]]
-        X[rest] = np.matmul(L, P - P[:, :1]) + P[:, :1]
     return X
+
+
+def _family_child_nodes(Xp: np.ndarray, row_of: np.ndarray, x: np.ndarray, base_corners: np.ndarray,
+                        members: np.ndarray, corners: np.ndarray, lat: _Lattice) -> np.ndarray:
+    """(R, n, 2) the nodes of children of removed families on the piecewise map of their family's triangle.
+
+    The triangle is the union of its members (input elements), whose maps agree on the edges they share; each
+    node is put on the map of the member containing its straight position (the member where its barycentric
+    coordinates are least negative), at those coordinates; an order-1 member's map is the identity. So a face of
+    a child on a face of the family's triangle is on that member's face, hence on its neighbour's, and no map is
+    evaluated outside its element.
+
+    Parameters
+    ----------
+    Xp : (Mq, n, 2) the nodes of the input's order-q elements; row_of : (M,) their row there (-1: order 1)
+    x : (N', 2) the nodes as the plan made them (the input's corners first); base_corners : (M, 3) the input's
+    members : (R, 3) each child's family members, repeated to 3; corners : (R, 3) the children's corners
+    """
+    q, n = lat.q, lat.bary.shape[0]
+    out = np.empty((members.shape[0], n, 2))
+    block = max(1, _BLOCK // n)  # the members' nodes for every node of a block: (B n, n, 2) floats
+    for i in range(0, members.shape[0], block):
+        mem = members[i:i + block]
+        b = mem.shape[0]
+        S = np.matmul(lat.bary, x[corners[i:i + block]])                 # (B, n, 2) straight positions
+        tri = x[base_corners[mem]]                                       # (B, 3, 3, 2)
+        ref = rg._reference_coordinates(tri.reshape(-1, 3, 2), np.repeat(S, 3, axis=0)).reshape(b, 3, n, 2)
+        inside = np.minimum(np.minimum(ref[..., 0], ref[..., 1]), 1.0 - ref[..., 0] - ref[..., 1])
+        best = np.argmax(inside, axis=1)                                 # (B, n)
+        ref = np.take_along_axis(ref, best[:, None, :, None], axis=1)[:, 0].reshape(-1, 2)
+        row = row_of[np.take_along_axis(mem, best, axis=1)].ravel()      # (B n,)
+        val = S.reshape(-1, 2)
+        curved = np.flatnonzero(row >= 0)
+        if curved.size:
+            P = Xp[row[curved]]
+            P0 = P[:, 0].copy()
+            P -= P0[:, None]
+            val[curved] = np.einsum("kj,kjd->kd", ho.lagrange(q, ref[curved]), P) + P0
+        out[i:i + block] = val.reshape(b, n, 2)
+    return out
 
 
 def _move_with_corners(X: np.ndarray, bary: np.ndarray, corners: np.ndarray, before: np.ndarray,
@@ -410,9 +447,15 @@ def finish_curved(source: Mesh, plan: rg._Plan, curves: dict, w: float, iteratio
     prow = row_of[parent_of]
     codes = plan.ref_code[kids]
     X = _child_nodes(Xp, prow, codes, plan.ref_table, q, plan.uniform and kids.size == 4 * Xp.shape[0])
+    in_family = np.flatnonzero(codes >= rg._N_PATTERN_REFS)
+    if in_family.size:
+        X[in_family] = _family_child_nodes(Xp, row_of, plan.x, plan.base.corners,
+                                           plan.family_members[codes[in_family] - rg._N_PATTERN_REFS],
+                                           corners[in_family], lat)
 
     # Corners: the new ones on their parent's map (from one of their children, the others agree to rounding on a
-    # conforming input); the children of removed families follow their corners, and are certified directly.
+    # conforming input); the children of removed families (on their family's piecewise map) and of non-conforming
+    # parents follow their corners, and are certified directly.
     x = np.array(plan.x, copy=True)
     direct = (codes >= rg._N_PATTERN_REFS) | ~_conforming(source, plan.topo, orders)[parent_of]
     source_of = np.full(x.shape[0], -1, dtype=np.int64)  # the child corner (3 k + j) each node is taken from

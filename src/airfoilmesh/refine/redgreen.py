@@ -598,9 +598,9 @@ class _Plan:
     split_edges: int
     uniform: bool = False           # every element red, child k of element e at 4 e + k
     touched_corners: np.ndarray | None = None  # (K, 3) corners of ``touched``, when the plan made them
-    # The reference triangles of ``parent_ref`` (by ``ref_code``) where they differ from ``ref_table`` (which
-    # places the children of removed families where their nodes are, for curved placement): exact ones.
-    lineage_table: np.ndarray | None = None
+    # (R, 3) the members (input elements) of the family of each child of a removed family, repeated to 3: row r
+    # for the child of ``ref_code`` _N_PATTERN_REFS + r (the curved path maps its nodes through them).
+    family_members: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
 
     def corners_of_touched(self) -> np.ndarray:
         """(K, 3) corners of the ``touched`` elements."""
@@ -611,12 +611,8 @@ class _Plan:
         return self.base.n_nodes
 
     @property
-    def provenance_table(self) -> np.ndarray:
-        return self.ref_table if self.lineage_table is None else self.lineage_table
-
-    @property
     def parent_ref(self) -> np.ndarray:
-        return np.take(self.provenance_table, self.ref_code, axis=0)
+        return np.take(self.ref_table, self.ref_code, axis=0)
 
 
 def _split_faces(faces: np.ndarray, mid: np.ndarray) -> np.ndarray:
@@ -698,22 +694,18 @@ def _reference_coordinates(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return np.stack([xi, eta], axis=-1)
 
 
-def _member_refs(x: np.ndarray, corners: np.ndarray, members: np.ndarray, kids: np.ndarray):
-    """For children of removed families: the member (input element) holding each child's centroid, and the
-    child's corners in that member's reference triangle.
+def _owners(x: np.ndarray, corners: np.ndarray, members: np.ndarray, kids: np.ndarray) -> np.ndarray:
+    """For children of removed families: the member (input element) holding each child's centroid.
 
     members : (K, 3) the candidate input elements of each child (its family's members, repeated to 3)
     kids : (K, 3) the child's corner nodes
     """
     k = kids.shape[0]
-    y = x[kids]                                                     # (K, 3, 2)
     tri = x[corners[members]]                                       # (K, 3 members, 3 corners, 2)
-    centroid = np.repeat(y.mean(axis=1), 3, axis=0)[:, None]        # (3K, 1, 2)
+    centroid = np.repeat(x[kids].mean(axis=1), 3, axis=0)[:, None]  # (3K, 1, 2)
     c = _reference_coordinates(tri.reshape(-1, 3, 2), centroid).reshape(k, 3, 2)
     inside = np.minimum(np.minimum(c[..., 0], c[..., 1]), 1.0 - c[..., 0] - c[..., 1])
-    best = np.argmax(inside, axis=1)
-    i = np.arange(k)
-    return members[i, best], _reference_coordinates(tri[i, best], y)
+    return members[np.arange(k), np.argmax(inside, axis=1)]
 
 
 def _family_refs(six_p: np.ndarray, owner_corners: np.ndarray, red_row: np.ndarray, code: np.ndarray) -> np.ndarray:
@@ -814,16 +806,17 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
     code = np.zeros(total, dtype=np.int64)
     parent[dest_w] = np.repeat(rows, counts_w)
     code[dest_w] = code_w
-    table = exact = _REF_TABLE
+    table = _REF_TABLE
+    kid_members = np.zeros((0, 3), dtype=np.int64)
     if kids_r.shape[0]:
         start = np.cumsum(n_slots) - n_slots
         members = slots[start[:, None] + np.minimum(np.arange(3), n_slots[:, None] - 1)]  # (F_d, 3)
-        owner, refs = _member_refs(new_x, corners, np.repeat(members, fam_counts, axis=0), kids_r)
+        kid_members = np.repeat(members, fam_counts, axis=0)
+        owner = _owners(new_x, corners, kid_members, kids_r)
         parent[dest_r] = owner
         code[dest_r] = _N_PATTERN_REFS + np.arange(kids_r.shape[0])
-        table = np.concatenate([_REF_TABLE, refs])
         red_row = np.repeat(np.arange(counts_r.size), counts_r)
-        exact = np.concatenate([_REF_TABLE, _family_refs(six_p, corners[owner], red_row, code_r)])
+        table = np.concatenate([_REF_TABLE, _family_refs(six_p, corners[owner], red_row, code_r)])
 
     # The green record of the output: kept families, then the new ones.
     kept = np.flatnonzero(~dissolved if forget is None else ~dissolved & ~forget)
@@ -846,7 +839,7 @@ def _plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarr
     inner = np.concatenate([n + np.flatnonzero(topo.second[split_ids] >= 0), n + ns + np.arange(nv)])
     return _Plan(base, topo, elements, new_x, boundaries, face_mid, periodic, mid_of_edge, out_green,
                  out_parents, out_pmids, gw.size + gr.size, parent, table, code, touched, inner, marked,
-                 ns + nv, touched_corners=touched_corners, lineage_table=exact)
+                 ns + nv, touched_corners=touched_corners, family_members=kid_members)
 
 
 # ------------------------------------------------------------------------------ snapping and smoothing
@@ -1089,7 +1082,7 @@ def _result(plan: _Plan, mesh: Mesh, off_curve: int, smoothed: int, order: np.nd
     green, parent, code = plan.green, plan.parent, plan.ref_code
     if order is not None:
         green, parent, code = green[order], parent[order], code[order]
-    table, n = plan.provenance_table, plan.n_old
+    table, n = plan.ref_table, plan.n_old
     return RefineResult(mesh, _frozen(green), _frozen(plan.green_parents), _frozen(plan.green_midpoints),
                         new_nodes=np.arange(n, n + plan.split_edges, dtype=np.int64), marked=plan.marked,
                         split_edges=plan.split_edges, guarded_nodes=off_curve + smoothed, off_curve_nodes=off_curve,
