@@ -367,13 +367,17 @@ def test_bench_without_the_bench_extra_says_how_to_install_the_peers(tmp_path):
     assert {row["library"] for row in data["rows"]} >= {"gmsh", "airfoilmesh .gri"}
 
 
-def test_bench_with_the_bench_extra_misses_no_peer():
-    pytest.importorskip("skfem")
-    pytest.importorskip("meshio")
-    from airfoilmesh.bench import BenchResult, format_table, missing_peers
+def test_bench_names_exactly_the_peers_this_environment_lacks():
+    """Whatever is installed here (the test extra has meshio, not scikit-fem): the peers named missing are exactly
+    those that cannot be found, and the table's note appears only when one is missing."""
+    import importlib.util
 
-    assert missing_peers() == []
-    assert "not installed" not in format_table(BenchResult(slopes={"connectivity / airfoilmesh": 1.0}))
+    from airfoilmesh.bench import PEERS, BenchResult, format_table, missing_peers
+
+    expected = [name for name, module in PEERS.items() if importlib.util.find_spec(module) is None]
+    assert missing_peers() == expected
+    table = format_table(BenchResult(slopes={"connectivity / airfoilmesh": 1.0}, missing_peers=expected))
+    assert ("not installed" in table) == bool(expected)
 
 
 README = Path(__file__).resolve().parents[1] / "README.md"
