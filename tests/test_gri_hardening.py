@@ -534,3 +534,31 @@ def test_mutated_files_give_a_valid_mesh_or_one_line_error(tmp_path, data):
         assert mesh.periodic and rep.conforming and rep.oriented and np.isfinite(areas).all(), rep.format()
         if all(kind.lower() == "translational" for kind, _ in mesh.periodic):
             assert rep.closure_max_relative < 1e-5, rep.format()
+
+
+CURVED = """6 1 2
+0 0
+{x2} {y2}
+1 0
+0 0.5
+0.5 0.5
+0 1
+3
+1 2 Bottom
+1 3
+1 2 Hypotenuse
+3 6
+1 2 Left
+6 1
+1 2 TriLagrange
+1 2 3 4 5 6
+"""
+
+
+def test_a_curved_element_inverted_inside_is_refused_naming_its_line(tmp_path):
+    """Its corners are counter-clockwise, so only the certified det J bound sees that its bottom edge's middle
+    node, pushed up past the opposite corner's side, turns part of it inside out."""
+    assert verify(read_gri(write(tmp_path, CURVED.format(x2=0.5, y2=0.1)))).ok  # a mildly curved edge: valid
+    with pytest.raises(GriError, match=r"m\.gri:16: order-2 element is inverted inside: its Jacobian determinant "
+                                       r"is negative somewhere \(certified lower bound -"):
+        read_gri(write(tmp_path, CURVED.format(x2=0.5, y2=0.8)))

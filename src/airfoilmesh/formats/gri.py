@@ -593,6 +593,9 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
             up[cw] = ~up[cw][:, ::-1]  # corners (0, 2, 1): half-edges 2->1, 1->0, 0->2 reversed
         fixed.append((e, q, k0, c, cw, up))
     del x, y
+    for e, q, k0, *_ in fixed:
+        if q > 1:
+            _check_curved(r, nodes, e, q, k0)
     if n_flipped:
         r.notes.append(f"{r.path}: {n_flipped} clockwise element(s) reoriented counter-clockwise")
 
@@ -656,6 +659,22 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
     mesh._cache["edges"] = topo  # the same corners, so the edges found here serve connectivity() too
     mesh._cache["reoriented_elements"] = n_flipped
     return mesh
+
+
+def _check_curved(r: _Reader, nodes: np.ndarray, e: np.ndarray, q: int, k0: int) -> None:
+    """Reject an order-q element whose det J is not certified positive everywhere (the Bernstein bound of
+    :func:`airfoilmesh.highorder.jacobian_bounds`): its corners may be counter-clockwise while a moved edge or
+    interior node turns part of it inside out, which no check of the corners sees."""
+    from ..highorder import jacobian_bounds
+
+    bounds = jacobian_bounds(nodes[e])
+    bad = ~bounds.certified
+    if bad.any():
+        i = _first(bad)
+        what = ("is inverted inside: its Jacobian determinant is negative somewhere" if bounds.inverted[i] else
+                "has a Jacobian determinant that cannot be certified positive everywhere")
+        r.fail(k0 + i, f"order-{q} element {what} (certified lower bound {bounds.lower[i]:.3e}); expected a valid "
+                       "curved element (det J > 0)")
 
 
 def _no_group(r: _Reader, topo, where, edges: np.ndarray, problem: str):
