@@ -10,7 +10,7 @@ import warnings
 import numpy as np
 import pytest
 from conftest import random_mesh
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from airfoilmesh import InputError, Mesh, read_gri, verify, write_gri
@@ -473,14 +473,76 @@ def test_every_green_family_can_be_refined_red(n, seed, frac):
         mesh = r.mesh if isinstance(r, RefineResult) else r
         r = refine_marked(r, rng.random(mesh.n_elements) < frac, omega=0.1)
         assert verify(r.mesh).ok
-        p, q = r.green_parents, r.green_midpoints
-        x = r.mesh.nodes
-        faces = np.stack([p[:, [1, 2]], p[:, [2, 0]], p[:, [0, 1]]], axis=1)
-        mid = np.where((q >= 0)[..., None], x[np.maximum(q, 0)], 0.5 * (x[faces[..., 0]] + x[faces[..., 1]]))
-        six = np.concatenate([x[p], mid], axis=1)  # (F, 6, 2)
-        red = six[:, [[0, 5, 4], [1, 3, 5], [2, 4, 3], [5, 3, 4]]]  # (F, 4, 3, 2)
-        u, v = red[..., 1, :] - red[..., 0, :], red[..., 2, :] - red[..., 0, :]
-        assert (u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0] > 0).all()
+        assert (_red_refinement_areas(r) > 0).all()
+
+
+def _red_refinement_areas(r: RefineResult) -> np.ndarray:
+    """(F, 4) twice the signed areas of the red children of every green family's triangle: its midpoints, and the
+    middles of its unsplit faces where its corners are now (what removing the family would make)."""
+    p, q = r.green_parents, r.green_midpoints
+    x = r.mesh.nodes
+    faces = np.stack([p[:, [1, 2]], p[:, [2, 0]], p[:, [0, 1]]], axis=1)
+    mid = np.where((q >= 0)[..., None], x[np.maximum(q, 0)], 0.5 * (x[faces[..., 0]] + x[faces[..., 1]]))
+    six = np.concatenate([x[p], mid], axis=1)  # (F, 6, 2)
+    red = six[:, [[0, 5, 4], [1, 3, 5], [2, 4, 3], [5, 3, 4]]]  # (F, 4, 3, 2)
+    u, v = red[..., 1, :] - red[..., 0, :], red[..., 2, :] - red[..., 0, :]
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def _layered_annulus(n_wall: int, first: float, rng) -> tuple[Mesh, CircleCurve]:
+    """An annulus around the unit circle ('Wall', ``n_wall`` faces) with a first layer of nodes at radius ``first``
+    straight above the wall nodes (angles jittered by up to 0.2 of a face), then rings at 1.5 and 2.2
+    ('Farfield'); each quad split on a random diagonal. The elements may be inverted (for the caller to check).
+
+    Unlike :func:`conftest.circle_annulus`, whose first layer is staggered: there a wall element's third node is
+    on its face's bisector at a radius f with f cos(a) > 1 (a: half the face's angle; else the next element is
+    inverted), so the sagitta 1 - cos(a) is less than half its height f - cos(a), and snapping the midpoint of
+    the face cannot invert the red child between the midpoints (it would take 1 - cos(a) > (f - cos(a)) / 2).
+    """
+    rings = (1.0, first, 1.5, 2.2)
+    n = n_wall
+    pts = []
+    for k, radius in enumerate(rings):
+        shift = 0.2 * rng.uniform(-1, 1, n) if k in (1, 2) else 0.0
+        a = 2 * np.pi * (np.arange(n) + shift) / n
+        pts.append(radius * np.column_stack([np.cos(a), np.sin(a)]))
+    diagonal = rng.random((len(rings) - 1, n)) < 0.5
+    tris = []
+    for k in range(len(rings) - 1):
+        for j in range(n):
+            a, b, c, d = k * n + j, k * n + (j + 1) % n, (k + 1) * n + j, (k + 1) * n + (j + 1) % n
+            tris += [(a, d, b), (a, c, d)] if diagonal[k, j] else [(a, c, b), (b, c, d)]  # counter-clockwise
+    wall = np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)[:, ::-1]
+    outer = (len(rings) - 1) * n + np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)
+    return Mesh(np.concatenate(pts), np.array(tris), {"Wall": wall, "Farfield": outer}), CircleCurve((0.0, 0.0), 1.0)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(n_wall=st.integers(8, 24), first=st.floats(1.0, 1.25), frac=st.floats(0.1, 0.5),
+       omega=st.sampled_from([0.0, 0.1]), seed=st.integers(0, 10_000))
+@example(n_wall=13, first=1.064, frac=0.3, omega=0.0, seed=3)     # these inverted an element when their
+@example(n_wall=19, first=1.026, frac=0.26, omega=0.0, seed=43)   # families were removed, before snapping kept
+@example(n_wall=20, first=1.014, frac=0.19, omega=0.1, seed=77)   # the families' red refinements valid
+def test_snapping_keeps_every_green_family_refinable_red(n_wall, first, frac, omega, seed):
+    """Snapping new wall nodes onto their curve keeps the red refinement of every new green family valid, as
+    smoothing does: over a thin first layer, the midpoint of a green parent's wall face moves by the sagitta,
+    which inverts the red child between the midpoints once that is more than half the parent's height, while
+    both green members stay valid. After every cycle, removing all the families inverts nothing."""
+    rng = np.random.default_rng(seed)
+    mesh, circle = _layered_annulus(n_wall, first, rng)
+    assume((element_areas(mesh.nodes, mesh.corners) > 0).all())
+    curves = {"Wall": circle}
+    r = mesh
+    for _ in range(3):
+        m = r.mesh if isinstance(r, RefineResult) else r
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = refine_marked(r, rng.random(m.n_elements) < frac, omega=omega, curves=curves)
+            assert verify(r.mesh).ok
+            assert (_red_refinement_areas(r) > 0).all()
+            removed = refine_marked(r, r.green >= 0, omega=0.0, curves=curves)
+        assert (element_areas(removed.mesh.nodes, removed.mesh.corners) > 0).all()
+        assert verify(removed.mesh).ok
 
 
 @pytest.mark.parametrize("omega", [0.0, 0.1])

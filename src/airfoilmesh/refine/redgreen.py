@@ -31,9 +31,9 @@ element is refined by its count of split edges, as above (the sizing loop's refi
 Boundary faces are split in two (same direction, same group, same order), periodic pairs are extended to the
 new midpoints, new nodes on a curved boundary group are projected onto its curve, and (local refinement) the
 new interior nodes are relaxed towards the mean of their neighbours (the seed's eq. 4). Snapping and smoothing go
-through :func:`~airfoilmesh.refine.smooth.guarded_move`, so no element is ever inverted. Curved (order-q)
-meshes are refined by the same rules on their corners and made of order q again
-(:mod:`airfoilmesh.refine.curved`).
+through :func:`~airfoilmesh.refine.smooth.guarded_move`, so no element is ever inverted, nor any red refinement
+of a new green family (made when the family is removed). Curved (order-q) meshes are refined by the same rules on
+their corners and made of order q again (:mod:`airfoilmesh.refine.curved`).
 
 Provenance: every :class:`RefineResult` gives the input element each output element comes from (``parent``) and
 the reference coordinates of the child's corners in that element (``parent_ref``), the affine map of the child
@@ -904,18 +904,36 @@ def snap_targets(x: np.ndarray, faces: Mapping[str, np.ndarray], face_mid: Mappi
 
 
 def _snap(x: np.ndarray, corners: np.ndarray, faces: Mapping[str, np.ndarray], face_mid: dict,
-          curves: Mapping[str, Any], elements: np.ndarray, element_corners: np.ndarray | None = None):
+          curves: Mapping[str, Any], elements: np.ndarray, element_corners: np.ndarray | None = None,
+          families: tuple[np.ndarray, np.ndarray] | None = None):
     """Project the new boundary nodes of curved groups onto their curves (guarded).
 
     ``elements`` must hold every element with a new node (``element_corners``: their corners, if known).
+    ``families``: the parents and midpoints of the new green families, whose red refinements (to come when a
+    family is removed) the move must keep valid too, as smoothing does (:func:`_smooth_new`): a snapped midpoint
+    of a thin parent's wall face can invert the red child between the midpoints while both green members stay
+    valid (the midpoint moves by the sagitta: the members invert past their full height, that child past half).
     Returns the new coordinates, the snapped nodes and the number whose snap was reduced.
     """
     moving, targets = snap_targets(x, faces, face_mid, curves)
     if not moving.size:
         return x, moving, 0
     near = _around(corners, moving, elements, x.shape[0], element_corners)
-    g = guarded_move(x, corners, moving, targets, elements=near)
-    return g.nodes, moving, g.n_reduced
+    parents, pmids = families if families is not None else _NO_RECORD[1:]
+    at = np.zeros(x.shape[0], dtype=bool)
+    at[moving] = True
+    hit = at[parents].any(axis=1) | (at[np.maximum(pmids, 0)] & (pmids >= 0)).any(axis=1)  # families it can move
+    if not hit.any():
+        g = guarded_move(x, corners, moving, targets, elements=near)
+        return g.nodes, moving, g.n_reduced
+    # Guarded with the middles of the parents' unsplit faces where they are now; where a parent's corner moves,
+    # its middles move with it, which _families_kept_valid checks (sending such moves back).
+    n = x.shape[0]
+    xv, virtual, middles = _virtual_red_children(x, parents[hit], pmids[hit])
+    sub = corners[near]
+    g = guarded_move(xv, np.concatenate([sub, virtual]), moving, targets)
+    x1, back = _families_kept_valid(x, g.nodes[:n], sub, virtual, middles, moving)
+    return x1, moving, int(np.count_nonzero(g.reduced | back))
 
 
 def _virtual_red_children(x: np.ndarray, parents: np.ndarray, pmids: np.ndarray):
@@ -1067,7 +1085,7 @@ def _place(plan: _Plan, x: np.ndarray, curves: dict, w: float, iterations: int):
     off_curve = 0
     if curves:
         x, _, off_curve = _snap(x, plan.corners, plan.base.boundaries, plan.face_mid, curves, plan.touched,
-                                plan.touched_corners)
+                                plan.touched_corners, _new_families(plan))
     snapped = x
     smoothed = 0
     if w > 0 and iterations and plan.inner.size:
@@ -1238,9 +1256,9 @@ def refine_marked(mesh: Mesh | RefineResult, marked: Any, omega: float = 0.1,
       element is thus replaced by red children of its parent, a quarter of the parent's area.
     * The new nodes inside the domain are smoothed (``iterations`` sweeps):
       ``(1 - omega) x + omega mean(neighbours)`` after the boundary nodes are snapped; both moves are guarded
-      (:func:`~airfoilmesh.refine.smooth.guarded_move`). The smoothing guard also checks the red refinement of
-      every new green parent (with the straight midpoints of its other faces), so that removing the family
-      later can never make an inverted element from a smoothed midpoint.
+      (:func:`~airfoilmesh.refine.smooth.guarded_move`). Both guards also check the red refinement of every new
+      green parent (with the straight midpoints of its other faces), so that removing the family later can
+      never make an inverted element from a snapped or smoothed node.
     * Element order: an element that is not split keeps its index; the first child of a split element
       takes its index and its other children are appended after the M old elements (in the order of
       their parents); the children of a removed green family take its members' indices first.
