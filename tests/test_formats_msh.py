@@ -6,7 +6,7 @@ import warnings
 import gmsh
 import numpy as np
 import pytest
-from conftest import course_file, random_mesh
+from conftest import random_mesh
 from formats_cases import assert_same_mesh, high_order, square
 
 from airfoilmesh import Mesh, read_gri, verify, write_gri

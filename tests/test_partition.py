@@ -9,7 +9,7 @@ from formats_cases import high_order, square
 from airfoilmesh import InputError, read_gri, verify
 from airfoilmesh.bench import bench_mesh
 from airfoilmesh.cli import main
-from airfoilmesh.partition import PARTITION_GROUP, dual_graph, part_meshes, partition, write_partition
+from airfoilmesh.partition import PARTITION_GROUP, dual_graph, part_meshes, partition
 from airfoilmesh.topology import connectivity
 
 

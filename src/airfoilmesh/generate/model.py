@@ -202,22 +202,25 @@ def _model(elements, tables: Sequence[_WallTable], spec: MeshSpec, box, gaps, fa
         thresholds.append(len(fields))
     fields.append(_Field("Min", (("FieldsList", tuple(thresholds)),)))
 
-    options = (
+    options = _options(spec, factor)
+    return _Model(spec.farfield_half_width, tuple(e.name for e in elements), tuple(polygons),
+                  tuple(fields), options)
+
+
+def _options(spec, factor: float) -> tuple[tuple[str, float], ...]:
+    """The Gmsh options of a model: its algorithm and size factor, sizes from the background field only, and a
+    single thread with a fixed seed (the same inputs give the same mesh, node for node)."""
+    return (
         ("Mesh.Algorithm", float(spec.algorithm)),
         ("Mesh.MeshSizeFactor", float(factor)),
         # Sizes come from the background field only: not from point sizes, not extended from the
-        # boundary (the airfoil spans are fixed by the transfinite lines), not from curvature.
+        # boundary (the wall spans are fixed by the transfinite lines), not from curvature.
         ("Mesh.MeshSizeFromPoints", 0.0),
         ("Mesh.MeshSizeExtendFromBoundary", 0.0),
         ("Mesh.MeshSizeFromCurvature", 0.0),
-        # One thread and a fixed seed: the same inputs give the same mesh, node for node.
         ("General.NumThreads", 1.0),
         ("Mesh.MaxNumThreads1D", 1.0),
         ("Mesh.MaxNumThreads2D", 1.0),
         ("Mesh.RandomSeed", float(spec.seed)),
         ("Mesh.Smoothing", float(spec.smoothing)),
     )
-    return _Model(spec.farfield_half_width, tuple(e.name for e in elements), tuple(polygons),
-                  tuple(fields), options)
-
-

@@ -36,6 +36,7 @@ import numpy as np
 from ..errors import ConfigError, GeometryError, InputError, quote
 from ..geometry.passage import PASSAGE_GROUPS, PERIODIC_PAIRS, Passage, sample_between
 from ..mesh import Mesh
+from .model import _options
 from .spec import ALGORITHMS, MAX_ELEMENTS
 
 __all__ = ["PassageMeshSpec", "PassageResult", "generate_passage", "write_passage", "PASSAGE_ELEMENTS",
@@ -223,20 +224,7 @@ def _model(p: Passage, spec: PassageMeshSpec, factor: float, base_size: float | 
               ("PeriodicBottomOutlet", (3,)), ("PeriodicTopOutlet", (4,)), ("WallBottom", tuple(wall_bottom)),
               ("WallTop", tuple(wall_top)))
     assert tuple(g for g, _ in groups) == PASSAGE_GROUPS
-    options = (
-        ("Mesh.Algorithm", float(spec.algorithm)),
-        ("Mesh.MeshSizeFactor", float(factor)),
-        # Sizes from the background field only (the wall spans are fixed by the transfinite lines).
-        ("Mesh.MeshSizeFromPoints", 0.0),
-        ("Mesh.MeshSizeExtendFromBoundary", 0.0),
-        ("Mesh.MeshSizeFromCurvature", 0.0),
-        # One thread and a fixed seed: the same inputs give the same mesh, node for node.
-        ("General.NumThreads", 1.0),
-        ("Mesh.MaxNumThreads1D", 1.0),
-        ("Mesh.MaxNumThreads2D", 1.0),
-        ("Mesh.RandomSeed", float(spec.seed)),
-        ("Mesh.Smoothing", float(spec.smoothing)),
-    )
+    options = _options(spec, factor)
     corners = {"A": A, "A_top": A_top, "B": B, "B_top": B_top, "LE": LE, "TE": TE, "TE_top": TE_top,
                "LE_top": LE_top}
     return _PassageModel(points, tuple(lines), tuple(wall_bottom + wall_top), loop, groups, ((2, 1), (4, 3)),
