@@ -150,3 +150,17 @@ def test_plot_command_on_a_curved_preset(tmp_path):
     fig = plot.mesh_figure(r.mesh, None, window=(-0.25, -0.1, -0.15, -0.05))
     segments = collection(fig.axes[0]).get_segments()
     assert any(len(s) == plot.CURVED_EDGE_POINTS for s in segments)
+
+
+def test_quality_figure_of_a_curved_mesh_has_the_scaled_jacobian_panel(meshes):
+    from airfoilmesh import quality
+
+    straight, curved, _ = meshes
+    assert len(plot.quality_figure(quality(straight), None).axes) == 3
+    report = quality(curved)
+    fig = plot.quality_figure(report, None)
+    assert len(fig.axes) == 4
+    ax = fig.axes[3]
+    heights = [p.get_height() for p in ax.patches]
+    assert sum(heights) == report.scaled_jacobian.size == 12  # every curved element in one bar
+    assert ax.get_title() == f"scaled Jacobian: min {report.min_scaled_jacobian:.3g}"

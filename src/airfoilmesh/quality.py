@@ -256,23 +256,25 @@ def text_histogram(values: np.ndarray, bins: np.ndarray, width: int = 40, fmt: s
 
 
 def plot_quality(report: QualityReport, axes=None):
-    """Histograms of the angles, aspect ratios and area ratios on three matplotlib axes.
+    """Histograms of the angles, aspect ratios and area ratios on three matplotlib axes, and on a curved mesh
+    the certified scaled Jacobian of its curved elements on a fourth.
 
     Parameters
     ----------
     report : QualityReport
-    axes : sequence of 3 matplotlib Axes, optional
-        Where to draw; a new Agg figure with three axes is made when omitted.
+    axes : sequence of 3 (4 for a curved mesh) matplotlib Axes, optional
+        Where to draw; a new Agg figure with those axes is made when omitted.
 
     Returns
     -------
-    The three axes (their ``.figure`` can be saved).
+    The axes (their ``.figure`` can be saved).
     """
+    curved = report.scaled_jacobian is not None
     if axes is None:
         from matplotlib.figure import Figure  # no pyplot: no GUI backend, nothing global
 
-        fig = Figure(figsize=(12, 3.6), layout="constrained")
-        axes = fig.subplots(1, 3)
+        fig = Figure(figsize=(16 if curved else 12, 3.6), layout="constrained")
+        axes = fig.subplots(1, 4 if curved else 3)
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
     def log_ticks(ax, top):
@@ -285,7 +287,7 @@ def plot_quality(report: QualityReport, axes=None):
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(NullFormatter())
 
-    ax_a, ax_r, ax_q = axes
+    ax_a, ax_r, ax_q = axes[:3]
     ax_a.hist(report.angles.ravel(), bins=ANGLE_BINS, color="tab:blue", edgecolor="white")
     ax_a.set_xlabel("angle (degrees)")
     ax_a.set_ylabel("corners")
@@ -304,4 +306,12 @@ def plot_quality(report: QualityReport, axes=None):
                     f"aspect ratio: max {report.max_aspect_ratio:.3g}")
     ratio_histogram(ax_q, report.area_ratio, "tab:green", "largest area ratio to a neighbour",
                     f"area ratio: max {report.max_area_ratio:.3g}")
+    if curved and len(axes) > 3:
+        ax_j = axes[3]
+        bins = SCALED_JACOBIAN_BINS.copy()
+        bins[0] = min(-0.1, float(report.scaled_jacobian.min(initial=0.0)))  # a finite edge for the "< 0" bin
+        ax_j.hist(report.scaled_jacobian, bins=bins, color="tab:purple", edgecolor="white")
+        ax_j.set_xlabel("scaled Jacobian min det J / max det J")
+        ax_j.set_ylabel("curved elements")
+        ax_j.set_title(f"scaled Jacobian: min {report.min_scaled_jacobian:.3g}")
     return axes

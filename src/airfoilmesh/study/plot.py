@@ -1112,7 +1112,8 @@ def histogram_figure(
 
 def quality_figure(report: Any, path: str | os.PathLike | None, title: str | None = None,
                    dpi: int = _DPI) -> Path | Figure:
-    """Write the quality histograms of one mesh (angles, aspect ratios, neighbour area ratios).
+    """Write the quality histograms of one mesh (angles, aspect ratios, neighbour area ratios; on a curved mesh
+    also the certified scaled Jacobian of its curved elements).
 
     Parameters
     ----------
@@ -1131,11 +1132,13 @@ def quality_figure(report: Any, path: str | os.PathLike | None, title: str | Non
 
     _check_output(path)
     heading = title or f"Mesh quality ({report.n_elements:,} elements)"
-    fig = _new_figure(12.0, 4.0, dpi)
+    n = 3 if report.scaled_jacobian is None else 4  # a curved mesh: its scaled Jacobian too
+    width = 4.0 * n
+    fig = _new_figure(width, 4.0, dpi)
     top = _text_block(heading, "large", 8.0) + _text_block("axes title", "large", 8.0)
     band = 0.95  # counts of up to six digits
-    panel_w = (12.0 - band - 0.25 - 2 * (band + 0.1)) / 3
-    axes = _place(fig, 1, 3, (panel_w, 4.0 - top - _x_band() - 0.1), band, top, band + 0.1, 0.0)
+    panel_w = (width - band - 0.25 - (n - 1) * (band + 0.1)) / n
+    axes = _place(fig, 1, n, (panel_w, 4.0 - top - _x_band() - 0.1), band, top, band + 0.1, 0.0)
     plot_quality(report, axes)
     _suptitle(fig, heading)
     return _save(fig, path, dpi)
