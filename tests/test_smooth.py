@@ -301,3 +301,17 @@ def test_sliding_keeps_the_joints_of_a_naca_curve():
     np.testing.assert_array_equal(slid.nodes[joints], g.mesh.nodes[joints])
     moved = np.hypot(*(slid.nodes[wall] - g.mesh.nodes[wall]).T) > 1e-9
     assert moved.sum() > len(wall) // 2
+
+
+def test_smoothing_a_curved_mesh_says_what_to_do_instead(tmp_path, capsys):
+    from conftest import circle_annulus
+
+    from airfoilmesh import write_gri
+    from airfoilmesh.curving import curve
+
+    mesh, circle = circle_annulus()
+    write_gri(curve(mesh, {"Wall": circle}, 3), tmp_path / "q3.gri")
+    assert main(["smooth", str(tmp_path / "q3.gri"), "-o", str(tmp_path / "s.gri"), "--omega", "0.1"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "elements of order 3 and 1: smooth its straight mesh, then curve it" in err[0]
+    assert not (tmp_path / "s.gri").exists()

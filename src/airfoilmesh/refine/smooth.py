@@ -402,7 +402,10 @@ def smooth(mesh: Mesh, omega: float, iterations: int = 1, curves: Mapping[str, A
     if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 0:
         raise InputError(f"iterations = {iterations!r}; expected a whole number >= 0")
     if mesh.order != 1:
-        raise MeshError(f"smooth() works on order-1 meshes; this one has order {mesh.orders}")
+        orders = " and ".join(str(q) for q in sorted(set(mesh.orders), reverse=True))
+        raise MeshError(f"smoothing works on straight (order-1) meshes and this one has elements of order {orders}: "
+                        "smooth its straight mesh, then curve it (airfoilmesh curve; refinement of a curved mesh "
+                        "smooths it and keeps it curved)")
     n = mesh.n_nodes
     allowed = np.ones(n, dtype=bool)
     if nodes is not None:
