@@ -596,6 +596,14 @@ def periodic_report(mesh: Mesh) -> PeriodicReport | None:
     return _periodic_report(mesh, mesh_edges(mesh)) if mesh.periodic else None
 
 
+def _groups_on(mesh: Mesh, side_nodes: np.ndarray) -> str:
+    """The boundary groups with faces on one side of a periodic group (both nodes among ``side_nodes``)."""
+    on = np.zeros(mesh.n_nodes, dtype=bool)
+    on[side_nodes] = True
+    names = [name for name, faces in mesh.boundaries.items() if faces.size and on[faces].all(axis=1).any()]
+    return ", ".join(names) if names else "faces in no boundary group"
+
+
 def check_periodic(mesh: Mesh, where: str = "") -> None:
     """Raise :class:`~airfoilmesh.errors.InputError` if the periodic faces of ``mesh`` do not pair (the
     commands that write tables or refine a periodic mesh refuse one); ``where`` prefixes the message."""
@@ -607,8 +615,10 @@ def check_periodic(mesh: Mesh, where: str = "") -> None:
     prefix = f"{where}: " if where else ""
     for k, (a, b) in enumerate(report.faces, start=1):
         if a != b:
-            raise InputError(f"{prefix}periodic group {k} ({mesh.periodic[k - 1][0]}) has {a} faces on one side and "
-                             f"{b} on the other ({report.unpaired_faces} without exactly one partner); expected the "
+            kind, pairs = mesh.periodic[k - 1]
+            one, other = (_groups_on(mesh, pairs[:, c]) for c in (0, 1))
+            raise InputError(f"{prefix}periodic group {k} ({kind}) has {a} faces on one side ({one}) and {b} on the "
+                             f"other ({other}; {report.unpaired_faces} without exactly one partner); expected the "
                              "same number on both sides, each face paired with its image")
     if report.unpaired_faces:
         raise InputError(f"{prefix}{report.unpaired_faces} faces on periodic boundaries have no partner face, or "
