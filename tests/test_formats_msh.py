@@ -368,3 +368,24 @@ def test_group_names_with_spaces_and_quotes(tmp_path):
     for version, binary in VARIANTS:
         back = read_msh(write_msh(m, tmp_path / "n.msh", version, binary))
         assert list(back.boundaries) == list(m.boundaries)
+
+
+# ------------------------------------------------------------------------------ binary tables in blocks
+def test_binary_tables_written_in_blocks_are_the_same_bytes(session, tmp_path, test_gri, monkeypatch):
+    """The node and element tables are built a block of rows at a time in one reused buffer: with blocks of 7
+    rows (the last one short, lines and triangles of order 2) the file is byte for byte the one written
+    in a single block, Gmsh opens it and it reads back."""
+    from airfoilmesh.formats import msh
+
+    m = high_order(square(6), 2)
+    for mesh in (read_gri(test_gri), m):
+        whole = msh_bytes(mesh, binary=True)
+        monkeypatch.setattr(msh._Table, "BLOCK_ROWS", 7)
+        assert msh_bytes(mesh, binary=True) == whole
+        path = write_msh(mesh, tmp_path / "blocks.msh", binary=True)
+        assert path.read_bytes() == whole
+        monkeypatch.undo()
+        assert_same_mesh(read_msh(path), mesh)
+        session.open(str(path))
+        assert len(session.model.mesh.getNodes()[0]) == mesh.n_nodes
+        session.clear()

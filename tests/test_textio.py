@@ -1,6 +1,7 @@
 """Exact float text: every double reads back bit-identical."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -34,3 +35,28 @@ def test_random_large_table_round_trips():
 def test_ints_round_trip(values):
     a = np.array(values).reshape(-1, 1)
     assert np.array(int_table(a).split(), dtype=np.int64).tolist() == values
+
+
+def test_atomic_write_of_pieces_with_reserved_blocks(tmp_path):
+    """A large file's blocks are reserved before it is written: the file holds exactly the pieces, a size
+    announced too large leaves no zeros at the end, and a failure while the pieces are made keeps the old
+    file and leaves no temporary one."""
+    from airfoilmesh.formats.textio import atomic_write_parts
+
+    big = np.arange(400_000, dtype="<i8")  # 3.2 MB: above the size from which blocks are reserved
+    pieces = [b"head\n", memoryview(big).cast("B"), b"\ntail\n"]
+    path = tmp_path / "big.bin"
+    atomic_write_parts(path, pieces)
+    expect = b"".join(bytes(p) for p in pieces)
+    assert path.read_bytes() == expect
+    atomic_write_parts(path, iter(pieces), size=len(expect) + 12345)
+    assert path.read_bytes() == expect
+
+    def failing():
+        yield b"partial"
+        raise RuntimeError("failure while making the data")
+
+    with pytest.raises(RuntimeError, match="failure while making"):
+        atomic_write_parts(path, failing(), size=2 * len(expect))
+    assert path.read_bytes() == expect
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.bin"]

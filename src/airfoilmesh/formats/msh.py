@@ -25,6 +25,8 @@ import os
 import re
 import struct
 import warnings
+from collections.abc import Callable, Iterator
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +43,7 @@ from .common import (
     format_uints,
     join_columns,
     parse_numbers,
+    planar,
     scan_lines,
     text_column,
     uint_table,
@@ -150,6 +153,7 @@ class _Layout:
                 blocks.append((1, c + 1, _LINE_OF_ORDER[q], lines))
             self.curve_nodes.append(np.concatenate(nodes_seen))
         self.blocks = blocks
+        self.every_node = np.arange(mesh.n_nodes)
         # periodic links: between the curves of two groups holding the slave and the master nodes, else
         # between two curve entities of their own (no elements, no physical)
         self.links = []
@@ -184,7 +188,7 @@ class _Layout:
         groups = self.mesh.element_groups
         for g, elems in enumerate(groups):
             if len(groups) == 1:
-                yield g + 1, [1], np.arange(self.mesh.n_nodes)
+                yield g + 1, [1], self.every_node
                 continue
             used = np.zeros(self.mesh.n_nodes, dtype=bool)
             used[elems.ravel()] = True
@@ -193,9 +197,10 @@ class _Layout:
     def box(self, nodes: np.ndarray) -> list[float]:
         if nodes.size == 0:
             return [0.0] * 6
-        p = self.mesh.nodes[nodes]
-        lo, hi = p.min(axis=0), p.max(axis=0)
-        return [float(lo[0]), float(lo[1]), 0.0, float(hi[0]), float(hi[1]), 0.0]
+        every = nodes is self.every_node
+        x, y = (self.mesh.nodes[:, c] if every else self.mesh.nodes[nodes, c] for c in (0, 1))
+        # a column at a time: numpy's min along axis 0 of an (N, 2) array is about 10x slower
+        return [float(x.min()), float(y.min()), 0.0, float(x.max()), float(y.max()), 0.0]
 
     def physical_names(self) -> bytes:
         lines = [f"{len(self.names) + 1}"]
@@ -272,6 +277,7 @@ def _msh41_ascii(lay: _Layout) -> bytes:
 
 
 def _msh41_binary(lay: _Layout) -> list:
+    """The pieces of a binary 4.1 file, in order: bytes, and the node and element tables as :class:`_Table`."""
     mesh = lay.mesh
     n = mesh.n_nodes
     out = [b"$MeshFormat\n4.1 1 8\n", struct.pack("<i", 1), b"\n$EndMeshFormat\n", lay.physical_names()]
@@ -285,19 +291,13 @@ def _msh41_binary(lay: _Layout) -> list:
             ent.append(struct.pack("<Q", 0))
     out += [b"$Entities\n", *ent, b"\n$EndEntities\n"]
     out += [b"$Nodes\n", struct.pack("<4Q", 1, n, min(n, 1), n), struct.pack("<iiiQ", 2, 1, 0, n),
-            memoryview(np.arange(1, n + 1, dtype="<u8")).cast("B")]
-    xyz = np.zeros((n, 3), dtype="<f8")
-    xyz[:, :2] = mesh.nodes
-    out += [memoryview(xyz).cast("B") if n else b"", b"\n$EndNodes\n"]
+            _Table(n, 1, "<i8", _node_tags), _Table(n, 3, "<f8", partial(_node_xyz, mesh.nodes)), b"\n$EndNodes\n"]
     m = lay.n_elements
     out += [b"$Elements\n", struct.pack("<4Q", len(lay.blocks), m, min(m, 1), m)]
     tag = 1
     for dim, ent_tag, etype, conn in lay.blocks:
-        out.append(struct.pack("<iiiQ", dim, ent_tag, etype, len(conn)))
-        data = np.empty((len(conn), conn.shape[1] + 1), dtype="<u8")
-        data[:, 0] = np.arange(tag, tag + len(conn))
-        np.add(conn, 1, out=data[:, 1:], casting="unsafe")
-        out.append(memoryview(data).cast("B") if data.size else b"")
+        out += [struct.pack("<iiiQ", dim, ent_tag, etype, len(conn)),
+                _Table(len(conn), conn.shape[1] + 1, "<i8", partial(_element_rows, conn, tag))]
         tag += len(conn)
     out.append(b"\n$EndElements\n")
     if lay.links:
@@ -307,6 +307,53 @@ def _msh41_binary(lay: _Layout) -> list:
                     struct.pack("<Q", len(pairs)), (pairs + 1).astype("<u8").tobytes()]
         out.append(b"\n$EndPeriodic\n")
     return out
+
+
+class _Table:
+    """An (n, width) binary table made block by block: ``fill(start, stop, out)`` writes rows start..stop-1
+    into one reused buffer, handed out as bytes (a whole-mesh temporary costs more to allocate than to
+    fill). A block is valid until the next one is taken."""
+
+    BLOCK_ROWS = 1 << 14  # 128-512 KB blocks: measured fastest here (1 << 16 was 1.4x slower)
+
+    def __init__(self, n: int, width: int, dtype: str, fill: Callable[[int, int, np.ndarray], None]):
+        self.n, self.width, self.dtype, self.fill = n, width, np.dtype(dtype), fill
+        self.nbytes = n * width * self.dtype.itemsize
+
+    def __iter__(self) -> Iterator[memoryview]:
+        buf = np.empty((min(self.n, self.BLOCK_ROWS), self.width), dtype=self.dtype)
+        for start in range(0, self.n, self.BLOCK_ROWS):
+            stop = min(self.n, start + self.BLOCK_ROWS)
+            out = buf[: stop - start]
+            self.fill(start, stop, out)
+            yield memoryview(out).cast("B")
+
+
+def _pieces(parts: list) -> Iterator[bytes | memoryview]:
+    for part in parts:
+        if isinstance(part, _Table):
+            yield from part
+        else:
+            yield part
+
+
+def _size(parts: list) -> int:
+    return sum(part.nbytes if isinstance(part, _Table) else len(part) for part in parts)
+
+
+def _node_tags(start: int, stop: int, out: np.ndarray) -> None:
+    out[:, 0] = np.arange(start + 1, stop + 1)
+
+
+def _node_xyz(nodes: np.ndarray, start: int, stop: int, out: np.ndarray) -> None:
+    out[:, :2] = nodes[start:stop]
+    out[:, 2] = 0.0
+
+
+def _element_rows(conn: np.ndarray, first_tag: int, start: int, stop: int, out: np.ndarray) -> None:
+    # int64 rows: for non-negative tags the same bytes as Gmsh's uint64, without numpy's slower casting loop
+    out[:, 0] = np.arange(first_tag + start, first_tag + stop)
+    np.add(conn[start:stop], 1, out=out[:, 1:])
 
 
 def _msh22_ascii(lay: _Layout) -> bytes:
@@ -352,7 +399,7 @@ def msh_bytes(mesh: Mesh, version: str = "4.1", binary: bool = False) -> bytes:
     """
     lay = _Layout(mesh)
     if version == "4.1":
-        return b"".join(_msh41_binary(lay)) if binary else _msh41_ascii(lay)
+        return b"".join(bytes(part) for part in _pieces(_msh41_binary(lay))) if binary else _msh41_ascii(lay)
     if version == "2.2":
         if binary:
             raise ValueError("binary .msh is written in version 4.1 only")
@@ -363,7 +410,8 @@ def msh_bytes(mesh: Mesh, version: str = "4.1", binary: bool = False) -> bytes:
 def write_msh(mesh: Mesh, path: str | os.PathLike, version: str = "4.1", binary: bool = False) -> Path:
     """Write a mesh as a Gmsh ``.msh`` file (4.1 ASCII by default), atomically; returns the path."""
     if version == "4.1" and binary:
-        return atomic_write_parts(path, _msh41_binary(_Layout(mesh)))  # the arrays' bytes, never joined
+        parts = _msh41_binary(_Layout(mesh))
+        return atomic_write_parts(path, _pieces(parts), _size(parts))  # never joined into one copy
     return atomic_write(path, msh_bytes(mesh, version, binary))
 
 
@@ -898,7 +946,7 @@ def _build(src: _Source, raw: _Raw, version: str, notes: list[str]) -> Mesh:
     n = tags.size
     lookup = _tag_lookup(path, tags)
     z = xyz[:, 2]
-    if n and float(np.ptp(z)) > 1e-12 * max(1.0, float(np.abs(xyz[:, :2]).max())):
+    if n and not planar(xyz):
         raise FormatError(path, None, f"node z coordinates range over [{z.min():.6g}, {z.max():.6g}]; expected a "
                                       "planar mesh (all nodes at one z)")
     nodes = np.ascontiguousarray(xyz[:, :2], dtype=np.float64)
@@ -936,7 +984,8 @@ def _build(src: _Source, raw: _Raw, version: str, notes: list[str]) -> Mesh:
         e = np.concatenate(parts) if len(parts) > 1 else parts[0]
         elements.append(counter_clockwise(path, nodes, e, np.ascontiguousarray(corner_view(e, q)),
                                           reflect_permutation(q), notes))
-    corners = np.concatenate([corner_view(e, q) for e, (_, q, _) in zip(elements, groups)])
+    corner_parts = [corner_view(e, q) for e, (_, q, _) in zip(elements, groups)]
+    corners = corner_parts[0] if len(corner_parts) == 1 else np.concatenate(corner_parts)
     boundaries = _boundary_groups(path, raw, version, lines, corners, n, notes)
     periodic = _periodic_groups(path, raw, lookup, notes)
     used = np.zeros(n, dtype=bool)

@@ -11,6 +11,7 @@ import contextlib
 import errno
 import os
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -62,16 +63,26 @@ def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
     return atomic_write_parts(path, [data.encode() if isinstance(data, str) else data])
 
 
-def atomic_write_parts(path: str | os.PathLike, parts: list) -> Path:
-    """:func:`atomic_write` for data in pieces (bytes or memoryviews of arrays), written one after another
-    without joining them: a binary mesh file is not copied once more in memory."""
+def atomic_write_parts(path: str | os.PathLike, parts: Iterable, size: int | None = None) -> Path:
+    """:func:`atomic_write` for data in pieces (bytes, or memoryviews of arrays cast to bytes), written one
+    after another without joining them: a binary mesh file is not copied once more in memory.
+
+    ``size``, the number of bytes the pieces hold (counted here when ``parts`` is a list), lets the file's
+    blocks be reserved before the first byte is written.
+    """
     path = check_output_path(path)
+    if size is None and isinstance(parts, (list, tuple)):
+        size = sum(len(part) for part in parts)
     tmp = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        reserved = _reserve(fd, size)
         with os.fdopen(fd, "wb") as f:
+            written = 0
             for part in parts:
-                f.write(part)
+                written += f.write(part)
+            if reserved and written != size:
+                f.truncate(written)  # a wrong size given: the file holds what was written, no more
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file private; give it the usual permissions
@@ -86,6 +97,25 @@ def atomic_write_parts(path: str | os.PathLike, parts: list) -> Path:
     return path
 
 
+def _reserve(fd: int, size: int | None) -> bool:
+    """Reserve the blocks of a new file of ``size`` bytes before it is written, when the file system can.
+
+    Why: ext4 allocates the blocks of a plain write late, and when the file is then renamed over an existing
+    one it writes them out at once (its ``auto_da_alloc`` guard), inside the rename; a 48 MB mesh written over
+    an older one took 4x as long as with its blocks reserved first.
+    """
+    if not size or size < _RESERVE_FROM or not hasattr(os, "posix_fallocate"):
+        return False
+    try:
+        os.posix_fallocate(fd, 0, size)
+    except OSError as exc:
+        if exc.errno == errno.ENOSPC:
+            raise
+        return False  # not supported here: written as it comes
+    return True
+
+
+_RESERVE_FROM = 1 << 20
 _PAIRS = np.array([[48 + i // 10, 48 + i % 10] for i in range(100)], dtype=np.uint8)
 _POW10 = np.power(np.longdouble(10), np.arange(-340, 341).astype(np.longdouble))
 
