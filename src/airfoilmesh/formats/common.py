@@ -15,7 +15,7 @@ from ..mesh import Mesh, corner_columns
 from .textio import atomic_write_parts, join_columns  # noqa: F401 - the format modules take them from here
 
 __all__ = ["FormatError", "boundary_half_edges", "checked_groups", "counter_clockwise", "face_node_columns",
-           "fixed_width_ints", "format_uints", "linear_mesh", "safe_name", "scan_lines"]
+           "fixed_width_ints", "format_uints", "linear_mesh", "planar", "safe_name", "scan_lines"]
 
 
 class FormatError(FileInputError):
@@ -249,6 +249,14 @@ def twice_areas(nodes: np.ndarray, corners: np.ndarray) -> np.ndarray:
         d2 = p[:, 2] - p[:, 0]
         np.subtract(d1.real * d2.imag, d1.imag * d2.real, out=out[i : i + step])
     return out
+
+
+def planar(xyz: np.ndarray) -> bool:
+    """Whether the points (N, 3), N > 0, lie at one z, to 1e-12 of their extent (the usual case, z all equal,
+    decided without touching x and y)."""
+    z = xyz[:, 2]
+    spread = float(z.max() - z.min())
+    return spread == 0.0 or spread <= 1e-12 * max(1.0, float(np.abs(xyz[:, :2]).max()))
 
 
 def counter_clockwise(path: str, nodes: np.ndarray, elements: np.ndarray, corners: np.ndarray, reflect: np.ndarray,

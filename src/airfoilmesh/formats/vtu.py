@@ -37,6 +37,7 @@ from .common import (
     boundary_half_edges,
     checked_groups,
     counter_clockwise,
+    planar,
     face_node_columns,
 )
 from .nodeorder import gri_from_recursive, line_order, recursive_from_gri
@@ -477,7 +478,7 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
         r.fail(f"found {int((ctype == t).sum())} {name} cell(s) (VTK type {t}, {dim}); expected triangles, with "
                "lines as boundaries")
 
-    if xyz.shape[1] == 3 and n and np.ptp(xyz[:, 2]) > 1e-12 * max(1.0, float(np.abs(xyz[:, :2]).max())):
+    if xyz.shape[1] == 3 and n and not planar(xyz):
         r.fail(f"point z coordinates range over [{xyz[:, 2].min():.6g}, {xyz[:, 2].max():.6g}]; expected a planar "
                "mesh (all points at one z)")
 
@@ -487,7 +488,7 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
         r.fail("the file has no triangles; expected a 2D triangular mesh")
     k = size[tri]
     if (k == 3).all():  # straight triangles: no square roots
-        q = np.ones(tri.size, dtype=np.int64)
+        q = np.broadcast_to(np.int64(1), tri.size)  # read-only ones without allocating them
         bad = ctype[tri] == VTK_QUADRATIC_TRIANGLE
     else:
         q = np.rint((np.sqrt(8 * k + 1) - 3) / 2).astype(np.int64)
@@ -507,11 +508,12 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
     for a, b in zip(bounds[:-1], bounds[1:]):
         order = int(q[a])
         kk = (order + 1) * (order + 2) // 2
-        s0 = cstart[tri[a:b]]
-        if (s0 == s0[0] + kk * np.arange(b - a)).all():  # consecutive cells: a view of the connectivity
-            e = flat[s0[0] : s0[0] + kk * (b - a)].reshape(b - a, kk)
+        first, last = int(cstart[tri[a]]), int(cstart[tri[b - 1]])
+        if tri[b - 1] - tri[a] == b - a - 1 and last - first == kk * (b - a - 1):
+            # consecutive cells of kk points each, starts increasing: no gap, a view of the connectivity
+            e = flat[first : first + kk * (b - a)].reshape(b - a, kk)
         else:
-            e = flat[s0[:, None] + np.arange(kk)]
+            e = flat[cstart[tri[a:b]][:, None] + np.arange(kk)]
         elements.append(e if order == 1 else e[:, gri_from_recursive(order)])
         orders.append(order)
     notes: list[str] = []
