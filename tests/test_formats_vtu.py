@@ -230,3 +230,37 @@ def test_truncated_file(tmp_path):
     (tmp_path / "cut.vtu").write_bytes(data[: len(data) // 2])
     with pytest.raises(FormatError, match="past the end|malformed"):
         read_vtu(tmp_path / "cut.vtu")
+
+
+def _piece(points, conn, offsets, types):
+    arr = " ".join
+    return (f'<Piece NumberOfPoints="{len(points)}" NumberOfCells="{len(types)}"><Points>'
+            f'<DataArray type="Float64" NumberOfComponents="3" format="ascii">{arr(str(v) for p in points for v in p)}'
+            '</DataArray></Points><Cells>'
+            f'<DataArray type="Int64" Name="connectivity" format="ascii">{arr(map(str, conn))}</DataArray>'
+            f'<DataArray type="Int64" Name="offsets" format="ascii">{arr(map(str, offsets))}</DataArray>'
+            f'<DataArray type="UInt8" Name="types" format="ascii">{arr(map(str, types))}</DataArray>'
+            '</Cells></Piece>')
+
+
+def test_pieces_lines_between_triangles_and_unused_connectivity(tmp_path):
+    """Triangles are taken by their offsets, never assumed consecutive: two pieces, the first with a value
+    after its last cell's points, and a line between two triangles, give the elements the file says."""
+    square = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]
+    shifted = [(p[0] + 1, p[1], 0) for p in square]
+    cases = [  # (first piece, second piece)
+        (_piece(square, [0, 1, 2, 2, 3, 0, 1], [3, 6], [5, 5]),  # two triangles, then an unused value
+         _piece(shifted, [0, 1, 2, 0, 2, 3], [3, 6], [5, 5])),
+        (_piece(square, [0, 1, 2, 0, 1, 2, 3, 0], [3, 5, 8], [5, 3, 5]),  # triangle, line, triangle
+         _piece(shifted, [0, 1, 2, 0, 2, 3], [3, 6], [5, 5])),
+    ]
+    expect = [[[0, 1, 2], [2, 3, 0], [4, 5, 6], [4, 6, 7]], [[0, 1, 2], [2, 3, 0], [4, 5, 6], [4, 6, 7]]]
+    for (first, second), elements in zip(cases, expect):
+        path = tmp_path / "pieces.vtu"
+        path.write_text('<?xml version="1.0"?><VTKFile type="UnstructuredGrid" version="1.0"><UnstructuredGrid>'
+                        f"{first}{second}</UnstructuredGrid></VTKFile>")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            m = read_vtu(path)
+        assert m.elements.tolist() == elements
+        assert m.n_nodes == 8
