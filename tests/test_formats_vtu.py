@@ -264,3 +264,46 @@ def test_pieces_lines_between_triangles_and_unused_connectivity(tmp_path):
             m = read_vtu(path)
         assert m.elements.tolist() == elements
         assert m.n_nodes == 8
+
+
+def test_large_files_are_read_array_by_array(tmp_path, monkeypatch):
+    """A large file with raw appended data is read array by array from the file (its head only as bytes):
+    with that path forced on small files (and a tiny head chunk) every kind of file reads as it does whole,
+    and a file cut short or with something after </VTKFile> fails or falls back the same way."""
+    meshio = pytest.importorskip("meshio")
+    from airfoilmesh.formats import vtu
+
+    m = random_mesh(200, seed=7)
+    files = {"ours": write_vtu(m, tmp_path / "ours.vtu"),
+             "curved": write_vtu(high_order(square(4), 3), tmp_path / "curved.vtu")}
+    mm = meshio.Mesh(np.column_stack([m.nodes, np.zeros(m.n_nodes)]), [("triangle", m.elements)])
+    for binary, compression in ((True, "zlib"), (True, None), (False, None)):
+        files[f"meshio-{binary}-{compression}"] = tmp_path / f"mio_{binary}_{compression}.vtu"
+        meshio.write(files[f"meshio-{binary}-{compression}"], mm, binary=binary, compression=compression)
+    data = files["ours"].read_bytes()
+    files["trailing"] = tmp_path / "trailing.vtu"
+    files["trailing"].write_bytes(data + b"<!-- after -->\n")
+    files["cut"] = tmp_path / "cut.vtu"
+    files["cut"].write_bytes(data[: len(data) * 2 // 3])
+
+    def outcome(path):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return read_vtu(path)
+        except FormatError as exc:
+            return str(exc)
+
+    whole = {k: outcome(p) for k, p in files.items()}
+    monkeypatch.setattr(vtu, "_READ_WHOLE_BELOW", 0)
+    monkeypatch.setattr(vtu, "_HEAD_CHUNK", 5)
+    with open(files["ours"], "rb") as f:
+        head, stop = vtu._head(f)
+    assert stop is not None and head.endswith(b"_") and len(head) < len(data) // 4  # the arrays were not read
+    for k, path in files.items():
+        got = outcome(path)
+        if isinstance(whole[k], str):
+            assert got == whole[k], k
+        else:
+            assert_same_mesh(got, whole[k])
+    assert isinstance(whole["cut"], str) and "past the end" in whole["cut"]

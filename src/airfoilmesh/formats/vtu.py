@@ -264,8 +264,13 @@ def write_vtu(mesh: Mesh, path: str | os.PathLike, cell_data: bool = True) -> Pa
 
 # =============================================================================================== reading
 class _Reader:
-    def __init__(self, path: str, data: bytes):
-        self.path, self.data = path, data
+    """A file's XML tree and its arrays. ``data`` is the whole file, or, with ``file`` given, only its head up to
+    the first byte of the appended data and ``stop``, the offset of ``</AppendedData>``: the raw arrays are then
+    read from the file one by one, straight into their own arrays (no copy of the whole file, and the arrays
+    the reader never asks for, such as the quality measures, are not read at all)."""
+
+    def __init__(self, path: str, data: bytes, file=None, stop: int | None = None):
+        self.path, self.data, self.file = path, data, None
         head = data[:512].lstrip(b"\xef\xbb\xbf").lstrip()
         if not head.startswith((b"<?xml", b"<VTKFile")):
             from .registry import sniff
@@ -283,7 +288,7 @@ class _Reader:
                 under = data.find(b"_", tag_end)
                 if under < 0:
                     self.fail("<AppendedData> has no '_' before its data; expected VTK's appended layout")
-                self.appended = (under + 1, data.rfind(b"</AppendedData>"))
+                self.appended = (under + 1, data.rfind(b"</AppendedData>") if file is None else stop)
                 root = ET.fromstring(data[:at] + b"</VTKFile>")
             else:
                 root = ET.fromstring(data)
@@ -299,6 +304,14 @@ class _Reader:
         self.compressor = root.get("compressor")
         if self.compressor not in (None, "vtkZLibDataCompressor"):
             self.fail(f"found compressor {self.compressor!r}; expected none or vtkZLibDataCompressor")
+        if file is not None:
+            if self.appended is not None and self.encoding == "raw" and self.compressor is None:
+                self.file = file
+            else:  # inline, base64 or compressed arrays: read as a whole
+                file.seek(0)
+                self.data = file.read()
+                if self.appended is not None:
+                    self.appended = (self.appended[0], self.data.rfind(b"</AppendedData>"))
 
     def fail(self, message: str):
         raise FormatError(self.path, None, message)
@@ -336,9 +349,12 @@ class _Reader:
         if self.compressor is None:
             if pos + h > stop:
                 self.fail("an appended array runs past the end of <AppendedData>")
-            size = int(np.frombuffer(self.data, self.header, 1, pos)[0])
+            head = self.data if self.file is None else self._read_at(pos, np.empty(h, np.uint8))
+            size = int(np.frombuffer(head, self.header, 1, 0 if self.file else pos)[0])
             if pos + h + size > stop or size % dtype.itemsize:
                 self.fail("an appended array runs past the end of <AppendedData>; expected a complete file")
+            if self.file is not None:
+                return self._read_at(pos + h, np.empty(size // dtype.itemsize, dtype))
             return np.frombuffer(self.data, dtype, size // dtype.itemsize, pos + h)
         blocks = int(np.frombuffer(self.data, self.header, 1, pos)[0])
         head = np.frombuffer(self.data, self.header, 3 + blocks, pos)
@@ -348,6 +364,13 @@ class _Reader:
             out.append(zlib.decompress(self.data[at : at + size]))
             at += size
         return np.frombuffer(b"".join(out), dtype)
+
+    def _read_at(self, pos: int, out: np.ndarray) -> np.ndarray:
+        """``out`` filled with the file's bytes from ``pos`` on."""
+        self.file.seek(pos)
+        if self.file.readinto(memoryview(out).cast("B")) != out.nbytes:
+            self.fail("an appended array runs past the end of the file; expected a complete file")
+        return out
 
     def _decode(self, raw: bytes | None, dtype, b64: str) -> np.ndarray:
         h = self.header.itemsize
@@ -387,10 +410,48 @@ def read_vtu(path: str | os.PathLike) -> Mesh:
     """
     path = os.fspath(path)
     try:
-        data = Path(path).read_bytes()
+        with open(path, "rb") as file:
+            return _read(path, file)
     except OSError as exc:
         raise FormatError(path, None, f"cannot read the file: {exc.strerror or exc}") from None
-    r = _Reader(path, data)
+
+
+_HEAD_CHUNK = 1 << 16
+_READ_WHOLE_BELOW = 1 << 22
+_HEAD_MAX = 1 << 22  # a longer head (inline arrays): read the file whole
+
+
+def _head(file) -> tuple[bytes, int | None]:
+    """The file's bytes up to the first byte of its appended data and the offset of ``</AppendedData>``; or
+    the whole file and None (a small file, no appended data, or an end that is not ``</AppendedData>``
+    followed by ``</VTKFile>``)."""
+    size = os.fstat(file.fileno()).st_size
+    if size < _READ_WHOLE_BELOW:
+        return file.read(), None
+    head = b""
+    while len(head) < _HEAD_MAX:
+        chunk = file.read(_HEAD_CHUNK)
+        if not chunk:
+            break
+        head += chunk
+        at = head.find(b"<AppendedData")
+        tag_end = head.find(b">", at) if at >= 0 else -1
+        under = head.find(b"_", tag_end) if tag_end >= 0 else -1
+        if under >= 0:
+            tail_at = max(under + 1, size - 4096)
+            file.seek(tail_at)
+            tail = file.read()
+            end = tail.rfind(b"</AppendedData>")
+            if end < 0 or tail[end:].split() != [b"</AppendedData>", b"</VTKFile>"]:
+                break
+            return head[: under + 1], tail_at + end
+    file.seek(0)
+    return file.read(), None
+
+
+def _read(path: str, file) -> Mesh:
+    data, stop = _head(file)
+    r = _Reader(path, data, file if stop is not None else None, stop)
     grid = r.root.find("UnstructuredGrid")
     if grid is None:
         r.fail("no <UnstructuredGrid> element; expected one")
@@ -461,7 +522,7 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     cstart, size, ctype, flat = joined(starts_all), joined(sizes_all), joined(type_all), joined(conn_all)
-    if flat.size and (flat.min() < 0 or flat.max() >= n):
+    if flat.size and int(flat.view(np.uint64).max()) >= n:  # one pass: a negative index is a huge unsigned one
         r.fail(f"a cell refers to point {int(flat.min() if flat.min() < 0 else flat.max())}, outside 0..{n - 1}")
     egroup = _cell_array(cdata, "element_group", ctype.size)
     bgroup = _cell_array(cdata, "boundary_group", ctype.size)
@@ -486,18 +547,20 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
     tri = np.flatnonzero(kind == 3)
     if tri.size == 0:
         r.fail("the file has no triangles; expected a 2D triangular mesh")
-    k = size[tri]
+    # the triangles first, as we write them: slices instead of gathers
+    of_tri = slice(0, tri.size) if tri[-1] == tri.size - 1 else tri
+    k = size[of_tri]
     if (k == 3).all():  # straight triangles: no square roots
         q = np.broadcast_to(np.int64(1), tri.size)  # read-only ones without allocating them
-        bad = ctype[tri] == VTK_QUADRATIC_TRIANGLE
+        bad = ctype[of_tri] == VTK_QUADRATIC_TRIANGLE
     else:
         q = np.rint((np.sqrt(8 * k + 1) - 3) / 2).astype(np.int64)
-        bad = (q < 1) | ((q + 1) * (q + 2) // 2 != k) | ((ctype[tri] == VTK_TRIANGLE) & (k != 3)) | (
-            (ctype[tri] == VTK_QUADRATIC_TRIANGLE) & (k != 6))
+        bad = (q < 1) | ((q + 1) * (q + 2) // 2 != k) | ((ctype[of_tri] == VTK_TRIANGLE) & (k != 3)) | (
+            (ctype[of_tri] == VTK_QUADRATIC_TRIANGLE) & (k != 6))
     if bad.any():
         i = int(tri[np.flatnonzero(bad)[0]])
         r.fail(f"cell {i} (a triangle, VTK type {int(ctype[i])}) has {int(size[i])} points; expected (q+1)(q+2)/2")
-    g = egroup[tri] if egroup is not None else None
+    g = egroup[of_tri] if egroup is not None else None
     if tri[-1] == tri.size - 1 and (q == q[0]).all() and (g is None or (g == g[0]).all()):
         bounds = np.array([0, tri.size])  # one order, the triangles first: one group (without a key to sort)
     else:
