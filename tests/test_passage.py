@@ -222,3 +222,23 @@ def test_written_files_read_back(coarse, tmp_path):
     curves = find_sidecar(tmp_path / "coarse.gri")
     assert set(curves) == {"WallBottom", "WallTop"}
     assert "Periodic Curve {2} = {1} Translate {0.0, 18.0, 0};" in (tmp_path / "coarse.geo").read_text()
+
+
+def test_built_in_blade_in_a_staggered_cascade():
+    """The built-in blade takes any periodic direction from the config (a staggered cascade): the blade is the
+    course's, the neighbour is it shifted by pitch * direction, and the mesh's periodic pairs are that shift."""
+    from airfoilmesh.config import parse_config
+    from airfoilmesh.generate.passage import generate_passage
+
+    cfg = parse_config("[passage]\ndirection = [0.3, 1.0]\n")
+    d = np.array([0.3, 1.0]) / np.hypot(0.3, 1.0)
+    _, _, off = cfg.passage.walls["WallBottom"].project(course_blade())
+    assert off.max() <= 1e-9  # the course's blade, its points on the wall
+    mesh = generate_passage(cfg.passage).mesh
+    report = verify(mesh)
+    assert report.ok, report.format()
+    for _, pairs in mesh.periodic:
+        shift = mesh.nodes[pairs[:, 0]] - mesh.nodes[pairs[:, 1]]
+        assert np.abs(shift - 18.0 * d).max() <= 1e-12
+    _, _, dist = cfg.passage.walls["WallBottom"].project(mesh.nodes[np.unique(mesh.boundaries["WallBottom"])])
+    assert dist.max() <= 1e-12

@@ -518,10 +518,7 @@ def _passage(t: Mapping, base: Path):
         return p if p.is_absolute() else base / p
 
     if not given:
-        outline = course_blade()
-        if direction != (0.0, 1.0):
-            raise ConfigError("passage.direction: the built-in course blade is stacked along (0, 1); give the "
-                              "blade's files for another periodic direction")
+        outline = course_blade(direction)
     elif "file" in given:
         if "lower" in given or "upper" in given:
             raise ConfigError("passage: give the blade as file (one closed section) or as lower and upper, not both")

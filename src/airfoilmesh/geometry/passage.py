@@ -246,10 +246,11 @@ def course_blade_files() -> tuple[Path, Path]:
     return _DATA / "bladelower.txt", _DATA / "bladeupper.txt"
 
 
-def course_blade() -> np.ndarray:
-    """The course's turbine blade (millimetres) as an outline: see :func:`blade_outline`."""
+def course_blade(direction: Any = (0.0, 1.0)) -> np.ndarray:
+    """The course's turbine blade (millimetres) as an outline for the periodic ``direction``: see
+    :func:`blade_outline`."""
     lower, upper = course_blade_files()
-    return read_blade(lower=lower, upper=upper)
+    return read_blade(lower=lower, upper=upper, direction=direction)
 
 
 # ------------------------------------------------------------------------------------------------ passage
