@@ -261,14 +261,29 @@ def test_translational_pairs_are_one_translation(tmp_path):
     three = PERIODIC.format(x4=1, kind="Translational").replace("2 Translational\n2 1\n", "3 Translational\n1 2\n2 1\n")
     err = error_of(tmp_path, three)  # of three pairs, the one off the median is named
     assert_names(err, 16, "periodic pair (1, 2) is offset by (-1, 0), the group's median offset is (1, 0)")
-    read_gri(write(tmp_path, PERIODIC.format(x4=1.01, kind="Rotational"), "rot.gri"))  # only translations checked
+
+
+
+def test_rotational_pairs_are_one_rotation(tmp_path):
+    """A Rotational group's pairs must be one rigid motion (fitted by least squares): a translation is one,
+    and a pair whose nodes are not as far apart as its partner's is not one. (Its faces are grouped: a
+    Rotational group's faces stay boundary faces.)"""
+    def rotational(x4):
+        return PERIODIC.format(x4=x4, kind="Rotational").replace("2\n1 2 Bottom", "4\n1 2 Bottom").replace(
+            "1 2 Top\n4 3\n", "1 2 Top\n4 3\n1 2 Right\n2 4\n1 2 Left\n3 1\n")
+
+    assert verify(read_gri(write(tmp_path, rotational(1), "p.gri"))).ok
+    read_gri(write(tmp_path, rotational(1 + 1e-7), "near.gri"))  # within 1e-6 of the domain size: read
+    err = error_of(tmp_path, rotational(1.01))
+    assert_names(err, 21, "periodic pair (4, 3) is 2.49994e-05 off the rotation that fits the group's pairs best",
+                 "expected one rotation for all the pairs of a Rotational group")
 
 
 def test_periodic_edges_that_pair_with_nothing(tmp_path):
     text = SQUARE.replace("4\n1 2 Bottom", "2\n1 2 Bottom").replace("1 2 Right\n2 4\n", "").replace(
         "1 2 Left\n3 1\n", "") + "2 PeriodicGroup\n1 Translational\n1 4\n1 Translational\n3 2\n"
     err = error_of(tmp_path, text)
-    assert "no periodic group pairs it with one other such edge" in err.detail, str(err)
+    assert "no Translational periodic group pairs it with one other such edge" in err.detail, str(err)
 
 
 # ------------------------------------------------------------------------------------- float arithmetic

@@ -161,3 +161,47 @@ def test_singly_periodic_squares_pass_verify(x, y):
     rep = verify(square_grid(4, x_periodic=x, y_periodic=y, seed=3))
     assert rep.ok, rep.format()
     assert rep.n_boundary_faces == 8 and rep.n_interior_faces == (3 * 32 - 8) // 2
+
+
+def _sector(n_r: int = 4, n_t: int = 6, angle: float = np.pi / 2) -> Mesh:
+    """An annular sector r in [1, 2], theta in [0, angle], rotationally periodic: the nodes of the side at
+    theta = angle are the images of those at theta = 0 under the rotation by ``angle`` about the origin."""
+    r, t = np.meshgrid(np.linspace(1, 2, n_r + 1), np.linspace(0, angle, n_t + 1), indexing="ij")
+    nodes = np.column_stack([(r * np.cos(t)).ravel(), (r * np.sin(t)).ravel()])
+    k = np.arange((n_r + 1) * (n_t + 1)).reshape(n_r + 1, n_t + 1)
+    a, b, c, d = k[:-1, :-1].ravel(), k[1:, :-1].ravel(), k[1:, 1:].ravel(), k[:-1, 1:].ravel()
+    elements = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    groups = {"Inner": np.column_stack([k[0, 1:], k[0, :-1]]), "Outer": np.column_stack([k[-1, :-1], k[-1, 1:]]),
+              "Start": np.column_stack([k[:-1, 0], k[1:, 0]]), "End": np.column_stack([k[1:, -1], k[:-1, -1]])}
+    return Mesh(nodes, elements, groups, [("Rotational", np.column_stack([k[:, -1], k[:, 0]]))])
+
+
+def test_rotational_pairs_are_checked_against_their_rotation():
+    m = _sector()
+    rep = verify(m)
+    assert rep.ok, rep.format()
+    assert rep.periodic.max_mismatch <= 1e-15
+    nodes = np.array(m.nodes)
+    k = int(m.periodic[0][1][2, 0])  # a middle node of the side at theta = pi/2, moved along the side
+    nodes[k] *= 1 + 1e-4
+    bad = verify(m.replace(nodes=nodes))
+    assert bad.periodic.max_mismatch == pytest.approx(1e-4 * np.hypot(*m.nodes[k]), rel=0.3)
+    assert not bad.periodic.translated and not bad.ok
+    assert any("periodic pairs" in line and line.endswith("FAILED") for line in bad.format().splitlines())
+
+
+def test_rotational_faces_stay_boundary_faces(tmp_path):
+    """Only translated faces become interior faces: across a rotation the normal turns, so a Rotational
+    group's faces stay in B2E with their groups (closure holds on both sides); without a group the reader
+    refuses them, naming the reason."""
+    from airfoilmesh import connectivity, write_gri
+    from airfoilmesh.errors import InputError
+
+    m = _sector()
+    c = connectivity(m)
+    assert len(c.B2E) == sum(len(f) for f in m.boundaries.values())  # Start and End included
+    assert len(c.I2E) == (3 * m.n_elements - len(c.B2E)) // 2
+    ungrouped = m.replace(boundaries={k: v for k, v in m.boundaries.items() if k in ("Inner", "Outer")})
+    path = write_gri(ungrouped, tmp_path / "ungrouped.gri")
+    with pytest.raises(InputError, match="a Rotational group's faces belong in boundary groups"):
+        read_gri(path)

@@ -10,7 +10,7 @@ import numpy as np
 
 from .errors import MeshError
 
-__all__ = ["Mesh", "order_of", "corner_columns"]
+__all__ = ["Mesh", "order_of", "corner_columns", "periodic_transform"]
 
 
 def order_of(nodes_per_element: int) -> int:
@@ -32,6 +32,36 @@ def order_of(nodes_per_element: int) -> int:
 def corner_columns(q: int) -> tuple[int, int, int]:
     """0-based columns of the three corner nodes in a TriLagrange element of order q."""
     return 0, q, (q + 1) * (q + 2) // 2 - 1
+
+
+def periodic_transform(nodes: np.ndarray, kind: str, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rigid motion ``x -> R x + t`` that takes the second node of each periodic pair onto the first.
+
+    ``Translational``: R = I and t the median offset (so that an odd pair out stands out rather than moving
+    t); ``Rotational``: R and t by least squares over the pairs (2D Procrustes). ``pairs`` is (P, 2), 0-based.
+
+    Returns
+    -------
+    R : (2, 2) float64
+    t : (2,) float64
+    """
+    a, b = nodes[pairs[:, 0]], nodes[pairs[:, 1]]
+    if kind.lower() != "rotational" or len(pairs) < 2:
+        return np.eye(2), (np.median(a - b, axis=0) if len(pairs) else np.zeros(2))
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    h = (b - cb).T @ (a - ca)
+    theta = np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+    c, s = np.cos(theta), np.sin(theta)
+    rot = np.array([[c, -s], [s, c]])
+    return rot, ca - rot @ cb
+
+
+def periodic_mismatch(nodes: np.ndarray, kind: str, pairs: np.ndarray) -> np.ndarray:
+    """(P,) the distance of each pair's first node from the image of its second under the group's motion
+    (:func:`periodic_transform`)."""
+    rot, t = periodic_transform(nodes, kind, pairs)
+    d = nodes[pairs[:, 0]] - (nodes[pairs[:, 1]] @ rot.T + t)
+    return np.hypot(d[:, 0], d[:, 1])
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:

@@ -510,8 +510,9 @@ def connectivity(mesh: Mesh, periodic: str = "interior") -> Connectivity:
     return mesh._cached(key, lambda: _connectivity(mesh, periodic == "interior"))
 
 
-def _periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray):
-    """Pair one-sided, ungrouped edges that are periodic images of each other.
+def _periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray, translated_only: bool = False):
+    """Pair one-sided, ungrouped edges that are periodic images of each other (``translated_only``: through
+    the ``Translational`` groups only).
 
     Edge (a, b) is the image of edge (a', b') when one periodic group pairs a with a' and b with b' (a pair
     counts in both directions). A node may have images in several groups (each corner of a doubly periodic
@@ -524,7 +525,9 @@ def _periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray):
     """
     ends = topo.nodes_of(unmatched)
     found = [np.zeros((0, 2), dtype=np.int64)]
-    for _, pairs in mesh.periodic:
+    for kind, pairs in mesh.periodic:
+        if translated_only and kind.lower() != "translational":
+            continue
         src = np.concatenate([pairs[:, 0], pairs[:, 1]])
         order = np.argsort(src, kind="stable")
         src = src[order]
@@ -564,7 +567,9 @@ def _connectivity(mesh: Mesh, periodic_interior: bool = True) -> Connectivity:
     boundary = one_sided & (edge_group >= 0)
     candidates = np.flatnonzero(one_sided) if periodic_interior else unmatched
     if mesh.periodic and candidates.size:
-        pL, pR, _ = _periodic_face_pairs(mesh, topo, candidates)
+        # only translated faces: across a rotation the face's normal turns, so one In cannot serve both sides
+        # (a Rotational group's faces stay boundary faces, in their groups)
+        pL, pR, _ = _periodic_face_pairs(mesh, topo, candidates, translated_only=True)
         if pL.size:
             paired = np.concatenate([np.take(topo.he_edge, pL), np.take(topo.he_edge, pR)])
             boundary[paired] = False  # a periodic face pair is an interior face, whatever groups list it

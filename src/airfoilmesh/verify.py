@@ -7,7 +7,8 @@ of their areas (integrals of det J) is compared with the area the boundary enclo
 curved boundary faces). Straight meshes get the straight checks only, unchanged.
 
 Periodic meshes (with a PeriodicGroup) are also checked for periodic consistency: the pairs of each
-``Translational`` group are one translation (the largest mismatch is reported; above
+``Translational`` group are one translation, those of a ``Rotational`` group one rotation (fitted by least
+squares; the largest mismatch is reported; above
 :data:`PERIODIC_WARNING` of the domain size a warning, above :data:`PERIODIC_TOLERANCE` a failure), every face
 on a periodic boundary has exactly one partner face, and each group has as many faces on one side as on the
 other.
@@ -23,7 +24,7 @@ import warnings
 
 import numpy as np
 
-from .mesh import Mesh
+from .mesh import Mesh, periodic_mismatch
 from .topology import FACE_OF_HALF_EDGE, connectivity, match_faces, mesh_edges
 
 __all__ = ["closure_vectors", "closure_error", "verify", "VerifyReport", "CurvedReport", "WallReport",
@@ -37,7 +38,7 @@ WALL_TOLERANCE = 1e-12
 AREA_TOLERANCE = 1e-12
 """The bar for the domain area: |sum of the element areas - the area the boundary encloses| / that area."""
 PERIODIC_TOLERANCE = 1e-6
-"""The bar for periodic pairs: |offset - the group's translation| / the domain size (its largest extent)."""
+"""The bar for periodic pairs: |a pair's mismatch with its group's motion| / the domain size (its largest extent)."""
 PERIODIC_WARNING = 1e-10
 """Periodic pairs off their translation by more than this (relative to the domain size) are warned about."""
 
@@ -189,8 +190,9 @@ class PeriodicReport:
     pairs : int
         Node pairs, all groups.
     max_mismatch : float
-        The largest distance between a pair's offset and its ``Translational`` group's translation (the
-        median offset).
+        The largest distance between a pair's first node and the image of its second under its group's motion:
+        the translation of a ``Translational`` group (the median offset), the least-squares rotation of a
+        ``Rotational`` one.
     max_relative : float
         ``max_mismatch`` / the domain size (its largest extent); :data:`PERIODIC_TOLERANCE` is the bar.
     faces : tuple of (int, int)
@@ -469,9 +471,8 @@ def _periodic_report(mesh: Mesh, topo) -> PeriodicReport:
         if not pairs.size:
             sides.append((0, 0))
             continue
-        if kind.lower() == "translational":
-            d = x[pairs[:, 0]] - x[pairs[:, 1]]
-            worst = max(worst, float(np.hypot(*(d - np.median(d, axis=0)).T).max()))
+        if kind.lower() in ("translational", "rotational"):
+            worst = max(worst, float(periodic_mismatch(x, kind, pairs).max()))
         first = np.zeros(mesh.n_nodes, dtype=bool)
         second = np.zeros(mesh.n_nodes, dtype=bool)
         first[pairs[:, 0]] = True
@@ -486,7 +487,7 @@ def _periodic_report(mesh: Mesh, topo) -> PeriodicReport:
                       int((second[ends[:, 0]] & second[ends[:, 1]] & ~own).sum())))
     rel = worst / size if size > 0 else worst
     if PERIODIC_WARNING < rel <= PERIODIC_TOLERANCE:
-        warnings.warn(f"a periodic pair is {worst:.3e} off its group's translation ({rel:.1e} of the domain size, "
+        warnings.warn(f"a periodic pair is {worst:.3e} off its group's translation or rotation ({rel:.1e} of the domain size, "
                       f"above {PERIODIC_WARNING:.0e} of the domain size); the bar is {PERIODIC_TOLERANCE:.0e}",
                       stacklevel=3)
     return PeriodicReport(groups=len(mesh.periodic), pairs=int(sum(len(p) for _, p in mesh.periodic)),
@@ -623,5 +624,5 @@ def check_periodic(mesh: Mesh, where: str = "") -> None:
     if report.unpaired_faces:
         raise InputError(f"{prefix}{report.unpaired_faces} faces on periodic boundaries have no partner face, or "
                          "several; expected each paired with its image")
-    raise InputError(f"{prefix}a periodic pair is {report.max_mismatch:.3e} off its group's translation "
+    raise InputError(f"{prefix}a periodic pair is {report.max_mismatch:.3e} off its group's translation or rotation "
                      f"({report.max_relative:.1e} of the domain size); expected at most {report.tolerance:.0e}")

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import GriError
-from ..mesh import Mesh, corner_columns
+from ..mesh import Mesh, corner_columns, periodic_mismatch
 from .textio import atomic_write, float_table, int_table
 from ..topology import _blocks, _coordinate_scale, _periodic_face_pairs, edge_topology, match_faces
 
@@ -651,11 +651,13 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
     if periodic_edges.size:
         # Paired among all boundary edges, as connectivity pairs them: the partner may be listed in a group.
         one_sided = np.flatnonzero(topo.second < 0)
-        _, _, unpaired = _periodic_face_pairs(mesh, topo, one_sided)
+        _, _, unpaired = _periodic_face_pairs(mesh, topo, one_sided, translated_only=True)
         alone = np.intersect1d(periodic_edges, unpaired)
         if alone.size:
-            _no_group(r, topo, where, alone, "in no boundary group, and no periodic group pairs it with one other "
-                                             "such edge; expected every boundary edge in a group or paired")
+            _no_group(r, topo, where, alone, "in no boundary group, and no Translational periodic group pairs it "
+                                             "with one other such edge; expected every boundary edge in a group "
+                                             "or paired by a translation (a Rotational group's faces belong in "
+                                             "boundary groups)")
     mesh._cache["edges"] = topo  # the same corners, so the edges found here serve connectivity() too
     mesh._cache["reoriented_elements"] = n_flipped
     return mesh
@@ -740,8 +742,8 @@ def _boundary_groups(r: _Reader, groups, topo, n_node: int) -> tuple[dict[str, n
 
 
 def _check_periodic(r: _Reader, nodes: np.ndarray, periodic) -> None:
-    """A node is not its own image, and the pairs of a ``Translational`` group are one translation (to 1e-6 of
-    the domain size)."""
+    """A node is not its own image, the pairs of a ``Translational`` group are one translation and those of a
+    ``Rotational`` group one rotation (to 1e-6 of the domain size; the worst pair named)."""
     size = float(max(np.ptp(nodes[:, 0]), np.ptp(nodes[:, 1])))
     for kind, pairs, k0 in periodic:
         if pairs.size == 0:
@@ -751,6 +753,15 @@ def _check_periodic(r: _Reader, nodes: np.ndarray, periodic) -> None:
         if same.any():
             i = _first(same)
             r.fail(k0 + i, f"periodic pair pairs node {p[i, 0] + 1} with itself; expected two different nodes")
+        if kind.lower() == "rotational":
+            miss = periodic_mismatch(nodes, kind, p)
+            bad = miss > 1e-6 * size
+            if bad.any():
+                i = int(np.argmax(miss))
+                r.fail(k0 + i, f"periodic pair ({p[i, 0] + 1}, {p[i, 1] + 1}) is {miss[i]:.6g} off the rotation "
+                               "that fits the group's pairs best; expected one rotation for all the pairs of a "
+                               "Rotational group (to 1e-6 of the domain size)")
+            continue
         if kind.lower() != "translational":
             continue
         d = nodes[p[:, 0]] - nodes[p[:, 1]]

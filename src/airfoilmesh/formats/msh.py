@@ -20,7 +20,6 @@ must fit in the file.
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import struct
@@ -31,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..mesh import Mesh
+from ..mesh import Mesh, periodic_transform
 from .common import (
     FormatError,
     atomic_write_parts,
@@ -96,18 +95,8 @@ def _unsupported(path, line, t: int, count: int) -> FormatError:
 # =============================================================================================== writing
 def _affine(nodes: np.ndarray, kind: str, pairs: np.ndarray) -> list[float]:
     """Gmsh's 4x4 affine transform (row-major) taking each master node b onto its slave a (pairs a, b)."""
-    xa, xb = nodes[pairs[:, 0]], nodes[pairs[:, 1]]
-    if kind.lower() == "rotational" and len(pairs) >= 2:
-        ca, cb = xa.mean(axis=0), xb.mean(axis=0)
-        h = (xb - cb).T @ (xa - ca)
-        theta = math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
-        c, s = math.cos(theta), math.sin(theta)
-        t = ca - np.array([[c, -s], [s, c]]) @ cb
-        rot = [[c, -s], [s, c]]
-    else:
-        t = (xa - xb).mean(axis=0) if len(pairs) else np.zeros(2)
-        rot = [[1.0, 0.0], [0.0, 1.0]]
-    return [rot[0][0], rot[0][1], 0.0, float(t[0]), rot[1][0], rot[1][1], 0.0, float(t[1]),
+    rot, t = periodic_transform(nodes, kind, pairs)
+    return [float(rot[0, 0]), float(rot[0, 1]), 0.0, float(t[0]), float(rot[1, 0]), float(rot[1, 1]), 0.0, float(t[1]),
             0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
 
 
