@@ -458,6 +458,26 @@ def test_q2_mesh_with_three_node_faces(tmp_path, face_order):
     assert verify(m).ok
 
 
+def test_three_node_face_with_another_middle_node(tmp_path):
+    """The node a corner-midpoint-corner face lists between its corners must be its element's edge node: a
+    face whose middle node is another edge's midpoint (or a corner) is refused, naming its line."""
+    mesh = random_mesh(40, seed=3)
+    text, _ = q2_text(mesh)
+    lines = text.splitlines()
+    k = next(i for i, line in enumerate(lines) if line.endswith(f" 3 {next(iter(mesh.boundaries))}")) + 2
+    first, other = lines[k - 1].split(), lines[k].split()
+    for middle in (other[1], other[0]):  # another face's midpoint, a corner elsewhere
+        bad = lines.copy()
+        bad[k - 1] = f"{first[0]} {middle} {first[2]}"
+        err = error_of(tmp_path, "\n".join(bad) + "\n")
+        assert_names(err, k, f"boundary face [{first[0]}, {middle}, {first[2]}]",
+                     f"not its element's along that edge ([{first[0]}, {first[1]}, {first[2]}])",
+                     "expected the element's own edge nodes, in order")
+    reversed_ok = lines.copy()
+    reversed_ok[k - 1] = f"{first[2]} {first[1]} {first[0]}"  # the same face the other way round: read
+    read_gri(write(tmp_path, "\n".join(reversed_ok) + "\n", "reversed.gri"))
+
+
 # ------------------------------------------------------------------------------------- the whole class
 def _base_files() -> list[bytes]:
     periodic = PERIODIC.format(x4=1, kind="Translational").encode()

@@ -22,6 +22,7 @@ from ..errors import GriError
 from ..mesh import Mesh, corner_columns, periodic_mismatch
 from .textio import atomic_write, float_table, int_table
 from ..topology import _blocks, _coordinate_scale, _periodic_face_pairs, edge_topology, match_faces
+from .common import face_node_columns
 
 __all__ = ["read_gri", "write_gri", "gri_bytes", "reflect_permutation", "MAX_ORDER", "MAX_COORDINATE"]
 
@@ -620,7 +621,16 @@ def _build_mesh(r: _Reader, nodes, groups, elem_groups, periodic) -> Mesh:
                                          "expected at most 2")
     _check_folds(r, topo, fixed[0][5] if len(fixed) == 1 else np.concatenate([f[5] for f in fixed]), where)
 
-    boundaries, ids = _boundary_groups(r, groups, topo, n_node)
+    def edge_nodes(elem: np.ndarray, j: np.ndarray, width: int) -> np.ndarray:
+        """(K, width) nodes along edge j (corner j to j+1) of each element, -1 where its order is not width - 1."""
+        out = np.full((elem.size, width), -1, dtype=np.int64)
+        for g, (e, q, *_) in enumerate(fixed):
+            sel = np.flatnonzero((elem >= group_start[g]) & (elem < group_start[g + 1])) if q == width - 1 else []
+            if len(sel):
+                out[sel] = e[(elem[sel] - group_start[g])[:, None], face_node_columns(q)[j[sel]]]
+        return out
+
+    boundaries, ids = _boundary_groups(r, groups, topo, n_node, edge_nodes)
     claimed = np.zeros(topo.n_edges, dtype=bool)
     claimed[ids] = True
 
@@ -708,9 +718,10 @@ def _check_folds(r: _Reader, topo, up: np.ndarray, where) -> None:
                            "so the mesh folds over itself; expected the two elements of an edge on its two sides")
 
 
-def _boundary_groups(r: _Reader, groups, topo, n_node: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
+def _boundary_groups(r: _Reader, groups, topo, n_node: int, edge_nodes) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The groups' faces as corner pairs, checked all at once (each a boundary edge of the mesh, listed once),
-    and the edge of every face."""
+    and the edge of every face. A face of q + 1 nodes on an element of order q must list the element's own
+    nodes along that edge (``edge_nodes(elem, j, width)``), in order."""
     if not groups:
         return {}, np.zeros(0, dtype=np.int64)
     names, renamed = _group_names([title for title, *_ in groups])
@@ -738,7 +749,28 @@ def _boundary_groups(r: _Reader, groups, topo, n_node: int) -> tuple[dict[str, n
     dup = _duplicates(ids)
     if dup.size:
         fail(int(dup[0]), "is listed twice; expected each boundary face once")
+    for g, (_, f, _, width) in enumerate(groups):
+        if width > 2:
+            _check_face_nodes(r, f - 1, faces[g], ids[start[g] : start[g + 1]], topo, edge_nodes, groups[g])
     return dict(zip(names, faces)), ids
+
+
+def _check_face_nodes(r: _Reader, listed: np.ndarray, pairs: np.ndarray, ids: np.ndarray, topo, edge_nodes,
+                      group) -> None:
+    """The nodes a face of q + 1 nodes lists between its corners are its element's along that edge (either
+    direction); faces on elements of another order are left as read (their corners are what counts)."""
+    h = topo.first[ids]
+    along = edge_nodes(h // 3, h % 3, listed.shape[1])
+    known = (along[:, 0] >= 0) & (pairs[:, 0] == listed[:, 0]) & (pairs[:, 1] == listed[:, -1])
+    reverse = listed[:, 0] != along[:, 0]
+    along = np.where(reverse[:, None], along[:, ::-1], along)
+    bad = known & (along != listed).any(axis=1)
+    if bad.any():
+        i = _first(bad)
+        title, _, k0, _ = group
+        r.fail(k0 + i, f"boundary face {(listed[i] + 1).tolist()} of group {_quote(title)} lists node(s) between "
+                       f"its corners that are not its element's along that edge ({(along[i] + 1).tolist()}); "
+                       "expected the element's own edge nodes, in order")
 
 
 def _check_periodic(r: _Reader, nodes: np.ndarray, periodic) -> None:
