@@ -20,9 +20,11 @@ import numpy as np
 
 from ..errors import GriError
 from ..mesh import Mesh, corner_columns, periodic_mismatch
-from .textio import atomic_write, float_table, int_table
 from ..topology import _blocks, _coordinate_scale, _periodic_face_pairs, edge_topology, match_faces
+from .common import QUOTE_LIMIT as _QUOTE_LIMIT
 from .common import face_node_columns
+from .common import quote as _quote
+from .textio import atomic_write, float_table, int_table
 
 __all__ = ["read_gri", "write_gri", "gri_bytes", "reflect_permutation", "MAX_ORDER", "MAX_COORDINATE"]
 
@@ -34,7 +36,6 @@ MAX_ORDER = 32
 MAX_COORDINATE = 1e150
 """Largest |x| or |y| read: beyond it, areas (products of coordinate differences) overflow float64."""
 
-_QUOTE_LIMIT = 80  # characters of what was found that a message quotes
 _INT = re.compile(rb"[+-]?[0-9]+")
 _FLOAT = re.compile(rb"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:e[+-]?[0-9]+)?|[+-]?(?:inf|infinity|nan)", re.IGNORECASE)
 _BOM = b"\xef\xbb\xbf"
@@ -53,15 +54,6 @@ def reflect_permutation(q: int) -> np.ndarray:
             index[(i, j)] = k
             k += 1
     return np.array([index[(j, i)] for j in range(q + 1) for i in range(q + 1 - j)], dtype=np.int64)
-
-
-def _quote(raw: bytes | str) -> str:
-    """``raw`` as a message shows it: stripped, non-printable characters escaped, cut to ~80 characters."""
-    text = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else raw
-    body = repr(text.strip())[1:-1]
-    if len(body) > _QUOTE_LIMIT:
-        body = body[: _QUOTE_LIMIT - 3] + "..."
-    return f"'{body}'"
 
 
 def _a(what: str) -> str:

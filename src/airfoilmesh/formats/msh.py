@@ -43,6 +43,7 @@ from .common import (
     join_columns,
     parse_numbers,
     planar,
+    quote,
     scan_lines,
     text_column,
     uint_table,
@@ -638,10 +639,9 @@ class _TextBlock:
 
 
 def _int(v, src: _Source, offset: int, what: str, low: int = 0) -> int:
-    i = int(v)
-    if i != v or i < low or i > MAX_TAG:
-        src.fail(offset, f"found {v!r} for {what}; expected a whole number >= {low}")
-    return i
+    if not np.isfinite(v) or v != int(v) or not low <= v <= MAX_TAG:
+        src.fail(offset, f"found {float(v)!r} for {what}; expected a whole number >= {low}")
+    return int(v)
 
 
 def _entities_ascii(src: _Source, start: int, end: int, raw: _Raw) -> None:
@@ -663,7 +663,9 @@ def _entities_ascii(src: _Source, start: int, end: int, raw: _Raw) -> None:
                 want += _int(v[fixed + n_phys], src, s, "numBounding")
             if v.size != want:
                 src.fail(s, f"entity line has {v.size} values; expected {want}")
-            raw.entity_physicals[(dim, int(v[0]))] = [int(x) for x in v[fixed : fixed + n_phys]]
+            tag = _int(abs(v[0]), src, s, "an entity tag")
+            raw.entity_physicals[(dim, tag)] = [_int(abs(x), src, s, "a physical tag") * (1 if x >= 0 else -1)
+                                                for x in v[fixed : fixed + n_phys]]
             k += 1
     b.done(k, "Entities")
 
@@ -886,13 +888,18 @@ def _periodic22(src: _Source, start: int, end: int, raw: _Raw) -> None:
     affines = []
     lines = text.split(b"\n")
     body = []
+    at = start
     for ln in lines:
         s = ln.strip()
         if s.startswith(b"Affine"):
-            affines.append([float(x) for x in s.split()[1:]])
+            try:
+                affines.append([float(x) for x in s.split()[1:]])
+            except ValueError:
+                src.fail(at, f"an Affine line of $Periodic holds {quote(s)}; expected 'Affine' and 16 numbers")
             body.append(b"A")
         elif s:
             body.append(s)
+        at += len(ln) + 1
     k = 0
     line0 = src.line_of(start)
 
@@ -939,6 +946,11 @@ def _build(src: _Source, raw: _Raw, version: str, notes: list[str]) -> Mesh:
         raise FormatError(path, None, f"node z coordinates range over [{z.min():.6g}, {z.max():.6g}]; expected a "
                                       "planar mesh (all nodes at one z)")
     nodes = np.ascontiguousarray(xyz[:, :2], dtype=np.float64)
+    finite = np.isfinite(nodes).all(axis=1)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
+        raise FormatError(path, None, f"node {int(tags[i])} has the coordinates {nodes[i].tolist()}; expected finite "
+                                      "numbers")
 
     def index(a: np.ndarray, offset: int) -> np.ndarray:
         out = lookup(a)

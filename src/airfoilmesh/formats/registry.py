@@ -37,7 +37,12 @@ class Format:
         return getattr(importlib.import_module(module, __package__), func)
 
     def read(self, path):
-        return self._load(self.reader)(path)
+        from ..errors import FileInputError, MeshError
+
+        try:
+            return self._load(self.reader)(path)
+        except MeshError as exc:  # what the Mesh refuses, a reader did not check first: still name the file
+            raise FileInputError(os.fspath(path), None, str(exc)) from None
 
     def write(self, mesh, path, **options):
         return self._load(self.writer)(mesh, path, **{**self.write_options, **options})

@@ -37,8 +37,9 @@ from .common import (
     boundary_half_edges,
     checked_groups,
     counter_clockwise,
-    planar,
     face_node_columns,
+    planar,
+    quote,
 )
 from .nodeorder import gri_from_recursive, line_order, recursive_from_gri
 from .textio import atomic_write
@@ -316,6 +317,13 @@ class _Reader:
     def fail(self, message: str):
         raise FormatError(self.path, None, message)
 
+    def count(self, el: ET.Element, name: str, default: str) -> int:
+        """The whole, non-negative number an attribute holds."""
+        text = el.get(name, default).strip()
+        if not text.isdigit() or not text.isascii():
+            self.fail(f"<{el.tag}> has {name}={quote(text)}; expected a whole number >= 0")
+        return int(text)
+
     def array(self, el: ET.Element) -> np.ndarray:
         kind = el.get("type")
         if kind not in _DTYPES:
@@ -337,7 +345,7 @@ class _Reader:
             if self.appended is None:
                 self.fail(f"DataArray {el.get('Name')!r} is appended but the file has no <AppendedData>")
             start, stop = self.appended
-            offset = int(el.get("offset", "0"))
+            offset = self.count(el, "offset", "0")
             if self.encoding == "raw":
                 return self._raw(start + offset, stop, dtype)
             text = self.data[start + offset : stop].strip()
@@ -475,9 +483,9 @@ def _read(path: str, file) -> Mesh:
         p_el = piece.find("Points/DataArray")
         if p_el is None:
             r.fail("a <Piece> has no <Points>; expected its point coordinates")
-        n_p = int(piece.get("NumberOfPoints", "0"))
-        n_c = int(piece.get("NumberOfCells", "0"))
-        comp = int(p_el.get("NumberOfComponents", "3"))
+        n_p = r.count(piece, "NumberOfPoints", "0")
+        n_c = r.count(piece, "NumberOfCells", "0")
+        comp = r.count(p_el, "NumberOfComponents", "3")
         xyz = r.array(p_el)
         if xyz.size != n_p * comp:
             r.fail(f"<Points> holds {xyz.size} values; expected NumberOfPoints x {comp} = {n_p * comp}")

@@ -1,0 +1,155 @@
+"""Mutated .msh, .su2 and .vtu files: each reads into a mesh that verifies as conforming and oriented, or gives
+one error naming the file (the CLI's exit 2); never another exception, never a hang. The cases found by a longer search
+(5 x 14,000 mutated files) are kept as regression tests at the end."""
+
+import re
+import warnings
+
+import numpy as np
+import pytest
+from conftest import random_mesh
+from formats_cases import high_order, square
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_gri_hardening import assert_one_bounded_line, no_hang
+
+from airfoilmesh import verify
+from airfoilmesh.errors import FileInputError, InputError
+from airfoilmesh.formats.common import FormatError
+from airfoilmesh.formats.msh import msh_bytes, read_msh
+from airfoilmesh.formats.registry import read
+from airfoilmesh.formats.su2 import su2_bytes
+from airfoilmesh.formats.vtu import read_vtu, vtu_bytes
+
+MESHES = [random_mesh(12, seed=1), square(3), high_order(square(3), 2), high_order(random_mesh(10, seed=4), 3, split=4)]
+
+
+def _base(kind: str) -> list[bytes]:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # SU2: curved meshes written with their corners
+        if kind == "su2":
+            return [su2_bytes(m) for m in MESHES]
+        if kind == "vtu":
+            return [vtu_bytes(m) for m in MESHES]
+        version, binary = {"msh41": ("4.1", False), "msh-binary": ("4.1", True), "msh22": ("2.2", False)}[kind]
+        return [msh_bytes(m, version, binary) for m in MESHES]
+
+
+KINDS = ["msh41", "msh-binary", "msh22", "su2", "vtu"]
+BASE = {k: _base(k) for k in KINDS}
+SUFFIX = {"su2": ".su2", "vtu": ".vtu"}
+JUNK = [b"0", b"-1", b"1", b"2", b"3", b"9", b"15", b"99999999999999999999", b"1e3", b"nan", b"inf", b"-inf",
+        b"1e400", b"0.5", b"abc", b"$Nodes", b"$EndElements", b"$Periodic", b"NMARK=", b"NELEM=", b"MARKER_TAG=",
+        b"\xff", b"\x00", b"", b"1 2", b'"', b"<", b">", b'offset="0"', b'format="ascii"', b'NumberOfCells="3"']
+
+
+@st.composite
+def mutated(draw, kind: str):
+    data = draw(st.sampled_from(BASE[kind]))
+    for _ in range(draw(st.integers(1, 3))):
+        how = draw(st.sampled_from(["token", "token", "drop token", "copy token", "drop line", "copy line",
+                                    "swap lines", "join lines", "byte", "insert byte", "drop byte", "truncate",
+                                    "8 bytes"]))
+        if how.endswith("token"):
+            tokens = [(m.start(), m.end()) for m in re.finditer(rb"\S+", data)] or [(0, 0)]
+            a, b = draw(st.sampled_from(tokens))
+            new = {"token": draw(st.sampled_from(JUNK)), "drop token": b"", "copy token": data[a:b] * 2}[how]
+            data = data[:a] + new + data[b:]
+        elif how.endswith(("line", "lines")):
+            lines = data.split(b"\n")
+            i, j = draw(st.integers(0, len(lines) - 1)), draw(st.integers(0, len(lines) - 1))
+            if how == "drop line":
+                del lines[i]
+            elif how == "copy line":
+                lines.insert(i, lines[i])
+            elif how == "swap lines":
+                lines[i], lines[j] = lines[j], lines[i]
+            elif i + 1 < len(lines):
+                lines[i : i + 2] = [lines[i] + b" " + lines[i + 1]]
+            data = b"\n".join(lines)
+        else:
+            p = draw(st.integers(0, max(len(data) - 1, 0)))
+            if how == "truncate":
+                data = data[:p]
+            elif how == "8 bytes":
+                data = data[:p] + draw(st.binary(min_size=8, max_size=8)) + data[p + 8 :]
+            else:
+                v = bytes([draw(st.integers(0, 255))])
+                data = {"byte": data[:p] + v + data[p + 1 :], "insert byte": data[:p] + v + data[p:],
+                        "drop byte": data[:p] + data[p + 1 :]}[how]
+    return data
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_mutated_files_read_or_fail_cleanly(tmp_path, kind):
+    path = tmp_path / f"mutated{SUFFIX.get(kind, '.msh')}"
+
+    @settings(max_examples=150, deadline=None, derandomize=True, database=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+    @given(data=mutated(kind))
+    def check(data):
+        path.write_bytes(data)
+        try:
+            with no_hang(20), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                mesh = read(path)
+        except FileInputError as err:
+            assert err.path == str(path)
+            assert_one_bounded_line(err)
+            return
+        except InputError as err:  # the registry's: content that is another format than the extension says
+            assert str(err).startswith(f"{path}: ") and "\n" not in str(err)
+            return
+        rep = verify(mesh)
+        assert rep.oriented and np.isfinite(mesh.nodes).all(), rep.format()
+
+    check()
+
+
+# ------------------------------------------------------------------------------- found by the longer search
+def test_entity_counts_and_tags_that_are_not_whole_numbers(tmp_path):
+    text = msh_bytes(random_mesh(12, seed=1)).decode()
+    head, rest = text.split("$Entities\n")
+    lines = rest.splitlines()
+    for k, col, junk, what in ((0, 1, "nan", "an entity count"), (1, 8, "nan", "a physical tag"),
+                               (1, 9, "inf", "numBounding")):
+        bad = lines.copy()
+        tokens = bad[k].split()
+        tokens[col] = junk
+        bad[k] = " ".join(tokens)
+        (tmp_path / "e.msh").write_text(head + "$Entities\n" + "\n".join(bad) + "\n")
+        with pytest.raises(FormatError, match=rf"e\.msh:{head.count(chr(10)) + 2 + k}: found {junk} for {what}; "
+                                              "expected a whole number"):
+            read_msh(tmp_path / "e.msh")
+
+
+def test_msh22_affine_line_that_is_not_numbers(tmp_path):
+    text = msh_bytes(square(3), version="2.2").decode()
+    k = next(i for i, line in enumerate(text.splitlines()) if line.startswith("Affine"))
+    lines = text.splitlines()
+    lines[k] = lines[k][:-1] + "x"
+    (tmp_path / "a.msh").write_text("\n".join(lines) + "\n")
+    with pytest.raises(FormatError, match=rf"a\.msh:{k + 1}: an Affine line of \$Periodic holds 'Affine .*x'; "
+                                          "expected 'Affine' and 16 numbers"):
+        read_msh(tmp_path / "a.msh")
+
+
+@pytest.mark.parametrize("attribute", ["offset", "NumberOfPoints", "NumberOfComponents"])
+def test_vtu_attribute_that_is_not_a_count(tmp_path, attribute):
+    data = vtu_bytes(random_mesh(12, seed=1))
+    data = re.sub(rf'{attribute}="(\d+)"'.encode(), rf'{attribute}="\g<1>%"'.encode(), data, count=1)
+    (tmp_path / "v.vtu").write_bytes(data)
+    with pytest.raises(FormatError, match=rf"has {attribute}='\d+%'; expected a whole number >= 0"):
+        read_vtu(tmp_path / "v.vtu")
+
+
+@pytest.mark.parametrize("version", ["4.1", "2.2"])
+def test_msh_node_coordinate_that_is_not_finite(tmp_path, version):
+    mesh = random_mesh(12, seed=1)
+    text = msh_bytes(mesh, version).decode()
+    head, rest = text.split("$Nodes\n")
+    x0 = re.search(r"\d\.\d{16}e[+-]\d\d", rest).group()  # the first node's x, as the writer formats it
+    assert float(x0) == mesh.nodes[0, 0]
+    (tmp_path / "n.msh").write_text(head + "$Nodes\n" + rest.replace(x0, "nan", 1))
+    with pytest.raises(FormatError, match=r"n\.msh: node 1 has the coordinates \[nan, .*\]; expected finite numbers"):
+        read_msh(tmp_path / "n.msh")
