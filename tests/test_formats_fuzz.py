@@ -153,3 +153,76 @@ def test_msh_node_coordinate_that_is_not_finite(tmp_path, version):
     (tmp_path / "n.msh").write_text(head + "$Nodes\n" + rest.replace(x0, "nan", 1))
     with pytest.raises(FormatError, match=r"n\.msh: node 1 has the coordinates \[nan, .*\]; expected finite numbers"):
         read_msh(tmp_path / "n.msh")
+
+
+def test_msh_file_type_of_binary_junk_is_quoted_briefly(tmp_path):
+    data = msh_bytes(random_mesh(12, seed=1), binary=True)
+    (tmp_path / "t.msh").write_bytes(data.replace(b"4.1 1 8", b"4.1 " + bytes(range(128, 255)) * 4 + b" 8", 1))
+    with pytest.raises(FormatError) as info:
+        read_msh(tmp_path / "t.msh")
+    assert "found file-type '" in str(info.value) and "..." in str(info.value)
+    assert_one_bounded_line(info.value)
+
+
+# ------------------------------------------------------------------------------------------------ OpenFOAM
+def _polymesh_files(mesh) -> dict[str, bytes]:
+    import tempfile
+
+    from airfoilmesh.formats.openfoam import write_openfoam
+
+    with tempfile.TemporaryDirectory() as tmp:
+        pm = write_openfoam(mesh, tmp + "/case")  # the polyMesh folder
+        return {p.name: p.read_bytes() for p in pm.iterdir()}
+
+
+FOAM = [_polymesh_files(random_mesh(12, seed=1)), _polymesh_files(square(3))]
+
+
+def _write_case(folder, files: dict[str, bytes]):
+    pm = folder / "constant" / "polyMesh"
+    pm.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        (pm / name).write_bytes(data)
+    return folder
+
+
+def test_mutated_polymesh_folders_read_or_fail_cleanly(tmp_path):
+    from airfoilmesh.formats.openfoam import read_openfoam
+
+    @settings(max_examples=150, deadline=None, derandomize=True, database=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+    @given(files=st.sampled_from(FOAM), which=st.sampled_from(["points", "faces", "owner", "neighbour", "boundary"]),
+           data=st.data())
+    def check(files, which, data):
+        BASE["foam"] = [files[which]]
+        mutated_file = data.draw(mutated("foam"))
+        case = _write_case(tmp_path / "case", {**files, which: mutated_file})
+        try:
+            with no_hang(20), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                mesh = read_openfoam(case)
+        except FileInputError as err:
+            assert "polyMesh" in err.path
+            assert_one_bounded_line(err)
+            return
+        assert verify(mesh).oriented
+
+    check()
+
+
+def test_polymesh_cell_labels_beyond_the_faces_and_points_not_finite(tmp_path):
+    from airfoilmesh.formats.openfoam import read_openfoam
+
+    files = dict(FOAM[0])
+    owner = files["owner"].decode()
+    body = owner[owner.index("(") + 1 :]
+    first = re.search(r"\d+", body).group()
+    files["owner"] = owner.replace(f"({body}", f"({body.replace(first, '9000000000000000000', 1)}", 1).encode()
+    with pytest.raises(FormatError, match=r"cell labels up to 9000000000000000000 for \d+ faces; expected at most"):
+        read_openfoam(_write_case(tmp_path / "labels", files))
+    files = dict(FOAM[0])
+    points = files["points"].decode()
+    files["points"] = re.sub(r"-?\d\.\d{16}e[+-]\d\d", "1e400", points, count=1).encode()  # overflows to inf
+    with pytest.raises(FormatError, match=r"polyMesh: the polyMesh breaks OpenFOAM's rules: point 0 is \[inf, .*\]; "
+                                          "expected finite coordinates"):
+        read_openfoam(_write_case(tmp_path / "nan", files))

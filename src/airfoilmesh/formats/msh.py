@@ -533,7 +533,7 @@ def _mesh_format(src: _Source) -> tuple[str, bool]:
         src.fail(0, "the $MeshFormat section is not 'version file-type data-size'; expected e.g. '4.1 0 8'")
     version, ftype, dsize = (t.decode("ascii", "replace") for t in m.groups())
     if ftype not in ("0", "1") or dsize not in ("4", "8"):
-        src.fail(m.start(1), f"found file-type {ftype!r} and data-size {dsize!r}; expected 0 or 1, and 8")
+        src.fail(m.start(1), f"found file-type {quote(ftype)} and data-size {quote(dsize)}; expected 0 or 1, and 8")
     binary = ftype == "1"
     if version.startswith("2") and version in ("2", "2.0", "2.1", "2.2"):
         if binary:

@@ -44,6 +44,7 @@ from .common import (
     format_uints,
     join_columns,
     linear_mesh,
+    quote,
     safe_name,
     text_column,
 )
@@ -290,9 +291,16 @@ def check_polymesh(pm: PolyMesh, closure_tolerance: float = 1e-12) -> PolyMeshRe
         return PolyMeshReport([f"neighbour has {n_int} entries, more than the {n_faces} faces"])
     if pm.faces.size and (pm.faces.min() < 0 or pm.faces.max() >= n_pts):
         return PolyMeshReport([f"faces refer to points outside 0..{n_pts - 1}"])
+    finite = np.isfinite(pm.points).all(axis=1)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
+        return PolyMeshReport([f"point {i} is {pm.points[i].tolist()}; expected finite coordinates"])
     n_cells = pm.n_cells
     if own.size and own.min() < 0 or nb.size and nb.min() < 0:
         return PolyMeshReport(["negative cell labels in owner or neighbour"])
+    if 4 * n_cells > 2 * n_faces:  # every cell has 4 faces or more, and every face at most 2 cells
+        return PolyMeshReport([f"cell labels up to {n_cells - 1} for {n_faces} faces; expected at most "
+                               f"{n_faces // 2} cells, each with 4 faces or more"])
     used = np.zeros(n_pts, dtype=bool)
     used[pm.faces.ravel()] = True
     if not used.all():
@@ -578,7 +586,7 @@ def _boundary(path: Path, body: bytes) -> list[Patch]:
                              {k.decode(): v.decode() for k, v in entries.items()
                               if k not in (b"type", b"startFace", b"nFaces")}))
         except (KeyError, ValueError):
-            raise FormatError(path, None, f"patch {name!r} lacks a type, startFace or nFaces; expected all three") \
+            raise FormatError(path, None, f"patch {quote(name)} lacks a type, startFace or nFaces; expected all three") \
                 from None
     if len(out) != n:
         raise FormatError(path, None, f"the boundary list announces {n} patches and holds {len(out)}")

@@ -34,6 +34,7 @@ from .common import (
     join_columns,
     linear_mesh,
     parse_numbers,
+    quote,
     safe_name,
     scan_lines,
     text_column,
@@ -327,16 +328,16 @@ def read_su2(path: str | os.PathLike) -> Mesh:
         bad = np.flatnonzero(et != LINE)
         if bad.size:
             t = int(et[bad[0]])
-            f.fail(int(starts[bad[0]]), f"found a boundary element of type {t} in marker {name!r}; expected lines "
+            f.fail(int(starts[bad[0]]), f"found a boundary element of type {t} in marker {quote(name)}; expected lines "
                                         "(type 3) in a 2D mesh")
         c = np.diff(np.append(first, v.size))
         if (c != 3).any():
             f.fail(int(starts[np.flatnonzero(c != 3)[0]]), "found a marker line that is not '3 a b'; expected a "
                                                            "line of two nodes")
         faces = np.stack([v[first + 1], v[first + 2]], axis=1) if k else np.zeros((0, 2), dtype=np.int64)
-        _check_range(f, faces, lambda r, s=starts: int(s[r]), n, f"marker {name!r}")
+        _check_range(f, faces, lambda r, s=starts: int(s[r]), n, f"marker {quote(name)}")
         if name in boundaries:
-            f.fail(keys[ti][2], f"MARKER_TAG= {name!r} is given twice; expected distinct marker names")
+            f.fail(keys[ti][2], f"MARKER_TAG= {quote(name)} is given twice; expected distinct marker names")
         boundaries[name] = faces
     for a in (nodes, elems):
         a.flags.writeable = False  # handed to the Mesh without another copy

@@ -327,7 +327,7 @@ class _Reader:
     def array(self, el: ET.Element) -> np.ndarray:
         kind = el.get("type")
         if kind not in _DTYPES:
-            self.fail(f"DataArray {el.get('Name')!r} has type {kind!r}; expected one of {', '.join(_DTYPES)}")
+            self.fail(f"DataArray {quote(el.get('Name') or '')} has type {quote(kind or '')}; expected one of {', '.join(_DTYPES)}")
         dtype = np.dtype(_DTYPES[kind])
         if self.big:
             dtype = dtype.newbyteorder(">")
@@ -350,7 +350,7 @@ class _Reader:
                 return self._raw(start + offset, stop, dtype)
             text = self.data[start + offset : stop].strip()
             return self._decode(None, dtype, b64=text.decode("ascii"))
-        self.fail(f"DataArray {el.get('Name')!r} has format {fmt!r}; expected ascii, binary or appended")
+        self.fail(f"DataArray {quote(el.get('Name') or '')} has format {quote(fmt)}; expected ascii, binary or appended")
 
     def _raw(self, pos: int, stop: int, dtype) -> np.ndarray:
         h = self.header.itemsize
@@ -626,7 +626,7 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
         notes.append(f"{path}: {int((~used).sum())} point(s) are used by no triangle (kept)")
     for kind, pairs in periodic:
         if pairs.size and (pairs.min() < 0 or pairs.max() >= n):
-            r.fail(f"periodic pairs {kind!r} refer to a point outside 0..{n - 1}")
+            r.fail(f"periodic pairs {quote(kind)} refer to a point outside 0..{n - 1}")
     for a in (nodes, *fixed):
         a.flags.writeable = False
     mesh = Mesh(nodes, fixed[0] if len(fixed) == 1 else fixed, boundaries, periodic)
