@@ -234,3 +234,46 @@ def test_parent_map_identity_and_empty():
 def test_negative_zero_is_written_as_zero():
     pm = ParentMap(np.array([0]), np.array([[[-0.0, 0.0], [1.0, -0.0], [0.0, 1.0]]]))
     assert b"-" not in parent_map_bytes(pm)
+
+
+# ---------------------------------------------------------------------------------------------- damaged files
+_REFINED = refined_history(random_mesh(300, seed=3))
+_MEMBERS = {n: zipfile.ZipFile(io.BytesIO(history_bytes(_REFINED[1]))).read(n)
+            for n in zipfile.ZipFile(io.BytesIO(history_bytes(_REFINED[1]))).namelist()}
+
+
+@settings(max_examples=200, deadline=None, derandomize=True, database=None)
+@given(member=st.sampled_from(sorted(_MEMBERS)), how=st.sampled_from(["cut", "bytes", "header", "drop", "raw"]),
+       at=st.integers(0, 10**6), junk=st.binary(min_size=1, max_size=8))
+def test_damaged_histories_are_refused_or_fit_the_mesh(member, how, at, junk):
+    """A history damaged inside its archive (a member cut short, bytes or its .npy header changed, a member
+    dropped, the member's bytes no longer an array) or as raw bytes is a HistoryError, or still fits the mesh;
+    never another exception (found: numpy's header parser raises tokenize errors, and hands a member that is
+    no .npy array over as bytes)."""
+    mesh, _ = _REFINED
+    members = dict(_MEMBERS)
+    d = members[member]
+    p = at % max(len(d), 1)
+    if how == "cut":
+        members[member] = d[:p]
+    elif how == "bytes":
+        members[member] = d[:p] + junk + d[p + len(junk):]
+    elif how == "header":
+        q = p % min(len(d), 128)
+        members[member] = d[:q] + junk + d[q + len(junk):]
+    elif how == "drop":
+        members.pop(member)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        for k, v in members.items():
+            z.writestr(k, v if how != "raw" or k != member else b"\x00not an array" + junk)
+    data = buf.getvalue()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "m.history"
+        path.write_bytes(data)
+        try:
+            h = read_history(path, mesh)
+        except HistoryError as err:
+            assert str(err).startswith(f"{path}: ") and "\n" not in str(err) and len(str(err)) < 400
+            return
+        check_history(h, mesh, path)

@@ -42,7 +42,6 @@ from __future__ import annotations
 import hashlib
 import io
 import os
-import zipfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -301,8 +300,12 @@ def read_history(path: str | os.PathLike, mesh: Mesh, mesh_path: str | os.PathLi
             arrays = {k: z[k] for k in (*_STR_SCALARS, *_INT_SCALARS, *_INT_ARRAYS)}
     except HistoryError:
         raise
-    except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-        raise HistoryError(f"{what} ({type(exc).__name__}: {exc}); expected a .npz archive") from None
+    except Exception as exc:  # noqa: BLE001 - whatever numpy's parser of a damaged archive raises (ValueError,
+        # EOFError, zipfile.BadZipFile, tokenize.TokenError, SyntaxError, MemoryError ...): the file is not one
+        raise HistoryError(f"{what} ({type(exc).__name__}: {str(exc)[:120]}); expected a .npz archive") from None
+    for k, a in arrays.items():
+        if not isinstance(a, np.ndarray):  # numpy hands a member that is no .npy array over as its bytes
+            raise HistoryError(f"{what}: its member {k!r} is not a .npy array; expected a .npz archive of arrays")
     for k in _STR_SCALARS:
         if arrays[k].ndim != 0 or arrays[k].dtype.kind != "U":
             raise HistoryError(f"{path}: {k!r} is a {arrays[k].dtype} array of shape {arrays[k].shape}; "
