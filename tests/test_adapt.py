@@ -439,3 +439,33 @@ def test_bench_has_the_adaptation_rows(tmp_path):
         result = op.run(op.setup())
         assert result is not None or name == "parent map write"
     assert (tmp_path / "adapted.parents.txt").exists()
+
+
+_NPY_MESH = random_mesh(60, seed=11)
+
+
+def _npy_bytes(values: np.ndarray) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    np.save(buf, values)
+    return buf.getvalue()
+
+
+_NPY = _npy_bytes(np.linspace(0, 1, _NPY_MESH.n_elements))
+
+
+@settings(max_examples=150, deadline=None, derandomize=True, database=None)
+@given(at=st.integers(0, len(_NPY) - 1), junk=st.binary(min_size=1, max_size=6), cut=st.booleans())
+def test_damaged_npy_indicators_are_refused_or_read(tmp_path_factory, at, junk, cut):
+    """A .npy indicator damaged anywhere (its header most often: found, numpy's header parser raises tokenize
+    errors) is an IndicatorError naming the file, or reads as numbers; never another exception."""
+    data = _NPY[:at] if cut else _NPY[:at] + junk + _NPY[at + len(junk):]
+    path = tmp_path_factory.mktemp("npy") / "e.npy"
+    path.write_bytes(data)
+    try:
+        values = read_indicator(path, _NPY_MESH)
+    except IndicatorError as err:
+        assert str(err).startswith(f"{path}: ") and "\n" not in str(err) and len(str(err)) < 400
+        return
+    assert values.shape == (_NPY_MESH.n_elements,)

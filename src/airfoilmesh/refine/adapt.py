@@ -370,8 +370,9 @@ def _read_npy(path: str, faces: bool) -> np.ndarray:
         a = np.load(path, allow_pickle=False)
     except OSError as exc:
         raise IndicatorError(f"{path}: cannot read the indicator: {exc.strerror or exc}") from None
-    except ValueError as exc:
-        raise IndicatorError(f"{path}: not a .npy array of numbers ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - whatever numpy's parser of a damaged file raises (ValueError,
+        # EOFError, tokenize.TokenError, SyntaxError, MemoryError ...): the file is not a .npy array
+        raise IndicatorError(f"{path}: not a .npy array of numbers ({type(exc).__name__}: {str(exc)[:120]})") from None
     if not isinstance(a, np.ndarray) or a.dtype.kind not in "iuf":
         raise IndicatorError(f"{path}: an array of {getattr(a, 'dtype', type(a).__name__)}; expected numbers")
     if a.ndim == 1 or (a.ndim == 2 and a.shape[1] == 1):
