@@ -251,6 +251,9 @@ class _FailingCurve:
     def project(self, points):
         return self._curve.project(points)
 
+    def __getattr__(self, name):  # length, evaluate, corners ... as the curve's (the geometry checks use them)
+        return getattr(self._curve, name)
+
 
 def test_session_closed_after_an_error():
     wing = AirfoilElement.from_naca("Wing", "0012")

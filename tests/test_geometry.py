@@ -714,3 +714,19 @@ class TestElements:
         want_i, want_j = np.nonzero(hit)
         np.testing.assert_array_equal(i, want_i)
         np.testing.assert_array_equal(j, want_j)
+
+
+def test_a_spline_that_loops_although_its_points_do_not(tmp_path):
+    """Found by a search of mutated coordinate files: main.txt cut in the middle of a number leaves a last point
+    far off the outline (y 2.907 for 0.029). Its polygon is simple, but the cubic spline from there to the
+    trailing edge loops across itself, and Gmsh then meshed for ever. The check samples the spline itself."""
+    lines = _course_file("main.txt").read_text().splitlines()
+    cut = tmp_path / "cut.txt"
+    cut.write_text("\n".join(lines[:112]) + "\n" + lines[112][:27] + "\n")
+    assert cut.read_text().splitlines()[-1] == "2.589445499987009e-02 2.907"
+    element = AirfoilElement.from_file("Main", cut)
+    check_outline(element.points)  # the points alone: a simple outline
+    with pytest.raises(GeometryError, match=r"element 'Main': its spline crosses itself near .*although its "
+                                            "points do not"):
+        check_elements([element], farfield_half_width=100.0)
+    check_elements([AirfoilElement.from_file("Main", _course_file("main.txt"))], farfield_half_width=100.0)

@@ -19,6 +19,7 @@ __all__ = [
     "check_outline",
     "points_in_polygon",
     "check_elements",
+    "boundary_outline",
 ]
 
 _BLOCK = 256  # points tested against all the polygon's segments at once (bounds memory)
@@ -200,9 +201,30 @@ def _segments(points) -> tuple[np.ndarray, np.ndarray]:
     return v, np.roll(v, -1, axis=0)
 
 
-def _check_pair(a, b) -> None:
-    a0, a1 = _segments(a.points)
-    b0, b1 = _segments(b.points)
+SPLINE_SAMPLES = 2048  # at least this many points of an element's curve in the outline the checks test
+
+
+def boundary_outline(element) -> np.ndarray:
+    """The outline the checks test: the element's curve itself, sampled evenly in its (chord-length) parameter
+    with twice as many points as the element has, at least :data:`SPLINE_SAMPLES` (corners and joints kept),
+    or its points when it has no curve.
+
+    Why the curve and not the points: a cubic spline through points whose polygon is simple can still loop
+    across itself where the points jump (a spike, a truncated file), and Gmsh then meshes for ever. The loops
+    come in the long spans, which an even sampling in the parameter covers with the most points.
+    """
+    curve = getattr(element, "curve", None)
+    if curve is None:
+        return polygon(element.points)
+    n = max(2 * len(polygon(element.points)), SPLINE_SAMPLES)
+    t = np.union1d(np.linspace(0.0, curve.length, n, endpoint=False),
+                   np.concatenate([curve.corners, curve.joints]) % curve.length)
+    return np.asarray(curve.evaluate(t), dtype=np.float64)
+
+
+def _check_pair(a, b, outline_a: np.ndarray, outline_b: np.ndarray) -> None:
+    a0, a1 = _segments(outline_a)
+    b0, b1 = _segments(outline_b)
     i, j = segment_crossings(a0, a1, b0, b1)
     if i.size:
         x, y = a0[i[0]]
@@ -216,10 +238,21 @@ def _check_pair(a, b) -> None:
         raise GeometryError(f"element {b.name!r} lies inside element {a.name!r}; expected separate outlines")
 
 
+def _check_spline(element, outline: np.ndarray) -> None:
+    i, _ = self_intersections(outline)
+    if i.size:
+        x, y = outline[int(i[0])]
+        raise GeometryError(
+            f"element {element.name!r}: its spline crosses itself near ({x:.6g}, {y:.6g}), although its points "
+            "do not (the points jump there: a spike, or a file cut short?); expected points along a smooth outline"
+        )
+
+
 def check_elements(elements: Sequence, farfield_half_width: float | None = None, center=(0.0, 0.0)) -> None:
     """Raise :class:`GeometryError` if the elements cannot be meshed together.
 
-    Checks that names are unique, no outline crosses itself, no two outlines cross, touch or contain one
+    Checks that names are unique, no outline (its points, and its curve sampled between them: see
+    :func:`boundary_outline`) crosses itself, no two outlines cross, touch or contain one
     another and, when ``farfield_half_width`` is given, that every element lies inside the square far field
     ``center + [-h, h]^2`` and that ``h`` is at least twice the extent of the airfoil (the larger side of
     the bounding box of all elements).
@@ -242,9 +275,13 @@ def check_elements(elements: Sequence, farfield_half_width: float | None = None,
         raise GeometryError(f"element names {dup} are used more than once; expected unique names")
     for e in elements:
         check_outline(e.points, name=f"element {e.name!r}")
+    outlines = [boundary_outline(e) for e in elements]
+    for e, outline in zip(elements, outlines):
+        if getattr(e, "curve", None) is not None:
+            _check_spline(e, outline)
     for k, a in enumerate(elements):
-        for b in elements[k + 1 :]:
-            _check_pair(a, b)
+        for m in range(k + 1, len(elements)):
+            _check_pair(a, elements[m], outlines[k], outlines[m])
     if farfield_half_width is None:
         return
     h = float(farfield_half_width)
@@ -254,8 +291,8 @@ def check_elements(elements: Sequence, farfield_half_width: float | None = None,
     if c.shape != (2,) or not np.all(np.isfinite(c)):
         raise GeometryError(f"far-field center {center!r}; expected two finite numbers (x, y)")
     box = f"[-{h:g}, {h:g}]^2 around ({c[0]:g}, {c[1]:g})"
-    for e in elements:
-        inside = np.all(np.abs(np.asarray(e.points) - c) < h, axis=1)
+    for e, outline in zip(elements, outlines):
+        inside = np.all(np.abs(outline - c) < h, axis=1)
         if not inside.any():
             raise GeometryError(f"element {e.name!r} lies outside the far field {box}; expected inside")
         if not inside.all():
