@@ -730,3 +730,13 @@ def test_a_spline_that_loops_although_its_points_do_not(tmp_path):
                                             "points do not"):
         check_elements([element], farfield_half_width=100.0)
     check_elements([AirfoilElement.from_file("Main", _course_file("main.txt"))], farfield_half_width=100.0)
+
+
+def test_a_point_so_far_off_that_the_parameter_stops_increasing():
+    """Found by the same search: a y of 99999999999999999999 makes the chord length so long that the next
+    spans add nothing to it in floating point; scipy's spline then raised a ValueError (a traceback)."""
+    pts = AirfoilElement.from_naca("W", "0012").points.copy()
+    pts[100, 1] = 1e20
+    with pytest.raises(GeometryError, match=r"outline points \d+ and \d+ \(0-based\) are .* apart, too close to "
+                                            r"tell apart along an outline 2e\+20 long .*one far off\?"):
+        BoundaryCurve(pts)

@@ -248,6 +248,14 @@ class BoundaryCurve(Curve):
                 "expected distinct consecutive points"
             )
         t = np.concatenate([[0.0], np.cumsum(seg)])
+        flat = np.flatnonzero(np.diff(t) <= 0)
+        if flat.size or not np.isfinite(t[-1]):
+            i = int(flat[0]) if flat.size else int(np.argmax(~np.isfinite(t[1:])))
+            raise GeometryError(
+                f"outline points {i} and {(i + 1) % len(knots)} (0-based) are {seg[i]:.3g} apart, too close to "
+                f"tell apart along an outline {t[-1]:.3g} long (the points span {extent:.3g}: one far off?); "
+                "expected points along one airfoil outline"
+            )
         last = len(loop) - 1 if closed else len(knots) - 1  # the index where the spline ends
         cuts = _joint_indices(joints, last)
         spline_c, spline_x = _piecewise_spline(t[: last + 1], loop[: last + 1], cuts)
