@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from conftest import random_mesh
 from formats_cases import high_order, square
+from mutations import EDITS, mutated
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_gri_hardening import assert_one_bounded_line, no_hang
@@ -43,41 +44,8 @@ JUNK = [b"0", b"-1", b"1", b"2", b"3", b"9", b"15", b"99999999999999999999", b"1
         b"\xff", b"\x00", b"", b"1 2", b'"', b"<", b">", b'offset="0"', b'format="ascii"', b'NumberOfCells="3"']
 
 
-@st.composite
-def mutated(draw, kind: str):
-    data = draw(st.sampled_from(BASE[kind]))
-    for _ in range(draw(st.integers(1, 3))):
-        how = draw(st.sampled_from(["token", "token", "drop token", "copy token", "drop line", "copy line",
-                                    "swap lines", "join lines", "byte", "insert byte", "drop byte", "truncate",
-                                    "8 bytes"]))
-        if how.endswith("token"):
-            tokens = [(m.start(), m.end()) for m in re.finditer(rb"\S+", data)] or [(0, 0)]
-            a, b = draw(st.sampled_from(tokens))
-            new = {"token": draw(st.sampled_from(JUNK)), "drop token": b"", "copy token": data[a:b] * 2}[how]
-            data = data[:a] + new + data[b:]
-        elif how.endswith(("line", "lines")):
-            lines = data.split(b"\n")
-            i, j = draw(st.integers(0, len(lines) - 1)), draw(st.integers(0, len(lines) - 1))
-            if how == "drop line":
-                del lines[i]
-            elif how == "copy line":
-                lines.insert(i, lines[i])
-            elif how == "swap lines":
-                lines[i], lines[j] = lines[j], lines[i]
-            elif i + 1 < len(lines):
-                lines[i : i + 2] = [lines[i] + b" " + lines[i + 1]]
-            data = b"\n".join(lines)
-        else:
-            p = draw(st.integers(0, max(len(data) - 1, 0)))
-            if how == "truncate":
-                data = data[:p]
-            elif how == "8 bytes":
-                data = data[:p] + draw(st.binary(min_size=8, max_size=8)) + data[p + 8 :]
-            else:
-                v = bytes([draw(st.integers(0, 255))])
-                data = {"byte": data[:p] + v + data[p + 1 :], "insert byte": data[:p] + v + data[p:],
-                        "drop byte": data[:p] + data[p + 1 :]}[how]
-    return data
+def mutated_file(kind: str):
+    return mutated(BASE[kind], JUNK, [e for e in EDITS if e != "blank line"])
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -86,7 +54,7 @@ def test_mutated_files_read_or_fail_cleanly(tmp_path, kind):
 
     @settings(max_examples=150, deadline=None, derandomize=True, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-    @given(data=mutated(kind))
+    @given(data=mutated_file(kind))
     def check(data):
         path.write_bytes(data)
         try:
@@ -194,9 +162,8 @@ def test_mutated_polymesh_folders_read_or_fail_cleanly(tmp_path):
     @given(files=st.sampled_from(FOAM), which=st.sampled_from(["points", "faces", "owner", "neighbour", "boundary"]),
            data=st.data())
     def check(files, which, data):
-        BASE["foam"] = [files[which]]
-        mutated_file = data.draw(mutated("foam"))
-        case = _write_case(tmp_path / "case", {**files, which: mutated_file})
+        changed = data.draw(mutated([files[which]], JUNK, [e for e in EDITS if e != "blank line"]))
+        case = _write_case(tmp_path / "case", {**files, which: changed})
         try:
             with no_hang(20), warnings.catch_warnings():
                 warnings.simplefilter("ignore")

@@ -16,8 +16,8 @@ from fractions import Fraction
 import numpy as np
 import pytest
 from conftest import COURSE, random_mesh, write
+from mutations import EDITS, mutated
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from airfoilmesh import GriError, Mesh, read_gri, verify
 from airfoilmesh.formats.gri import _group_names, gri_bytes
@@ -492,39 +492,11 @@ JUNK = [b"0", b"-1", b"1", b"2", b"3", b"5", b"9", b"+", b"-", b"1_1", b"9999999
         b"TriLagrange", b"QuadLagrange", b"PeriodicGroup", b"Translational", b"\xff", b"\x00", b"", b"1 2", b"\t"]
 
 
-@st.composite
-def mutated_files(draw):
-    data = draw(st.sampled_from(BASE_FILES))
-    for _ in range(draw(st.integers(1, 3))):
-        kind = draw(st.sampled_from(["token", "token", "token", "drop token", "copy token", "drop line",
-                                     "copy line", "swap lines", "blank line", "join lines", "byte", "insert byte",
-                                     "drop byte"]))
-        tokens = [(m.start(), m.end()) for m in __import__("re").finditer(rb"\S+", data)] or [(0, 0)]
-        lines = data.split(b"\n")
-        if kind.endswith("token"):
-            a, b = draw(st.sampled_from(tokens))
-            new = {"token": draw(st.sampled_from(JUNK)), "drop token": b"", "copy token": data[a:b] + b" " + data[a:b]}
-            data = data[:a] + new[kind] + data[b:]
-        elif kind.endswith(("line", "lines")):
-            i = draw(st.integers(0, len(lines) - 1))
-            j = draw(st.integers(0, len(lines) - 1))
-            if kind == "drop line":
-                del lines[i]
-            elif kind == "copy line":
-                lines.insert(i, lines[i])
-            elif kind == "swap lines":
-                lines[i], lines[j] = lines[j], lines[i]
-            elif kind == "blank line":
-                lines.insert(i, b"  ")
-            elif i + 1 < len(lines):
-                lines[i : i + 2] = [lines[i] + b" " + lines[i + 1]]
-            data = b"\n".join(lines)
-        else:
-            p = draw(st.integers(0, max(len(data) - 1, 0)))
-            value = bytes([draw(st.integers(0, 255))])
-            data = {"byte": data[:p] + value + data[p + 1 :], "insert byte": data[:p] + value + data[p:],
-                    "drop byte": data[:p] + data[p + 1 :]}[kind]
-    return data
+GRI_EDITS = [e for e in EDITS if e not in ("truncate", "8 bytes")]
+
+
+def mutated_files():
+    return mutated(BASE_FILES, JUNK, GRI_EDITS)
 
 
 @contextmanager
