@@ -327,16 +327,19 @@ def parse_config(text: str, path: Path | None = None) -> Config | PassageConfig:
     return Config(elements, spec, study, text, path, order)
 
 
-def load_config(path: str | os.PathLike) -> Config:
-    """Load a config file (see the module docstring for the keys)."""
-    path = Path(path)
+def _config_text(path: Path) -> str:
     try:
-        text = path.read_text()
+        return path.read_text()
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the config: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not a text file; expected TOML") from None
-    return parse_config(text, path)
+
+
+def load_config(path: str | os.PathLike) -> Config:
+    """Load a config file (see the module docstring for the keys)."""
+    path = Path(path)
+    return parse_config(_config_text(path), path)
 
 
 # ------------------------------------------------------------------------------------------- preset
@@ -632,12 +635,7 @@ def load_sizing(path: str | os.PathLike) -> tuple[SizingSpec, tuple[float, float
     TOML file must hold a ``[sizing]`` table (its other tables are not read), with the axial direction (1, 0).
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the config: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a text file; expected TOML") from None
+    text = _config_text(path)
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

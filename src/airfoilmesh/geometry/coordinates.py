@@ -125,6 +125,15 @@ def _check_simple(path: str, pts: np.ndarray, lines: np.ndarray) -> None:
     )
 
 
+def read_text(where: str, what: str) -> str:
+    """A coordinate file's text (undecodable bytes replaced: the parser then names their line)."""
+    try:
+        with open(where, encoding="utf-8", errors="replace") as fh:
+            return fh.read()
+    except OSError as exc:
+        raise GeometryError(f"{where}: cannot read the {what} ({exc.strerror})") from None
+
+
 def read_coordinates(path: str | os.PathLike) -> np.ndarray:
     """Read an airfoil outline from a coordinate file.
 
@@ -156,11 +165,7 @@ def read_coordinates(path: str | os.PathLike) -> np.ndarray:
         itself.
     """
     where = os.fspath(path)
-    try:
-        with open(where, encoding="utf-8", errors="replace") as fh:
-            text = fh.read()
-    except OSError as exc:
-        raise GeometryError(f"{where}: cannot read the coordinate file ({exc.strerror})") from None
+    text = read_text(where, "coordinate file")
     records = _content_lines(text)
     last_line = max(1, len(text.splitlines()))
     if records and not _is_pair(records[0][1]):

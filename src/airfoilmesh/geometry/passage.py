@@ -38,7 +38,7 @@ import numpy as np
 
 from ..errors import GeometryError, quote
 from .checks import points_in_polygon, segment_crossings, self_intersections
-from .coordinates import _content_lines, _drop_repeats, _is_pair, _parse_points, read_coordinates
+from .coordinates import _content_lines, _drop_repeats, _is_pair, _parse_points, read_coordinates, read_text
 from .curve import BoundaryCurve
 
 __all__ = ["Passage", "PASSAGE_GROUPS", "PERIODIC_PAIRS", "WALL_GROUPS", "COURSE_PITCH", "COURSE_INFLOW",
@@ -80,11 +80,7 @@ def read_surface(path: str | os.PathLike) -> np.ndarray:
         ``"path:line: ..."`` for a value that is not a number, a wrong number of columns, or fewer than 3 points.
     """
     where = os.fspath(path)
-    try:
-        with open(where, encoding="utf-8", errors="replace") as fh:
-            text = fh.read()
-    except OSError as exc:
-        raise GeometryError(f"{where}: cannot read the blade surface file ({exc.strerror})") from None
+    text = read_text(where, "blade surface file")
     records = _content_lines(text)
     if records and not _is_pair(records[0][1]):
         records = records[1:]  # a name line
