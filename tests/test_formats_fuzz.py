@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from airfoilmesh import verify
@@ -19,7 +19,7 @@ from airfoilmesh.formats.su2 import su2_bytes
 from airfoilmesh.formats.vtu import read_vtu, vtu_bytes
 from conftest import random_mesh
 from formats_cases import high_order, square
-from mutations import EDITS, mutated
+from mutations import EDITS, mutated, pick
 from test_gri_hardening import assert_one_bounded_line, no_hang
 
 MESHES = [random_mesh(12, seed=1), square(3), high_order(square(3), 2), high_order(random_mesh(10, seed=4), 3, split=4)]
@@ -48,6 +48,19 @@ def mutated_file(kind: str):
     return mutated(BASE[kind], JUNK, [e for e in EDITS if e != "blank line"])
 
 
+def vtu_with_a_point_on_another() -> bytes:
+    """MESHES[0] as .vtu with point 1's coordinates overwritten by point 0's (raw appended float64): the triangles
+    of edge (0, 1) have exactly zero area, the topology is untouched (the damage a reader must refuse: read, it
+    gives a mesh that verify calls not oriented)."""
+    data = BASE["vtu"][0]
+    offset = int(re.search(rb'<Points>\s*<DataArray[^>]*offset="(\d+)"', data).group(1))
+    at = data.index(b'<AppendedData encoding="raw">\n_') + len(b'<AppendedData encoding="raw">\n_') + offset + 8
+    return data[: at + 24] + data[at : at + 24] + data[at + 48 :]
+
+
+EXAMPLES = {"vtu": [vtu_with_a_point_on_another()]}  # damaged files once found: always tried
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_mutated_files_read_or_fail_cleanly(tmp_path, kind):
     path = tmp_path / f"mutated{SUFFIX.get(kind, '.msh')}"
@@ -71,7 +84,51 @@ def test_mutated_files_read_or_fail_cleanly(tmp_path, kind):
         rep = verify(mesh)
         assert rep.oriented and np.isfinite(mesh.nodes).all(), rep.format()
 
+    for data in EXAMPLES.get(kind, []):
+        check = example(data=data)(check)
     check()
+
+
+def test_the_zero_area_example_is_a_zero_area_file(tmp_path):
+    """The fixed example is what it says: refused for its zero-area triangles, and edge (0, 1) is a mesh edge."""
+    (tmp_path / "z.vtu").write_bytes(vtu_with_a_point_on_another())
+    with pytest.raises(FormatError, match=r"z\.vtu: triangle \d+ has zero area \(corners \[.*\], 1-based\); "
+                                          "expected a proper triangle"):
+        read(tmp_path / "z.vtu")
+    corners = MESHES[0].elements.tolist()
+    assert any({0, 1} <= set(t) for t in corners)
+
+
+_GENERATE = """
+import hashlib, importlib, pkgutil, sys
+sys.path.insert(0, {tests!r})
+if {import_all}:
+    import airfoilmesh
+    for info in pkgutil.walk_packages(airfoilmesh.__path__, "airfoilmesh."):
+        importlib.import_module(info.name)
+from hypothesis import HealthCheck, given, settings
+import test_formats_fuzz as t
+seen = []
+@settings(max_examples=60, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
+@given(data=t.mutated_file("vtu"))
+def run(data):
+    seen.append(hashlib.sha1(data).hexdigest())
+run()
+print(hashlib.sha1(" ".join(seen).encode()).hexdigest(), len(seen))
+"""
+
+
+def test_the_mutated_files_do_not_depend_on_the_modules_imported():
+    """The same examples whether the run imported one module or all (the whole suite), as derandomize promises:
+    the strategies draw booleans only, never the constants Hypothesis collects from the imported code."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    tests = str(Path(__file__).parent)
+    out = [subprocess.run([sys.executable, "-c", _GENERATE.format(tests=tests, import_all=flag)], capture_output=True,
+                          text=True, check=True, timeout=300).stdout.split() for flag in (False, True)]
+    assert out[0] == out[1] and out[0][1] == "60"
 
 
 # ------------------------------------------------------------------------------- found by the longer search
@@ -154,16 +211,22 @@ def _write_case(folder, files: dict[str, bytes]):
     return folder
 
 
+@st.composite
+def mutated_case(draw) -> dict[str, bytes]:
+    """One of the FOAM cases with one of its files mutated (every choice from booleans: mutations.py)."""
+    files = pick(draw, FOAM)
+    which = pick(draw, ["points", "faces", "owner", "neighbour", "boundary"])
+    return {**files, which: draw(mutated([files[which]], JUNK, [e for e in EDITS if e != "blank line"]))}
+
+
 def test_mutated_polymesh_folders_read_or_fail_cleanly(tmp_path):
     from airfoilmesh.formats.openfoam import read_openfoam
 
     @settings(max_examples=150, deadline=None, derandomize=True, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-    @given(files=st.sampled_from(FOAM), which=st.sampled_from(["points", "faces", "owner", "neighbour", "boundary"]),
-           data=st.data())
-    def check(files, which, data):
-        changed = data.draw(mutated([files[which]], JUNK, [e for e in EDITS if e != "blank line"]))
-        case = _write_case(tmp_path / "case", {**files, which: changed})
+    @given(case_files=mutated_case())
+    def check(case_files):
+        case = _write_case(tmp_path / "case", case_files)
         try:
             with no_hang(20), warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -193,3 +256,70 @@ def test_polymesh_cell_labels_beyond_the_faces_and_points_not_finite(tmp_path):
     with pytest.raises(FormatError, match=r"polyMesh: the polyMesh breaks OpenFOAM's rules: point 0 is \[inf, .*\]; "
                                           "expected finite coordinates"):
         read_openfoam(_write_case(tmp_path / "nan", files))
+
+
+# ------------------------------------------------------------------------------------------ long tokens
+HUGE = [b"1" * 10_001, b"0" * 10_000 + b"1", b"9" * 30, b"1" * 100_000 + b"x", b"1." + b"1" * 100_000, b"1e99999",
+        b"=" * 100_000, b"{" * 50_000, b"a" * 100_000, b"/*" * 20_000, b"1000000000000000{0}"]
+
+
+def _text_bases() -> dict[str, list[tuple[str, dict[str, bytes]]]]:
+    """Files whose tokens (for .vtu: attribute values) are replaced: (file name, files) per kind."""
+    out = {k: [("m" + SUFFIX.get(k, ".msh"), {"m" + SUFFIX.get(k, ".msh"): b}) for b in BASE[k]]
+           for k in ("msh41", "msh22", "su2", "vtu")}
+    out["openfoam"] = [(name, {f"case/constant/polyMesh/{k}": v for k, v in files.items()}) for files in FOAM
+                       for name in ("points", "faces", "owner", "neighbour", "boundary")]
+    return out
+
+
+def _spans(kind: str, data: bytes) -> list[tuple[int, int]]:
+    pattern = rb'="(\d+)"' if kind == "vtu" else rb"\S+"
+    return [m.span(1 if kind == "vtu" else 0) for m in re.finditer(pattern, data)]
+
+
+@st.composite
+def files_with_a_huge_token(draw) -> tuple[str, dict[str, bytes], str]:
+    """(kind, files, the file to read) with one token of one file replaced by a huge one (choices from booleans)."""
+    kind = pick(draw, ["msh41", "msh22", "su2", "vtu", "openfoam"])
+    name, files = pick(draw, BASES_TEXT[kind])
+    key = next(k for k in files if k.endswith(name))
+    a, b = pick(draw, _spans(kind, files[key]))
+    files = {**files, key: files[key][:a] + pick(draw, HUGE) + files[key][b:]}
+    return kind, files, "case" if kind == "openfoam" else name
+
+
+def _case(kind: str, name: str, file: str, where: bytes, token: bytes) -> tuple[str, dict[str, bytes], str]:
+    """An example: in ``file`` of the base ``name`` of ``kind``, the first match of the group of the pattern
+    ``where`` replaced by ``token``."""
+    base = dict(BASES_TEXT[kind][[n for n, _ in BASES_TEXT[kind]].index(name)][1])
+    key = next(k for k in base if k.endswith(file))
+    a, b = re.search(where, base[key]).span(1)
+    base[key] = base[key][:a] + token + base[key][b:]
+    return kind, base, "case" if kind == "openfoam" else name
+
+
+BASES_TEXT = _text_bases()
+
+
+@settings(max_examples=80, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(case=files_with_a_huge_token())
+@example(case=_case("msh22", "m.msh", "m.msh", rb'\n(1) 1 "', b"1" * 10_001))  # $PhysicalNames: int() raised
+@example(case=_case("vtu", "m.vtu", "m.vtu", rb'NumberOfPoints="(\d+)"', b"1" * 10_001))  # an attribute: int() raised
+@example(case=_case("openfoam", "owner", "owner", rb"\n(\d+)\n\(", b"0" * 10_000 + b"1"))  # a count: int() raised
+@example(case=_case("openfoam", "owner", "owner", rb"\n(\d+\n\([^)]*\))", b"1000000000000000{0}"))  # MemoryError
+@example(case=_case("openfoam", "boundary", "boundary", rb"Bottom\s*(\{)", b"a" * 50_000))  # a quadratic search: 138 s
+@example(case=_case("openfoam", "boundary", "boundary", rb"Bottom\s*(\{)", b"{" * 50_000))  # was read as patches
+@example(case=_case("openfoam", "points", "points", rb"\n\(\n(\()", b"/*_" * 70_000))  # unclosed comments: quadratic
+@example(case=_case("su2", "m.su2", "m.su2", rb"(NPOIN=)", b"=" * 1_000_000))  # a search back per '=': quadratic
+def test_a_huge_token_in_any_format_is_refused_in_one_line(tmp_path, case):
+    kind, files, target = case
+    for name, data in files.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_bytes(data)
+    try:
+        with no_hang(20), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            read(tmp_path / target, format="openfoam" if kind == "openfoam" else None)
+    except (FileInputError, InputError) as err:
+        assert str(err).startswith(str(tmp_path)) and "\n" not in str(err) and len(str(err)) < 600, str(err)

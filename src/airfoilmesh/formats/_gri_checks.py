@@ -8,7 +8,7 @@ from ..errors import quote
 from ..mesh import Mesh, corner_columns, periodic_mismatch
 from ..topology import blocks, coordinate_scale, edge_topology, match_faces, periodic_face_pairs
 from ._gri_lines import GriReader, first_true, plural
-from .common import face_node_columns, unused_nodes
+from .common import DEGENERATE, face_node_columns, unused_nodes
 from .nodeorder import reflect_permutation
 
 __all__ = ["build_mesh", "group_names"]
@@ -41,7 +41,7 @@ def _orientation(x: np.ndarray, y: np.ndarray, c: np.ndarray, tiny2: float):
         area2 = dx1 * dy2 - dy1 * dx2
         size2 = np.maximum(dx1 * dx1 + dy1 * dy1, dx2 * dx2 + dy2 * dy2)
         size = np.abs(area2, out=dx1)  # dx1 is done with: |area2| into it
-        np.less_equal(size, 1e-13 * size2, out=degenerate[i:j])
+        np.less_equal(size, DEGENERATE * size2, out=degenerate[i:j])
         degenerate[i:j] |= size < tiny2
         np.less(area2, 0, out=cw[i:j])
     return cw, degenerate, up
@@ -168,6 +168,8 @@ def build_mesh(r: GriReader, nodes, groups, elem_groups, periodic) -> Mesh:
                 out[sel] = e[(elem[sel] - group_start[g])[:, None], face_node_columns(q)[j[sel]]]
         return out
 
+    for q in sorted({q for _, q, *_ in fixed if q > 1}):
+        _check_shared_edge_nodes(r, topo, fixed, group_start, q, where)
     boundaries, ids = _boundary_groups(r, groups, topo, n_node, edge_nodes)
     claimed = np.zeros(topo.n_edges, dtype=bool)
     claimed[ids] = True
@@ -251,6 +253,39 @@ def _check_folds(r: GriReader, topo, up: np.ndarray, where) -> None:
             r.fail(blamed, f"elements {e1 + 1} (line {r.lines.number(k1)}) and {e2 + 1} (line "
                            f"{r.lines.number(k2)}) lie on the same side of their common edge ({a + 1}, {b + 1}), "
                            "so the mesh folds over itself; expected the two elements of an edge on its two sides")
+
+
+def _check_shared_edge_nodes(r: GriReader, topo, fixed, group_start: np.ndarray, q: int, where) -> None:
+    """The two order-q elements of an interior edge list the same nodes along it (each in its own direction, so
+    one reversed): else their curved edges need not meet, and the mesh has a gap or an overlap there that no
+    element's own check sees (a curved element next to one of another order is not compared). The corners agree
+    by construction: only the q - 1 inner nodes are gathered, from each group's flat array."""
+    cols = face_node_columns(q)[:, 1:-1]  # (3, q-1): the inner nodes of the edge from corner j to corner j+1
+
+    def inner_nodes(h: np.ndarray) -> np.ndarray:
+        out = np.full((h.size, q - 1), -1, dtype=np.int64)
+        elem = h // 3
+        for g, (e, order, *_) in enumerate(fixed):
+            if order == q:
+                sel = np.flatnonzero((elem >= group_start[g]) & (elem < group_start[g + 1]))
+                out[sel] = np.take(e.reshape(-1), ((elem[sel] - group_start[g]) * e.shape[1])[:, None] +
+                                   cols[h[sel] % 3])
+        return out
+
+    inner = np.flatnonzero(topo.second >= 0)
+    for i, j in blocks(inner.size, 4):
+        h1, h2 = topo.first[inner[i:j]], topo.second[inner[i:j]]
+        a, b = inner_nodes(h1), inner_nodes(h2)[:, ::-1]
+        bad = (a[:, 0] >= 0) & (b[:, 0] >= 0) & (a != b).any(axis=1)
+        if bad.any():
+            k = first_true(bad)
+            (e1, j1), e2 = divmod(int(h1[k]), 3), int(h2[k]) // 3
+            c = fixed[0][3] if len(fixed) == 1 else np.concatenate([f[3] for f in fixed])
+            u, v = int(c[e1, j1]) + 1, int(c[e1, (j1 + 1) % 3]) + 1
+            r.fail(where(e2)[0], f"elements {e1 + 1} (line {r.lines.number(where(e1)[0])}) and {e2 + 1} share the edge "
+                                 f"({u}, {v}) but list other nodes along it ([{u}, {', '.join(map(str, a[k] + 1))}, "
+                                 f"{v}] and [{u}, {', '.join(map(str, b[k] + 1))}, {v}]); expected the same edge nodes "
+                                 "on both sides")
 
 
 def _boundary_groups(r: GriReader, groups, topo, n_node: int, edge_nodes) -> tuple[dict[str, np.ndarray], np.ndarray]:

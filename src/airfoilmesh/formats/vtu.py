@@ -31,7 +31,7 @@ from .common import (
     unused_nodes,
 )
 from .nodeorder import gri_from_recursive, line_order, recursive_from_gri, reflect_permutation
-from .textio import atomic_write
+from .textio import atomic_write, parse_numbers
 
 __all__ = ["read_vtu", "write_vtu", "vtu_bytes", "VTK_TRIANGLE", "VTK_LAGRANGE_TRIANGLE", "VTK_LINE",
            "VTK_LAGRANGE_CURVE"]
@@ -115,33 +115,31 @@ def _cell_data(mesh: Mesh) -> dict[str, np.ndarray]:
 
 
 def _lines(mesh: Mesh) -> list[tuple[int, int, np.ndarray]]:
-    """Boundary faces as line cells: (group number 1-based, VTK type, (K, k) point ids), per group and type."""
+    """Boundary faces as line cells: (group number 1-based, VTK type, (K, k) point ids), per group and type; each
+    runs with the domain on its left (its element's counter-clockwise direction), however it is stored."""
     starts = np.cumsum([0] + [len(g) for g in mesh.element_groups])
     order_of_elem = np.repeat(np.array(mesh.orders, dtype=np.int64), np.diff(starts))
-    corners = np.asarray(mesh.corners)
+    flat = np.asarray(mesh.corners).ravel()
     out = []
-    if mesh.order == 1:  # straight faces: the lines are the faces as stored
-        return [(b + 1, VTK_LINE, faces) for b, faces in enumerate(mesh.boundaries.values())]
     half = boundary_half_edges(mesh) if mesh.boundaries else {}
-    for b, (name, faces) in enumerate(mesh.boundaries.items()):
+    for b, name in enumerate(mesh.boundaries):
         h = half[name]
         elem, j = np.divmod(h, 3)
-        q_of = order_of_elem[elem] if len(h) else np.zeros(0, dtype=np.int64)
-        reverse = faces[:, 0] != corners[elem, j]
+        q_of = order_of_elem[elem] if mesh.order > 1 else np.ones(len(h), dtype=np.int64)
         if not len(h):
-            out.append((b + 1, VTK_LINE, faces))
+            out.append((b + 1, VTK_LINE, np.zeros((0, 2), dtype=np.int64)))
         for q in sorted(set(q_of.tolist())):
-            sel = np.flatnonzero(q_of == q)
-            if q == 1:
-                out.append((b + 1, VTK_LINE, faces[sel]))
+            sel = np.flatnonzero(q_of == q) if mesh.order > 1 else slice(None)
+            if q == 1:  # corner j to corner j + 1: the domain on the left
+                hs = h[sel]
+                out.append((b + 1, VTK_LINE, np.stack([flat[hs], flat[hs - hs % 3 + (hs % 3 + 1) % 3]], axis=1)))
                 continue
-            cols = face_node_columns(q)
+            cols = face_node_columns(q)  # the edge nodes from corner j to corner j + 1
             pts = np.empty((sel.size, q + 1), dtype=np.int64)
             for g, (elems, order) in enumerate(zip(mesh.element_groups, mesh.orders)):
                 if order == q:
                     mine = np.flatnonzero((elem[sel] >= starts[g]) & (elem[sel] < starts[g + 1]))
                     pts[mine] = elems[(elem[sel][mine] - starts[g])[:, None], cols[j[sel][mine]]]
-            pts[reverse[sel]] = pts[reverse[sel]][:, ::-1]
             out.append((b + 1, VTK_LAGRANGE_CURVE, pts[:, line_order(q)]))
     return out
 
@@ -304,8 +302,8 @@ class _Reader:
     def count(self, el: ET.Element, name: str, default: str) -> int:
         """The whole, non-negative number an attribute holds."""
         text = el.get(name, default).strip()
-        if not text.isdigit() or not text.isascii():
-            self.fail(f"<{el.tag}> has {name}={quote(text)}; expected a whole number >= 0")
+        if not text.isdigit() or not text.isascii() or len(text) > 18:  # int64 holds it; int() refuses 4,300 digits
+            self.fail(f"<{el.tag}> has {name}={quote(text)}; expected a whole number >= 0 (at most 18 digits)")
         return int(text)
 
     def array(self, el: ET.Element) -> np.ndarray:
@@ -318,12 +316,10 @@ class _Reader:
             dtype = dtype.newbyteorder(">")
         fmt = el.get("format", "ascii")
         if fmt == "ascii":
-            text = (el.text or "").strip()
-            try:
-                return np.array(text.split(), dtype=np.float64).astype(dtype) if dtype.kind == "f" else \
-                    np.array(text.split(), dtype=np.int64).astype(dtype)
-            except ValueError:
-                self.fail(f"DataArray {el.get('Name')!r} holds something that is not a number")
+            a = parse_numbers((el.text or "").encode("utf-8", "replace"), np.float64 if dtype.kind == "f" else np.int64)
+            if a is None:
+                self.fail(f"DataArray {quote(el.get('Name') or '')} holds something that is not a number")
+            return a.astype(dtype)
         if fmt == "binary":
             return self._decode(base64.b64decode((el.text or "").strip()), dtype, b64=(el.text or "").strip())
         if fmt == "appended":
