@@ -9,7 +9,7 @@ from functools import partial
 import numpy as np
 
 from ..errors import QUOTE_LIMIT, GriError, quote
-from .textio import scan_lines
+from .textio import fixed_format_floats, fixed_width_ints, scan_lines
 
 __all__ = ["INTEGER", "GriLines", "GriReader", "first_true", "plural"]
 
@@ -43,6 +43,17 @@ def _parse(text: bytes, dtype) -> np.ndarray | None:
         return np.fromstring(text, dtype=dtype, sep=" ")
     except (ValueError, DeprecationWarning):  # numpy < 2 warns (made an error by read_gri) where 2 raises
         return None
+
+
+def _fixed_block(lines: GriLines, k0: int, n: int, cols: int, dtype) -> np.ndarray | None:
+    """Lines k0 .. k0 + n - 1 parsed without a per-number parse, where they are written in the fixed columns of
+    our writer (:func:`fixed_format_floats`, :func:`fixed_width_ints`, which check every character), else None."""
+    start = lines.start(k0)
+    fixed = (fixed_format_floats(lines.data, start, n, cols) if dtype is np.float64 else
+             fixed_width_ints(lines.data, start, n))
+    if fixed is None or fixed[0].shape[1] != cols or fixed[1] != int(lines.ends[k0 + n - 1]) + 1:
+        return None
+    return fixed[0]
 
 
 def _reject_control(path: str, b: np.ndarray, lines_before: int) -> None:
@@ -169,7 +180,9 @@ class GriReader:
                     cols = int(c[0])
                 else:
                     self._misfit(k0, n, width, c, what, header, count)
-            values = _parse(lines.span(k0, n), dtype)
+            values = _fixed_block(lines, k0, n, cols, dtype)
+            if values is None:
+                values = _parse(lines.span(k0, n), dtype)
             if values is None or values.size != n * cols:
                 values = self._strict_block(k0, n, cols, dtype, what)
             values = values.reshape(n, cols)

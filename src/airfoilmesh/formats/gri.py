@@ -18,9 +18,9 @@ from ..mesh import Mesh
 from ..topology import match_faces
 from ._gri_checks import build_mesh
 from ._gri_lines import INTEGER, GriLines, GriReader
-from .common import BOUND_EXPECTED, MAX_COORDINATE, read_bytes, unbounded_node
+from .common import BOUND_EXPECTED, MAX_COORDINATE, face_edges, read_bytes, unbounded_node
 from .nodeorder import reflect_permutation
-from .textio import atomic_write, float_table, int_table
+from .textio import atomic_write_parts, float_table, int_table
 
 __all__ = ["read_gri", "write_gri", "gri_bytes", "reflect_permutation", "MAX_ORDER", "MAX_COORDINATE"]
 
@@ -167,19 +167,26 @@ def _read_sections(r: GriReader):
 
 # ---------------------------------------------------------------------------------------------- writing
 def _oriented_faces(mesh: Mesh) -> dict[str, np.ndarray]:
-    """Boundary faces turned so that the domain is on their left (the element's counter-clockwise order)."""
+    """Boundary faces turned so that the domain is on their left (the element's counter-clockwise order).
+
+    The half-edge of each face is looked up among the faces alone (:func:`face_edges`: no edge topology of the
+    whole mesh); a face on an edge of two elements (an interior edge listed in a group) takes its edge's first
+    half-edge, from the mesh's edges, as connectivity lists it.
+    """
     from ..topology import mesh_edges
 
-    topo = mesh_edges(mesh)
-    cflat = mesh.corners.ravel()
-    out = {}
-    for name, faces in mesh.boundaries.items():
-        ids = match_faces(topo, faces, mesh.n_nodes)
-        h = topo.first[np.maximum(ids, 0)]
-        start = cflat[h]
-        ok = (ids < 0) | (start == faces[:, 0])
-        out[name] = np.where(ok[:, None], faces, faces[:, ::-1])
-    return out
+    if not mesh.boundaries:
+        return {}
+    faces = np.concatenate(list(mesh.boundaries.values()))
+    corners = np.asarray(mesh.corners)
+    uses, h = face_edges(corners, faces, mesh.n_nodes)
+    shared = np.flatnonzero(uses > 1)
+    if shared.size:
+        h[shared] = mesh_edges(mesh).first[match_faces(mesh_edges(mesh), faces[shared], mesh.n_nodes)]
+    ok = (h < 0) | (np.take(corners.ravel(), np.maximum(h, 0)) == faces[:, 0])
+    turned = np.where(ok[:, None], faces, faces[:, ::-1])
+    ends = np.cumsum([len(f) for f in mesh.boundaries.values()])
+    return dict(zip(mesh.boundaries, np.split(turned, ends[:-1])))
 
 
 def gri_bytes(mesh: Mesh) -> bytes:
@@ -204,6 +211,11 @@ def gri_bytes(mesh: Mesh) -> bytes:
     1 1 TriLagrange
     1 2 3
     """
+    return b"".join(_gri_parts(mesh))
+
+
+def _gri_parts(mesh: Mesh) -> list[bytes]:
+    """The ``.gri`` text of a mesh in pieces, written one after the other (never joined into one copy)."""
     parts = [f"{mesh.n_nodes} {mesh.n_elements} 2\n".encode(), float_table(mesh.nodes)]
     faces = _oriented_faces(mesh)
     parts.append(f"{len(faces)}\n".encode())
@@ -219,7 +231,7 @@ def gri_bytes(mesh: Mesh) -> bytes:
         for kind, pairs in mesh.periodic:
             parts.append(f"{len(pairs)} {kind}\n".encode())
             parts.append(int_table(pairs + 1))
-    return b"".join(parts)
+    return parts
 
 
 def write_gri(mesh: Mesh, path: str | os.PathLike) -> Path:
@@ -236,4 +248,4 @@ def write_gri(mesh: Mesh, path: str | os.PathLike) -> Path:
     >>> path.name, path.read_text().splitlines()[0]
     ('square.gri', '4 2 2')
     """
-    return atomic_write(path, gri_bytes(mesh))
+    return atomic_write_parts(path, _gri_parts(mesh))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import sys
 import tempfile
 import warnings
 from collections.abc import Callable, Iterable
@@ -20,10 +21,12 @@ import numpy as np
 __all__ = ["atomic_write", "atomic_write_parts", "check_output_path", "check_output_folder", "format_floats",
            "format_ints", "format_uints", "float_table", "int_table", "uint_table", "join_columns", "text_column",
            "FIXED_POINT_BITS", "scan_fixed_point", "fixed_point_rows", "float_rows", "scan_lines", "LineScan",
-           "parse_numbers", "fixed_width_ints"]
+           "parse_numbers", "fixed_width_ints", "fixed_format_floats"]
 
 _DIGITS = 17
 _LONG_OK = np.finfo(np.longdouble).nmant >= 63  # 80-bit x87 or binary128: enough guard digits
+# x87 extended precision in 16 bytes: the 64-bit significand first (little-endian)
+_X87 = np.finfo(np.longdouble).nmant == 63 and np.dtype(np.longdouble).itemsize == 16 and sys.byteorder == "little"
 
 
 def check_output_path(path: str | os.PathLike) -> Path:
@@ -157,8 +160,8 @@ def _write_floats(v: np.ndarray, out: np.ndarray) -> None:
     e10 = np.floor(np.log10(a)).astype(np.int64)
     mant = np.rint(a.astype(np.longdouble) * _POW10[_DIGITS - 1 - e10 + 340]).astype(np.int64)
     # log10 can be off by one next to a power of ten; fix the exponent so the mantissa has 17 digits.
-    off = (mant >= 10**_DIGITS).astype(np.int64) - (mant < 10 ** (_DIGITS - 1))
-    if off.any():
+    if ((mant >= 10**_DIGITS) | (mant < 10 ** (_DIGITS - 1))).any():
+        off = (mant >= 10**_DIGITS).astype(np.int64) - (mant < 10 ** (_DIGITS - 1))
         fix = np.flatnonzero(off)
         e10[fix] += off[fix]
         m = np.rint(a[fix].astype(np.longdouble) * _POW10[_DIGITS - 1 - e10[fix] + 340]).astype(np.int64)
@@ -169,11 +172,17 @@ def _write_floats(v: np.ndarray, out: np.ndarray) -> None:
     if zero.any():
         mant[zero] = 0
         e10[zero] = 0
-    digits = _digits_to_chars(mant, _DIGITS)
+    lead, rest = np.divmod(mant, 10 ** (_DIGITS - 1))
+    high, low = np.divmod(rest, 10**8)  # the 16 digits after the point: two halves of 8, four groups of 4
+    groups = np.empty((v.size, 4), dtype=np.uint32)
+    for col, half in ((0, high.astype(np.uint32)), (2, low.astype(np.uint32))):
+        q, r = np.divmod(half, 10**4)
+        groups[:, col] = np.take(_DIGITS4, q + 10**4)  # the zero-padded half of the table
+        groups[:, col + 1] = np.take(_DIGITS4, r + 10**4)
     out[:, 0] = np.where(np.signbit(v), 45, 32)
-    out[:, 1] = digits[:, 0]
+    out[:, 1] = lead + 48
     out[:, 2] = 46
-    out[:, 3:19] = digits[:, 1:]
+    out[:, 3:19] = groups.view(np.uint8)
     out[:, 19] = 101
     out[:, 20] = np.where(e10 < 0, 45, 43)
     ae = np.abs(e10)
@@ -203,7 +212,8 @@ def format_floats(values: np.ndarray) -> np.ndarray:
     """
     v = np.asarray(values, dtype=np.float64).ravel()
     out = np.empty((v.size, 24), dtype=np.uint8)
-    _write_floats(v, out)
+    for i in range(0, v.size, _ROWS):
+        _write_floats(v[i : i + _ROWS], out[i : i + _ROWS])
     return out
 
 
@@ -252,10 +262,12 @@ def float_table(a: np.ndarray) -> bytes:
     if k == 0:
         return b""
     buf = np.empty((k, 25 * c), dtype=np.uint8)
-    for i in range(c):
-        _write_floats(np.ascontiguousarray(a[:, i]), buf[:, 25 * i : 25 * i + 24])
-        buf[:, 25 * i + 24] = 32
-    buf[:, -1] = 10
+    for r in range(0, k, _ROWS):  # block by block: the digits' temporaries stay in the cache
+        rows = buf[r : r + _ROWS]
+        for i in range(c):
+            _write_floats(np.ascontiguousarray(a[r : r + _ROWS, i]), rows[:, 25 * i : 25 * i + 24])
+            rows[:, 25 * i + 24] = 32
+        rows[:, -1] = 10
     return buf.tobytes()
 
 
@@ -266,7 +278,28 @@ def int_table(a: np.ndarray) -> bytes:
         a = a[:, None]
     if a.shape[0] == 0:
         return b""
+    if a.min() >= 0:
+        return _uint_lines(a).tobytes()
     return join_columns([format_ints(a[:, i]) for i in range(a.shape[1])])
+
+
+def _uint_lines(a: np.ndarray) -> np.ndarray:
+    """(K, W) uint8 text lines of the non-negative (K, C) int64 ``a``, each column right-aligned to its widest
+    value (as :func:`format_ints` aligns it), one space between columns, block by block, four digits at a time."""
+    k = a.shape[0]
+    widths = [len(str(int(a[:, j].max()))) for j in range(a.shape[1])]
+    out = np.empty((k, sum(widths) + len(widths)), dtype=np.uint8)
+    for i in range(0, k, _ROWS):
+        rows = out[i : i + _ROWS]
+        at = 0
+        for j, w in enumerate(widths):
+            g = -(-w // 4)
+            chars = _int_groups(a[i : i + _ROWS, j], g).view(np.uint8).reshape(rows.shape[0], 4 * g)
+            rows[:, at : at + w] = chars[:, 4 * g - w :]
+            rows[:, at + w] = 32
+            at += w + 1
+        rows[:, -1] = 10
+    return out
 
 
 # ------------------------------------------------------------------------ exact fixed-point rows
@@ -289,11 +322,12 @@ _DIGITS4 = _four_digit_table()
 _ZERO = np.frombuffer(b"   0", dtype=np.uint32)[0]
 
 
-def _int_groups(v: np.ndarray) -> np.ndarray:
-    """Non-negative integers (K,) as right-aligned ASCII in four-byte groups: (K, G) uint32 (G groups, enough for
-    the largest), four digits at a time from a table: zero-padded below a non-zero group, else blank-padded."""
-    width = len(str(int(v.max()))) if v.size else 1
-    groups = -(-width // 4)
+def _int_groups(v: np.ndarray, groups: int | None = None) -> np.ndarray:
+    """Non-negative integers (K,) as right-aligned ASCII in four-byte groups: (K, G) uint32 (G groups: ``groups``,
+    by default enough for the largest), four digits at a time from a table: zero-padded below a non-zero group,
+    else blank-padded."""
+    if groups is None:
+        groups = -(-len(str(int(v.max()))) // 4) if v.size else 1
     out = np.empty((v.size, groups), dtype=np.uint32)
     small = v < 2**32
     high = v.astype(np.uint32) if small.all() else v  # uint32 divisions are the quicker
@@ -652,16 +686,20 @@ def fixed_width_ints(data: bytes, start: int, n: int) -> tuple[np.ndarray, int] 
     if (a[:, -1] != 10).any():
         return None
     body = a[:, :-1]
-    if body.shape[1] and body[0, -1] == 13:  # CRLF
+    if body.shape[1] and body[0, -1] == 13:  # CRLF, on every line (or a digit would be taken for the CR)
+        if (body[:, -1] != 13).any():
+            return None
         body = body[:, :-1]
-    cols = np.ascontiguousarray(body.T)  # (width, n): each column of the text contiguous
-    digit = cols - np.uint8(48)  # wraps below '0': a digit is <= 9
-    is_digit = digit <= 9
-    space = cols == 32
-    if not (is_digit | space).all():
-        return None
-    sep = space.all(axis=1)
-    at = np.flatnonzero(~sep)
+    # Block by block, two passes: which columns are blank on every line (the separators), then each block's
+    # tokens, transposed so that each column of the text is contiguous.
+    blank = np.ones(body.shape[1], dtype=bool)
+    for i in range(0, n, _ROWS):
+        part = body[i : i + _ROWS]
+        other = part != 32
+        if ((part - np.uint8(48) > 9) & other).any():
+            return None
+        blank &= ~other.any(axis=0)
+    at = np.flatnonzero(~blank)
     if at.size == 0:
         return None
     breaks = np.flatnonzero(np.diff(at) > 1)
@@ -669,18 +707,94 @@ def fixed_width_ints(data: bytes, start: int, n: int) -> tuple[np.ndarray, int] 
     last_col = np.concatenate([at[breaks], [at[-1]]])
     if (last_col - first_col >= 18).any():
         return None
-    # right-aligned: a token's last column is a digit on every line, and inside a token no space follows a digit
-    if not is_digit[last_col].all():
-        return None
-    for s_, e_ in zip(first_col, last_col):
-        if e_ > s_ and (is_digit[s_:e_] & space[s_ + 1 : e_ + 1]).any():
-            return None
-    digit[space] = 0
     out = np.empty((n, first_col.size), dtype=np.int64)
-    for t, (s_, e_) in enumerate(zip(first_col, last_col)):
-        v = digit[s_].astype(np.int64)
-        for c in range(s_ + 1, e_ + 1):
-            v *= 10
-            v += digit[c]
-        out[:, t] = v
+    for i in range(0, n, _ROWS):
+        cols = np.ascontiguousarray(body[i : i + _ROWS].T)  # (width, rows)
+        digit = cols - np.uint8(48)  # wraps below '0': a digit is <= 9, a blank is not
+        is_digit = digit <= 9
+        # right-aligned: a token's last column is a digit on every line, and inside a token no blank follows a digit
+        if not is_digit[last_col].all():
+            return None
+        for s_, e_ in zip(first_col, last_col):
+            if e_ > s_ and (is_digit[s_:e_] & ~is_digit[s_ + 1 : e_ + 1]).any():
+                return None
+        digit *= is_digit
+        for t, (s_, e_) in enumerate(zip(first_col, last_col)):
+            v = digit[s_].astype(np.int64)
+            for c in range(s_ + 1, e_ + 1):
+                v *= 10
+                v += digit[c]
+            out[i : i + cols.shape[1], t] = v
     return out, end
+
+
+_FIELD = 24  # characters of a float_table value: ' d.dddddddddddddddde+dd' (a third exponent digit in the last)
+_DIGIT_AT = np.r_[1, 3:19]  # the 17 significant digits of a field
+
+
+def fixed_format_floats(data: bytes, start: int, n: int, cols: int) -> tuple[np.ndarray, int] | None:
+    """Parse ``n`` lines of ``cols`` values exactly as :func:`float_table` writes them, starting at byte ``start``,
+    without a per-number parse; None where the text is not exactly so (the caller parses it the general way).
+
+    Every character is checked in its place (sign or blank, 17 digits with the point after the first, ``e``,
+    the exponent's sign and two or three digits, a blank between values, a newline after the last). Each value
+    is its 17 digits divided (or multiplied) by a power of ten in 64-bit extended precision, then rounded to a
+    double: the correctly rounded value, as ``float()`` of the text gives it, unless the extended result falls
+    exactly halfway between two doubles (about once in 2,000 values), and those are parsed by ``float()``.
+
+    Returns
+    -------
+    (values (n, cols) float64, end offset) or None.
+    """
+    width = (_FIELD + 1) * cols
+    end = start + n * width
+    if not _X87 or n == 0 or end > len(data):
+        return None
+    out = np.empty((n, cols))
+    for i in range(0, n, _ROWS):
+        rows = np.frombuffer(data, dtype=np.uint8, count=min(_ROWS, n - i) * width, offset=start + i * width)
+        rows = rows.reshape(-1, width)
+        if (rows[:, -1] != 10).any() or (cols > 1 and (rows[:, _FIELD : -1 : _FIELD + 1] != 32).any()):
+            return None
+        for c in range(cols):
+            v = _fixed_field(rows[:, (_FIELD + 1) * c : (_FIELD + 1) * c + _FIELD])
+            if v is None:
+                return None
+            out[i : i + rows.shape[0], c] = v
+    return out, end
+
+
+def _fixed_field(f: np.ndarray) -> np.ndarray | None:
+    """The doubles of (K, 24) uint8 fields ' d.dddddddddddddddde+dd', or None if one is not of that form."""
+    digits = f[:, _DIGIT_AT] - np.uint8(48)
+    e1 = f[:, 21:23] - np.uint8(48)
+    e3 = f[:, 23]
+    if ((digits > 9).any() or (e1 > 9).any() or ((e3 != 32) & (e3 - np.uint8(48) > 9)).any()
+            or (f[:, 2] != 46).any() or (f[:, 19] != 101).any() or ((f[:, 20] != 43) & (f[:, 20] != 45)).any()
+            or ((f[:, 0] != 32) & (f[:, 0] != 45)).any()):
+        return None
+    mant = digits[:, 0].astype(np.int64)
+    for d in range(1, 17):
+        mant *= 10
+        mant += digits[:, d]
+    exp = e1[:, 0].astype(np.int64) * 10 + e1[:, 1]
+    three = e3 != 32
+    exp[three] = exp[three] * 10 + (e3[three] - 48)
+    exp[f[:, 20] == 45] *= -1
+    k = exp - 16  # value = mant * 10**k
+    far = np.abs(k) > 27  # beyond the powers of ten exact in extended precision: float() the text
+    k[far] = 0
+    x = mant.astype(np.longdouble)
+    up = k > 0
+    if up.any():
+        x[up] *= _POW10[k[up] + 340]
+    down = np.flatnonzero(~up)
+    x[down] /= _POW10[340 - k[down]]  # each exact but for one rounding to 64 bits
+    v = x.astype(np.float64)
+    # Halfway between two doubles after that rounding (the 11 bits of the 64-bit significand below a double's 53
+    # are 10000000000), rounding again may be wrong: float() the text instead.
+    tie = (x.view(np.uint64)[::2] & 0x7FF) == 0x400
+    for j in np.flatnonzero(tie | far):
+        v[j] = abs(float(f[j].tobytes()))
+    v[f[:, 0] == 45] *= -1
+    return v
