@@ -25,11 +25,13 @@ def _bits(n: int) -> int:
     return max(int(n).bit_length(), 1)
 
 
-def sorted_half_edges(pairs: Pairs, n: int, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+def sorted_half_edges(pairs: Pairs, n: int, n_nodes: int,
+                      spread: Callable[[], int] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The keys ``lo * N + hi`` of ``n`` half-edges, sorted, and the half-edge at each place (ties by index).
 
     One sort of an int64 packing the key with the index when they fit 63 bits together: the key itself, or
     ``lo`` with ``hi - lo`` where the node numbers are local; otherwise a sort per part of the node range.
+    ``spread()`` gives the largest ``hi - lo`` (by default a pass over the pairs finds it); N^2 < 2^63.
 
     Returns
     -------
@@ -40,7 +42,10 @@ def sorted_half_edges(pairs: Pairs, n: int, n_nodes: int) -> tuple[np.ndarray, n
     idx_bits = _bits(n - 1)
     if _bits(base * base - 1) + idx_bits <= 63:
         return _sort_packed(pairs, n, base, idx_bits, None)
-    delta = max((int((hi - lo).max(initial=0)) for _, lo, hi in pairs()), default=0)
+    if spread is not None:
+        delta = spread()
+    else:
+        delta = max((int((hi - lo).max(initial=0)) for _, lo, hi in pairs()), default=0)
     if _bits(base - 1) + _bits(delta) + idx_bits <= 63:
         return _sort_packed(pairs, n, base, idx_bits, _bits(delta))
     return _sort_by_parts(pairs, n, base)
@@ -49,7 +54,11 @@ def sorted_half_edges(pairs: Pairs, n: int, n_nodes: int) -> tuple[np.ndarray, n
 def _sort_packed(pairs: Pairs, n: int, base: int, idx_bits: int, delta_bits: int | None):
     """One sort of ``key << idx_bits | h``: the key ``lo * N + hi``, or ``lo << delta_bits | hi - lo``."""
     packed = np.empty(n, dtype=np.int64)
+    index = None
     for start, lo, hi in pairs():
+        if index is None or index.size < lo.size:
+            index = np.arange(lo.size, dtype=np.int64)  # the index within a block, made once
+        out = packed[start : start + lo.size]
         if delta_bits is None:
             lo *= base
             lo += hi
@@ -57,9 +66,9 @@ def _sort_packed(pairs: Pairs, n: int, base: int, idx_bits: int, delta_bits: int
             hi -= lo
             lo <<= delta_bits
             lo |= hi
-        lo <<= idx_bits
-        lo |= np.arange(start, start + lo.size, dtype=np.int64)
-        packed[start : start + lo.size] = lo
+        np.left_shift(lo, idx_bits, out=out)
+        out += index[: lo.size]
+        out += start
     packed.sort()
     order = packed & ((1 << idx_bits) - 1)
     packed >>= idx_bits

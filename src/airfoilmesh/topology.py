@@ -43,15 +43,29 @@ def blocks(n: int, scale: int = 1):
 
 def _corner_pairs(corners: np.ndarray):
     """The node pairs of the half-edges ``h = 3 * elem + j`` (corner j to corner j + 1) of (M, 3) int64
-    ``corners``, smaller node first, block by block: ``(start, lo, hi)`` (a ``_edge_sort.Pairs`` pass)."""
+    ``corners``, smaller node first, block by block: ``(start, lo, hi)`` (a ``_edge_sort.Pairs`` pass). The same
+    two scratch arrays serve every block (the consumer is done with one block before it asks for the next)."""
+    size = min(_BLOCK, corners.shape[0])
+    lo_buf, hi_buf = np.empty((size, 3), dtype=np.int64), np.empty((size, 3), dtype=np.int64)
     for i, j in blocks(corners.shape[0]):
         a = corners[i:j]
-        b = np.empty_like(a)
-        b[:, :2] = a[:, 1:]
-        b[:, 2] = a[:, 0]
-        lo = np.minimum(a, b)
-        np.maximum(a, b, out=b)
-        yield 3 * i, lo.ravel(), b.ravel()
+        lo, hi = lo_buf[: j - i], hi_buf[: j - i]
+        hi[:, :2] = a[:, 1:]
+        hi[:, 2] = a[:, 0]
+        np.minimum(a, hi, out=lo)
+        np.maximum(a, hi, out=hi)
+        yield 3 * i, lo.ravel(), hi.ravel()
+
+
+def _corner_spread(corners: np.ndarray) -> int:
+    """The largest ``hi - lo`` of the half-edges: the largest spread of an element's corner numbers."""
+    spread = 0
+    for i, j in blocks(corners.shape[0]):
+        a = corners[i:j]
+        hi = np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
+        hi -= np.minimum(np.minimum(a[:, 0], a[:, 1]), a[:, 2])
+        spread = max(spread, int(hi.max(initial=0)))
+    return spread
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,9 +162,16 @@ def edge_topology(corners: np.ndarray, n_nodes: int) -> EdgeTopology:
     >>> t.edges.tolist(), t.second.tolist(), t.elem_edges.tolist()
     ([[0, 1], [0, 2], [0, 3], [1, 2], [2, 3]], [-1, 3, -1, -1, -1], [[3, 1, 0], [4, 2, 1]])
     """
+    return _edges(corners, n_nodes, False)[0]
+
+
+def _edges(corners: np.ndarray, n_nodes: int, faces: bool):
+    """:func:`edge_topology`, and with ``faces`` the two half-edges of every two-sided edge in the order of the
+    first (as :func:`_interior_half_edges`) and its edge, found by the same scatter: ``(topology, hL, hR, edge)``
+    (None for the last three without ``faces``)."""
     corners = np.ascontiguousarray(corners, dtype=np.int64)
     n = corners.size
-    keys, order = sorted_half_edges(lambda: _corner_pairs(corners), n, n_nodes)
+    keys, order = sorted_half_edges(lambda: _corner_pairs(corners), n, n_nodes, lambda: _corner_spread(corners))
     new = np.empty(n, dtype=bool)
     if n:
         new[0] = True
@@ -164,21 +185,42 @@ def edge_topology(corners: np.ndarray, n_nodes: int) -> EdgeTopology:
     ukeys = np.take(keys, starts)
     del keys
     first = np.take(order, starts)
-    second = np.take(order, starts + 1, mode="clip")
-    two = np.flatnonzero(count >= 2)
-    if two.size < second.size:
-        second[count < 2] = -1
-    # the edge of every half-edge: scatters of the edges' own half-edges (no array of the sorted places)
-    he_edge = np.empty(n, dtype=np.int64)
-    he_edge[first] = np.arange(first.size)
-    he_edge[second[two]] = two
+    starts += 1
+    second = np.take(order, starts, mode="clip")
+    starts -= 1
+    second[count < 2] = -1
+    # The edge of every half-edge: scatters of the edges' own half-edges (no array of the sorted places), into one
+    # slot more, where the -1 of the one-sided edges' second half-edges lands. For the interior faces, the first
+    # half-edge of an edge carries its second + 1 in the high 32 bits (0 for a one-sided edge): read off in
+    # half-edge order, they are the faces in the element loop's order, with their second half-edges.
+    faces = faces and n < 2**31
+    value = np.arange(first.size, dtype=np.int64)
+    if faces:
+        high = second + 1
+        high <<= 32
+        value |= high
+        del high
+    slots = np.empty(n + 1, dtype=np.int64)
+    slots[first] = value
+    slots[second] = np.arange(first.size, dtype=np.int64)
+    del value
+    he_edge = slots[:n]
     many = np.flatnonzero(count > 2)  # a non-manifold edge's third and later half-edges
     if many.size:
         extra = count[many] - 2
         place = np.repeat(starts[many] + 2 - np.cumsum(extra) + extra, extra) + np.arange(int(extra.sum()))
         he_edge[np.take(order, place)] = np.repeat(many, extra)
+    del order
+    hL = hR = iedge = None
+    if faces:
+        hL = np.flatnonzero(he_edge >= 1 << 32)
+        hR = np.take(he_edge, hL)
+        iedge = hR & ((1 << 32) - 1)
+        hR >>= 32
+        hR -= 1
+        he_edge &= (1 << 32) - 1
     _freeze(ukeys, he_edge, first, second, count)
-    return EdgeTopology(int(n_nodes), ukeys, he_edge, first, second, count)
+    return EdgeTopology(int(n_nodes), ukeys, he_edge, first, second, count), hL, hR, iedge
 
 
 def mesh_edges(mesh: Mesh) -> EdgeTopology:
@@ -308,15 +350,22 @@ class Connectivity:
         return FaceLengths(self.Il, self.Bl)
 
 
-def _elem_and_face(h: np.ndarray, elem: np.ndarray, face: np.ndarray) -> None:
-    """Write the element and the local face of half-edges ``h = 3 * elem + j`` into ``elem`` and ``face``
-    (columns of an output table), block by block."""
-    for i, j in blocks(h.size, 4):
-        e = h[i:j] // 3
-        elem[i:j] = e
-        e *= 3
-        np.subtract(h[i:j], e, out=e)
-        face[i:j] = np.take(FACE_OF_HALF_EDGE, e)
+def _face_rows(out: np.ndarray, *sides: np.ndarray) -> None:
+    """The element and local face of half-edges ``h = 3 * elem + j``, one array (K,) per side, into the columns
+    (elem, face, elem, face, ...) of ``out`` (K, C), block by block through a small table: one contiguous write
+    of each block's rows (a column at a time would pass over the whole table once per column)."""
+    width = 2 * len(sides)
+    size = min(_BLOCK, out.shape[0])
+    rows, e = np.empty((size, width), dtype=np.int64), np.empty(size, dtype=np.int64)
+    for i, j in blocks(out.shape[0]):
+        b = j - i
+        for k, h in enumerate(sides):
+            np.floor_divide(h[i:j], 3, out=e[:b])
+            rows[:b, 2 * k] = e[:b]
+            e[:b] *= 3
+            np.subtract(h[i:j], e[:b], out=e[:b])
+            np.take(FACE_OF_HALF_EDGE, e[:b], out=rows[:b, 2 * k + 1], mode="clip")
+        out[i:j, :width] = rows[:b]
 
 
 def _unit_normals(v: np.ndarray, normal: np.ndarray, length: np.ndarray) -> None:
@@ -349,20 +398,26 @@ def _face_geometry(nodes: np.ndarray, corners: np.ndarray, hL: np.ndarray, hb: n
     spans = blocks(m)
     edges = 3 * np.array([i for i, _ in spans] + [m], dtype=np.int64)
     rows = [np.searchsorted(h, edges) for h in (hL, hb)]
+    size = min(_BLOCK, m)  # scratch arrays for every block, made once (take with out= and mode="clip" fills them)
+    p, d = np.empty((size, 3), dtype=np.complex128), np.empty((size, 3), dtype=np.complex128)
+    product, local, v = np.empty(size), np.empty(3 * size, dtype=np.int64), np.empty(3 * size, dtype=np.complex128)
     for k, (i, j) in enumerate(spans):
-        p = np.take(z, corners[i:j])  # (B, 3) corners
-        d = np.empty_like(p)  # half-edge j: corner j to corner j + 1
-        np.subtract(p[:, 1:], p[:, :2], out=d[:, :2])
-        np.subtract(p[:, 0], p[:, 2], out=d[:, 2])
+        b = j - i
+        np.take(z, corners[i:j], out=p[:b], mode="clip")  # (B, 3) corners
+        # half-edge j runs from corner j to corner j + 1: x and y of the first two at once, then the third
+        np.subtract(p[:b].view(np.float64).ravel()[2:], p[:b].view(np.float64).ravel()[:-2],
+                    out=d[:b].view(np.float64).ravel()[:-2])
+        np.subtract(p[:b, 0], p[:b, 2], out=d[:b, 2])
         a = area[i:j]
-        np.multiply(d[:, 0].imag, d[:, 2].real, out=a)
-        a -= d[:, 0].real * d[:, 2].imag
+        np.multiply(d[:b, 0].imag, d[:b, 2].real, out=a)
+        a -= np.multiply(d[:b, 0].real, d[:b, 2].imag, out=product[:b])
         a *= 0.5
-        flat = d.ravel()
         for (h, normal, length), r in zip(out, rows):
             r0, r1 = r[k], r[k + 1]
             if r1 > r0:
-                _unit_normals(np.take(flat, h[r0:r1] - 3 * i), normal[r0:r1], length[r0:r1])
+                np.subtract(h[r0:r1], 3 * i, out=local[: r1 - r0])
+                np.take(d[:b].ravel(), local[: r1 - r0], out=v[: r1 - r0], mode="clip")
+                _unit_normals(v[: r1 - r0], normal[r0:r1], length[r0:r1])
     (_, In, Il), (_, Bn, Bl) = out
     if s != 1:
         area *= s  # twice, as s * s may overflow
@@ -465,7 +520,14 @@ def periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray, t
 
 
 def _connectivity(mesh: Mesh, periodic_interior: bool = True) -> Connectivity:
-    topo = mesh_edges(mesh)
+    made = []
+
+    def build():  # the edges, and the interior faces from the same scatter
+        topo, *faces = _edges(mesh.corners, mesh.n_nodes, True)
+        made.extend(faces)
+        return topo
+
+    topo = mesh.cached("edges", build)
     corners = mesh.corners
 
     edge_group = np.full(topo.n_edges, -1, dtype=np.int64)
@@ -475,7 +537,7 @@ def _connectivity(mesh: Mesh, periodic_interior: bool = True) -> Connectivity:
 
     one_sided = topo.second < 0
     unmatched = np.flatnonzero(one_sided & (edge_group < 0))
-    hL, hR = _interior_half_edges(topo)
+    hL, hR, iedge = made if made and made[0] is not None else (*_interior_half_edges(topo), None)
     boundary = one_sided & (edge_group >= 0)
     candidates = np.flatnonzero(one_sided) if periodic_interior else unmatched
     if mesh.periodic and candidates.size:
@@ -490,16 +552,17 @@ def _connectivity(mesh: Mesh, periodic_interior: bool = True) -> Connectivity:
             hR = np.concatenate([hR, pR])
             order = np.argsort(hL, kind="stable")
             hL, hR = hL[order], hR[order]
-    iedge = np.take(topo.he_edge, hL)
+            iedge = None
+    if iedge is None:
+        iedge = np.take(topo.he_edge, hL)
     hb = np.sort(topo.first[boundary])
     bedge = np.take(topo.he_edge, hb)
 
     I2E = np.empty((hL.size, 4), dtype=np.int64)
-    _elem_and_face(hL, I2E[:, 0], I2E[:, 1])
-    _elem_and_face(hR, I2E[:, 2], I2E[:, 3])
+    _face_rows(I2E, hL, hR)
     del hR
     B2E = np.empty((hb.size, 3), dtype=np.int64)
-    _elem_and_face(hb, B2E[:, 0], B2E[:, 1])
+    _face_rows(B2E, hb)
     B2E[:, 2] = edge_group[bedge]
 
     area, In, Il, Bn, Bl = _face_geometry(mesh.nodes, corners, hL, hb)
