@@ -172,3 +172,15 @@ def test_linearity_lines_compare_the_largest_size_with_1m():
             for n, t in ((1_000_000, 0.2), (4_000_000, 1.0), (16_000_000, 4.8))]
     table = format_table(BenchResult(rows=rows))
     assert "- connectivity / airfoilmesh (grid-local): 1.50 warm, 1.50 first call" in table
+
+
+def test_bench_cli_times_the_meshes_asked_for(tmp_path):
+    out = tmp_path / "bench.json"
+    r = _bench_cli("--sizes", "300", "--repeat", "1", "--no-memory", "--no-first-calls", "--meshes", "grid-shuffled",
+                   "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(out.read_text())["rows"]
+    assert {row["mesh"] for row in rows} == {"grid-shuffled"} and len(rows) == 5
+    assert "| connectivity, airfoilmesh | grid-shuffled |" in r.stdout
+    bad = _bench_cli("--sizes", "300", "--meshes", "torus")
+    assert bad.returncode == 2 and "invalid choice: 'torus'" in bad.stderr

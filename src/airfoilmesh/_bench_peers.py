@@ -15,7 +15,8 @@ import numpy as np
 from .geometry import CircleCurve
 from .mesh import Mesh
 
-__all__ = ["WALL_RADIUS", "GRID_NUMBERINGS", "bench_mesh", "grid_mesh", "Op", "scaled_note", "format_ops", "gmsh_order3", "peer_ops"]
+__all__ = ["WALL_RADIUS", "GRID_NUMBERINGS", "bench_mesh", "grid_mesh", "Op", "scaled_note", "format_ops",
+           "gmsh_order3", "peer_ops"]
 
 WALL_RADIUS = 0.5
 

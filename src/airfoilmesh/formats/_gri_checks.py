@@ -23,10 +23,10 @@ def _check_range(r: GriReader, arr: np.ndarray, k0: int, n_node: int, what: str)
     r.fail(k0 + row, f"{what} refers to node {value}; expected 1..nNode = {n_node}")
 
 
-def _orientation(x: np.ndarray, y: np.ndarray, c: np.ndarray, tiny2: float):
+def _orientation(z: np.ndarray, c: np.ndarray, tiny2: float):
     """Which corner triangles ``c`` are clockwise, which are degenerate (area tiny against the size, or twice
     the area below ``tiny2``), and which of their half-edges run to a higher node (``up``, (M, 3)), block by
-    block (no mesh-sized float temporaries)."""
+    block (no mesh-sized float temporaries); ``z`` the nodes as complex numbers x + iy (one gather a corner)."""
     cw = np.empty(c.shape[0], dtype=bool)
     degenerate = np.empty(c.shape[0], dtype=bool)
     up = np.empty(c.shape, dtype=bool)
@@ -34,13 +34,12 @@ def _orientation(x: np.ndarray, y: np.ndarray, c: np.ndarray, tiny2: float):
         ct = c[i:j].T
         for k in range(3):
             np.less(ct[k], ct[(k + 1) % 3], out=up[i:j, k])
-        xc = np.take(x, ct)
-        yc = np.take(y, ct)
-        dx1, dy1 = xc[1] - xc[0], yc[1] - yc[0]
-        dx2, dy2 = xc[2] - xc[0], yc[2] - yc[0]
+        p = np.take(z, ct)  # (3, B)
+        d1, d2 = p[1] - p[0], p[2] - p[0]
+        dx1, dy1, dx2, dy2 = d1.real, d1.imag, d2.real, d2.imag
         area2 = dx1 * dy2 - dy1 * dx2
         size2 = np.maximum(dx1 * dx1 + dy1 * dy1, dx2 * dx2 + dy2 * dy2)
-        size = np.abs(area2, out=dx1)  # dx1 is done with: |area2| into it
+        size = np.abs(area2)
         np.less_equal(size, 1e-13 * size2, out=degenerate[i:j])
         degenerate[i:j] |= size < tiny2
         np.less(area2, 0, out=cw[i:j])
@@ -101,8 +100,7 @@ def build_mesh(r: GriReader, nodes, groups, elem_groups, periodic) -> Mesh:
     n_flipped = 0
     fixed = []
     scale = coordinate_scale(nodes)
-    x = nodes[:, 0] / scale  # exact: a power of two
-    y = nodes[:, 1] / scale
+    z = (nodes / scale).view(np.complex128).ravel()  # exact: a power of two
     tiny2 = 2 * np.finfo(np.float64).tiny / scale / scale  # twice the smallest normal area, in scaled units
     for e, q, k0 in elem_groups:
         if q == 1:
@@ -116,10 +114,10 @@ def build_mesh(r: GriReader, nodes, groups, elem_groups, periodic) -> Mesh:
             r.fail(k0 + i, f"element lists node {int(vals[counts > 1][0]) + 1} twice; expected distinct nodes")
         c = e if q == 1 else np.ascontiguousarray(e[:, list(corner_columns(q))])
         # Orientation: reorient clockwise elements, reject degenerate ones.
-        cw, degenerate, up = _orientation(x, y, c, tiny2)
+        cw, degenerate, up = _orientation(z, c, tiny2)
         if degenerate.any():
             i = first_true(degenerate)
-            _, deg_alone, _ = _orientation(x, y, c[i : i + 1], 0.0)
+            _, deg_alone, _ = _orientation(z, c[i : i + 1], 0.0)
             if deg_alone[0]:
                 r.fail(k0 + i, f"element has zero area (corners {(c[i] + 1).tolist()}); expected a proper triangle")
             r.fail(k0 + i, f"element (corners {(c[i] + 1).tolist()}) has an area below the smallest float64 "
@@ -131,7 +129,7 @@ def build_mesh(r: GriReader, nodes, groups, elem_groups, periodic) -> Mesh:
                 c[cw] = c[cw][:, [0, 2, 1]]
             up[cw] = ~up[cw][:, ::-1]  # corners (0, 2, 1): half-edges 2->1, 1->0, 0->2 reversed
         fixed.append((e, q, k0, c, cw, up))
-    del x, y
+    del z
     for e, q, k0, *_ in fixed:
         if q > 1:
             _check_curved(r, nodes, e, q, k0)

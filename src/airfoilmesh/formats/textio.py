@@ -664,6 +664,18 @@ def parse_numbers(text: bytes | memoryview, dtype, count: int) -> np.ndarray | N
     return a if a.size == count else None
 
 
+def _columns_any(a: np.ndarray) -> np.ndarray:
+    """``a.any(axis=0)`` of a (K, W) bool array, by halving its rows (each step one vector operation over a
+    contiguous half): numpy's reduction over the rows of a narrow array costs a call per row."""
+    while a.shape[0] > 1:
+        half = a.shape[0] // 2
+        folded = a[:half] | a[half : 2 * half]
+        if a.shape[0] % 2:
+            folded[0] |= a[-1]
+        a = folded
+    return a[0] if a.shape[0] else np.zeros(a.shape[1], dtype=bool)
+
+
 def fixed_width_ints(data: bytes, start: int, n: int) -> tuple[np.ndarray, int] | None:
     """Parse ``n`` lines of right-aligned non-negative integer columns of one fixed width (as our writers and
     :func:`int_table` write them) starting at byte ``start``, without a per-number parse.
@@ -692,14 +704,14 @@ def fixed_width_ints(data: bytes, start: int, n: int) -> tuple[np.ndarray, int] 
         body = body[:, :-1]
     # Block by block, two passes: which columns are blank on every line (the separators), then each block's
     # tokens, transposed so that each column of the text is contiguous.
-    blank = np.ones(body.shape[1], dtype=bool)
+    used = np.zeros(body.shape[1], dtype=bool)
     for i in range(0, n, _ROWS):
         part = body[i : i + _ROWS]
         other = part != 32
         if ((part - np.uint8(48) > 9) & other).any():
             return None
-        blank &= ~other.any(axis=0)
-    at = np.flatnonzero(~blank)
+        used |= _columns_any(other)
+    at = np.flatnonzero(used)
     if at.size == 0:
         return None
     breaks = np.flatnonzero(np.diff(at) > 1)
