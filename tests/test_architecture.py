@@ -203,12 +203,13 @@ def test_imports_run_one_way():
 FLOORS = [
     ["airfoilmesh.errors", "airfoilmesh.deprecation", "airfoilmesh.mesh"],
     ["airfoilmesh.geometry"],
-    ["airfoilmesh.topology", "airfoilmesh.highorder", "airfoilmesh.verification", "airfoilmesh.mesh_quality",
-     "airfoilmesh.curvebase"],
+    ["airfoilmesh.topology", "airfoilmesh._edge_sort", "airfoilmesh.highorder", "airfoilmesh.verification",
+     "airfoilmesh.mesh_quality", "airfoilmesh.curvebase"],
     ["airfoilmesh.formats", "airfoilmesh.sizing", "airfoilmesh.partitioning"],
     ["airfoilmesh.refine", "airfoilmesh.generate", "airfoilmesh.curving", "airfoilmesh.curving_engine",
      "airfoilmesh.cases"],
-    ["airfoilmesh.config", "airfoilmesh.study", "airfoilmesh.bench", "airfoilmesh.validate"],
+    ["airfoilmesh.config", "airfoilmesh.study", "airfoilmesh.bench", "airfoilmesh._bench_peers",
+     "airfoilmesh.validate"],
     ["airfoilmesh.cli", "airfoilmesh.__main__"],
 ]
 

@@ -23,7 +23,8 @@ from airfoilmesh import GriError, Mesh, verify
 from airfoilmesh.errors import quote
 from airfoilmesh.formats._gri_checks import group_names
 from airfoilmesh.formats.gri import gri_bytes, read_gri
-from airfoilmesh.formats.textio import MAX_TOKEN, float_table, int_table
+from airfoilmesh.formats.textio import float_table, int_table
+from airfoilmesh.formats.textscan import MAX_TOKEN
 from airfoilmesh.topology import edge_topology, element_areas, match_faces
 from conftest import COURSE, random_mesh, write
 from mutations import EDITS, integer, mutated, pick

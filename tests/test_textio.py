@@ -7,8 +7,9 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from airfoilmesh.formats import textio
-from airfoilmesh.formats.textio import float_table, int_table, parse_numbers, scan_lines
+from airfoilmesh.formats import textscan
+from airfoilmesh.formats.textio import float_table, int_table
+from airfoilmesh.formats.textscan import parse_numbers, scan_lines
 from mutations import index, integer
 
 
@@ -90,7 +91,7 @@ def test_the_first_long_token_is_found_wherever_it_lies(text, limit, chunk):
     want = next((m.start() for m in re.finditer(rb"[^\x00-\x20]+", text) if m.end() - m.start() > limit), -1)
     with pytest.MonkeyPatch.context() as mp:
         if chunk:
-            mp.setattr(textio, "_CHUNK", 7)
+            mp.setattr(textscan, "_CHUNK", 7)
         assert scan_lines(text, max_token=limit).long_token == want
         assert scan_lines(text, max_token=limit, drop_blank=True).long_token == want
         assert scan_lines(text).long_token == -1  # not looked for

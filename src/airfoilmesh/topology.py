@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._edge_sort import sorted_half_edges
 from .deprecation import positional_options
 from .errors import InputError
 from .mesh import Mesh, as_mesh
@@ -31,8 +32,7 @@ def _freeze(*arrays):
 
 
 # Elements per block where a pass over the mesh is done block by block: the block's temporaries stay in the
-# cache and are recycled by the allocator, where whole-mesh temporaries of a 4M-element mesh would be fresh
-# pages (first-touch faults cost more than the arithmetic) on every call.
+# cache and are recycled by the allocator, where whole-mesh temporaries would be fresh pages on every call.
 _BLOCK = 1 << 15
 
 
@@ -42,78 +42,31 @@ def blocks(n: int, scale: int = 1):
     return [(i, min(i + size, n)) for i in range(0, n, size)]
 
 
-def _bits(n: int) -> int:
-    """Bits needed to hold the integers 0..n."""
-    return max(int(n).bit_length(), 1)
+def _corner_pairs(corners: np.ndarray):
+    """The node pairs of the half-edges ``h = 3 * elem + j`` (corner j to corner j + 1) of (M, 3) int64
+    ``corners``, smaller node first, block by block: ``(start, lo, hi)`` (a ``_edge_sort.Pairs`` pass). The same
+    two scratch arrays serve every block (the consumer is done with one block before it asks for the next)."""
+    size = min(_BLOCK, corners.shape[0])
+    lo_buf, hi_buf = np.empty((size, 3), dtype=np.int64), np.empty((size, 3), dtype=np.int64)
+    for i, j in blocks(corners.shape[0]):
+        a = corners[i:j]
+        lo, hi = lo_buf[: j - i], hi_buf[: j - i]
+        hi[:, :2] = a[:, 1:]
+        hi[:, 2] = a[:, 0]
+        np.minimum(a, hi, out=lo)
+        np.maximum(a, hi, out=hi)
+        yield 3 * i, lo.ravel(), hi.ravel()
 
 
-@dataclass(frozen=True)
-class _KeyPacking:
-    """How (key, index) pairs are packed into one int64 for a sort: ``(key >> shift) << idx_bits | index``.
-
-    When a key and an index do not fit 63 bits together, the key's ``shift`` lowest bits are dropped from the
-    sort (a monotone function of the key) and kept aside in ``low``, to be put back and fixed afterwards.
-    """
-
-    idx_bits: int
-    shift: int
-
-    @classmethod
-    def of(cls, n: int, key_bits: int) -> _KeyPacking:
-        idx_bits = _bits(max(n - 1, 0))
-        return cls(idx_bits, max(key_bits + idx_bits - 63, 0))
-
-    def low_array(self, n: int) -> np.ndarray | None:
-        if self.shift == 0:
-            return None
-        return np.empty(n, dtype=np.uint8 if self.shift <= 8 else np.uint16 if self.shift <= 16 else np.int64)
-
-    def pack(self, keys: np.ndarray, start: int, packed: np.ndarray, low: np.ndarray | None) -> None:
-        """Pack ``keys`` (consumed) of indices ``start, start+1, ...`` into ``packed[start:...]``."""
-        stop = start + keys.size
-        if self.shift:
-            low[start:stop] = keys & ((1 << self.shift) - 1)
-            keys >>= self.shift
-        keys <<= self.idx_bits
-        keys |= np.arange(start, stop, dtype=np.int64)
-        packed[start:stop] = keys
-
-    def sort(self, packed: np.ndarray, low: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """Sort ``packed`` in place; return it as the sorted full keys, and the stable order (ties by index).
-
-        One sort of an int64 is several times faster than an argsort, and the sorted keys come out without
-        a gather of the keys."""
-        packed.sort()
-        order = packed & ((1 << self.idx_bits) - 1)
-        packed >>= self.idx_bits
-        if not self.shift:
-            return packed, order
-        full = packed
-        full <<= self.shift
-        full |= low[order]  # low is small (uint8 for a 4M-element mesh): a cheap gather
-        bad = np.flatnonzero(full[1:] < full[:-1])
-        if bad.size:
-            # Inversions lie inside runs of equal truncated keys; sort those runs again by (key, index).
-            # ``full`` is sorted on its truncated keys, so binary search finds the runs.
-            run = np.unique(full[bad] >> self.shift)
-            start = np.searchsorted(full, run << self.shift, "left")
-            stop = np.searchsorted(full, (run + 1) << self.shift, "left")
-            length = stop - start
-            pos = np.repeat(start - np.cumsum(length) + length, length) + np.arange(length.sum())
-            sub = np.lexsort((order[pos], full[pos]))
-            full[pos] = full[pos][sub]
-            order[pos] = order[pos][sub]
-        return full, order
-
-
-def _sorted_half_edges(lo: np.ndarray, hi: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
-    """The keys ``lo * N + hi`` of the half-edges, sorted, and the order that sorts them (ties by index)."""
-    base = max(n_nodes, 1)
-    how = _KeyPacking.of(lo.size, 2 * _bits(base - 1))
-    packed = np.empty(lo.size, dtype=np.int64)
-    low = how.low_array(lo.size)
-    how.pack(lo * np.int64(base) + hi, 0, packed, low)
-    return how.sort(packed, low)
+def _corner_spread(corners: np.ndarray) -> int:
+    """The largest ``hi - lo`` of the half-edges: the largest spread of an element's corner numbers."""
+    spread = 0
+    for i, j in blocks(corners.shape[0]):
+        a = corners[i:j]
+        hi = np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
+        hi -= np.minimum(np.minimum(a[:, 0], a[:, 1]), a[:, 2])
+        spread = max(spread, int(hi.max(initial=0)))
+    return spread
 
 
 @dataclass(frozen=True, eq=False)
@@ -190,26 +143,6 @@ class EdgeTopology:
         return out
 
 
-def _permute_by_sort(order: np.ndarray, values: np.ndarray, idx_bits: int) -> np.ndarray:
-    """``out[order] = values`` for a permutation ``order`` of ``0..n-1`` (consumed as scratch space).
-
-    Packs (order, value) and sorts: on millions of entries a sort streams through memory, where the
-    scatter it replaces misses the cache on every write."""
-    value_bits = _bits(values.max(initial=0))
-    # Below some 8M entries (a 2.8M-element mesh's half-edges) the scatter is the quicker here: 15-23 ms against
-    # 30 ms for the 3M half-edges of a 1M-element mesh, 51 against 63 ms for 6M random ones; 160 against 131 ms
-    # for 12M (a 4M-element mesh).
-    if idx_bits + value_bits > 63 or values.size < (1 << 23):
-        out = np.empty_like(values)
-        out[order] = values
-        return out
-    order <<= value_bits
-    order |= values
-    order.sort()
-    order &= (1 << value_bits) - 1
-    return order
-
-
 def edge_topology(corners: np.ndarray, n_nodes: int) -> EdgeTopology:
     """Find the unique edges of a triangulation.
 
@@ -223,43 +156,72 @@ def edge_topology(corners: np.ndarray, n_nodes: int) -> EdgeTopology:
     Returns
     -------
     EdgeTopology
+
+    Examples
+    --------
+    >>> t = edge_topology(np.array([[0, 1, 2], [0, 2, 3]]), 4)
+    >>> t.edges.tolist(), t.second.tolist(), t.elem_edges.tolist()
+    ([[0, 1], [0, 2], [0, 3], [1, 2], [2, 3]], [-1, 3, -1, -1, -1], [[3, 1, 0], [4, 2, 1]])
     """
+    return _edges(corners, n_nodes, False)[0]
+
+
+def _edges(corners: np.ndarray, n_nodes: int, faces: bool):
+    """:func:`edge_topology`, and with ``faces`` the two half-edges of every two-sided edge in the order of the
+    first (as :func:`_interior_half_edges`) and its edge, found by the same scatter: ``(topology, hL, hR, edge)``
+    (None for the last three without ``faces``)."""
     corners = np.ascontiguousarray(corners, dtype=np.int64)
     n = corners.size
-    base = np.int64(max(n_nodes, 1))
-    how = _KeyPacking.of(n, 2 * _bits(base - 1))
-    packed = np.empty(n, dtype=np.int64)
-    low = how.low_array(n)
-    for i, j in blocks(corners.shape[0]):
-        a = corners[i:j]
-        b = np.roll(a, -1, axis=1)  # corner j+1
-        keys = np.minimum(a, b)
-        keys *= base
-        keys += np.maximum(a, b)
-        how.pack(keys.ravel(), 3 * i, packed, low)
-    keys, order = how.sort(packed, low)
-    del packed, low
-
+    keys, order = sorted_half_edges(lambda: _corner_pairs(corners), n, n_nodes, lambda: _corner_spread(corners))
     new = np.empty(n, dtype=bool)
     if n:
         new[0] = True
         np.not_equal(keys[1:], keys[:-1], out=new[1:])
     starts = np.flatnonzero(new)
+    del new
     count = np.empty_like(starts)
     np.subtract(starts[1:], starts[:-1], out=count[:-1])
     if starts.size:
         count[-1] = n - starts[-1]
     ukeys = np.take(keys, starts)
+    del keys
     first = np.take(order, starts)
     starts += 1
     second = np.take(order, starts, mode="clip")
-    del starts
+    starts -= 1
     second[count < 2] = -1
-    edge_of_sorted = np.cumsum(new, dtype=np.int64, out=keys)
-    edge_of_sorted -= 1
-    he_edge = _permute_by_sort(order, edge_of_sorted, how.idx_bits)
+    # The edge of every half-edge: scatters of the edges' own half-edges (no array of the sorted places), into one
+    # slot more, where the -1 of the one-sided edges' second half-edges lands. For the interior faces, the first
+    # half-edge of an edge carries its second + 1 in the high 32 bits (0 for a one-sided edge): read off in
+    # half-edge order, they are the faces in the element loop's order, with their second half-edges.
+    faces = faces and n < 2**31
+    value = np.arange(first.size, dtype=np.int64)
+    if faces:
+        high = second + 1
+        high <<= 32
+        value |= high
+        del high
+    slots = np.empty(n + 1, dtype=np.int64)
+    slots[first] = value
+    slots[second] = np.arange(first.size, dtype=np.int64)
+    del value
+    he_edge = slots[:n]
+    many = np.flatnonzero(count > 2)  # a non-manifold edge's third and later half-edges
+    if many.size:
+        extra = count[many] - 2
+        place = np.repeat(starts[many] + 2 - np.cumsum(extra) + extra, extra) + np.arange(int(extra.sum()))
+        he_edge[np.take(order, place)] = np.repeat(many, extra)
+    del order
+    hL = hR = iedge = None
+    if faces:
+        hL = np.flatnonzero(he_edge >= 1 << 32)
+        hR = np.take(he_edge, hL)
+        iedge = hR & ((1 << 32) - 1)
+        hR >>= 32
+        hR -= 1
+        he_edge &= (1 << 32) - 1
     _freeze(ukeys, he_edge, first, second, count)
-    return EdgeTopology(int(n_nodes), ukeys, he_edge, first, second, count)
+    return EdgeTopology(int(n_nodes), ukeys, he_edge, first, second, count), hL, hR, iedge
 
 
 def mesh_edges(mesh: Mesh) -> EdgeTopology:
@@ -389,65 +351,74 @@ class Connectivity:
         return FaceLengths(self.Il, self.Bl)
 
 
-def _elem_and_face(h: np.ndarray, elem: np.ndarray, face: np.ndarray) -> None:
-    """Write the element and the local face of half-edges ``h = 3 * elem + j`` into ``elem`` and ``face``
-    (columns of an output table), block by block."""
-    for i, j in blocks(h.size, 4):
-        e = h[i:j] // 3
-        elem[i:j] = e
-        jj = h[i:j] - 3 * e
-        face[i:j] = jj + 2 - 3 * (jj > 0)  # FACE_OF_HALF_EDGE[j] = (j + 2) % 3
+def _face_rows(out: np.ndarray, *sides: np.ndarray) -> None:
+    """The element and local face of half-edges ``h = 3 * elem + j``, one array (K,) per side, into the columns
+    (elem, face, elem, face, ...) of ``out`` (K, C), block by block through a small table: one contiguous write
+    of each block's rows (a column at a time would pass over the whole table once per column)."""
+    width = 2 * len(sides)
+    size = min(_BLOCK, out.shape[0])
+    rows, e = np.empty((size, width), dtype=np.int64), np.empty(size, dtype=np.int64)
+    for i, j in blocks(out.shape[0]):
+        b = j - i
+        for k, h in enumerate(sides):
+            np.floor_divide(h[i:j], 3, out=e[:b])
+            rows[:b, 2 * k] = e[:b]
+            e[:b] *= 3
+            np.subtract(h[i:j], e[:b], out=e[:b])
+            np.take(FACE_OF_HALF_EDGE, e[:b], out=rows[:b, 2 * k + 1], mode="clip")
+        out[i:j, :width] = rows[:b]
 
 
-def _face_block(h: np.ndarray, e0: int, dx: np.ndarray, dy: np.ndarray, normal: np.ndarray,
-                length: np.ndarray) -> None:
-    """Outward unit normals and lengths of half-edges ``h`` of elements ``e0...``, whose half-edge vectors
-    are ``dx, dy`` (3, B) (row j: from corner j to corner j+1), into ``normal`` and ``length``."""
-    e = h // 3
-    idx = (h - 3 * e) * dx.shape[1]
-    idx += e
-    idx -= e0
-    vx = np.take(dx, idx)
-    vy = np.take(dy, idx)
-    np.hypot(vx, vy, out=length)
+def _unit_normals(v: np.ndarray, normal: np.ndarray, length: np.ndarray) -> None:
+    """Outward unit normals (K, 2) and lengths (K,) of half-edge vectors ``v`` (K,) complex, into ``normal`` and
+    ``length``: the vector (dx, dy) turned clockwise, (dy, -dx) / length."""
+    np.hypot(v.real, v.imag, out=length)
     with np.errstate(invalid="ignore", divide="ignore"):
-        np.divide(vy, length, out=normal[:, 0])
-        np.divide(vx, length, out=normal[:, 1])
+        np.divide(v.imag, length, out=normal[:, 0])
+        np.divide(v.real, length, out=normal[:, 1])
     np.negative(normal[:, 1], out=normal[:, 1])
     normal += 0.0  # turns -0.0 into 0.0, so the text tables show 0, as docs/reference.md [R9] prints them
 
 
 def _face_geometry(nodes: np.ndarray, corners: np.ndarray, hL: np.ndarray, hb: np.ndarray):
     """Signed element areas, and the outward normals and lengths of the half-edges ``hL`` and ``hb``
-    (each sorted), in one pass over the elements, block by block.
+    (each sorted), in one pass over the elements, block by block: one gather of each block's corners (x + iy
+    together), its half-edge vectors, then those of the block's faces taken from them.
 
     Bit for bit the same areas as :func:`element_areas` (``y2 - y0`` is exactly ``-(y0 - y2)``), from the
     same scaled coordinates; lengths scale back exactly (hypot commutes with a power of two).
     """
     s = coordinate_scale(nodes)
-    x = np.asarray(nodes[:, 0], dtype=np.float64) / s
-    y = np.asarray(nodes[:, 1], dtype=np.float64) / s
+    z = np.ascontiguousarray(nodes, dtype=np.float64)
+    if s != 1:
+        z = z / s
+    z = z.view(np.complex128).ravel()
     m = corners.shape[0]
     area = np.empty(m)
     out = [(h, np.empty((h.size, 2)), np.empty(h.size)) for h in (hL, hb)]
     spans = blocks(m)
     edges = 3 * np.array([i for i, _ in spans] + [m], dtype=np.int64)
     rows = [np.searchsorted(h, edges) for h in (hL, hb)]
+    size = min(_BLOCK, m)  # scratch arrays for every block, made once (take with out= and mode="clip" fills them)
+    p, d = np.empty((size, 3), dtype=np.complex128), np.empty((size, 3), dtype=np.complex128)
+    product, local, v = np.empty(size), np.empty(3 * size, dtype=np.int64), np.empty(3 * size, dtype=np.complex128)
     for k, (i, j) in enumerate(spans):
-        ct = corners[i:j].T
-        xc = np.take(x, ct)  # (3, B)
-        yc = np.take(y, ct)
-        dx = np.roll(xc, -1, axis=0)
-        dx -= xc
-        dy = np.roll(yc, -1, axis=0)
-        dy -= yc
-        a = dy[0] * dx[2]
-        a -= dx[0] * dy[2]
+        b = j - i
+        np.take(z, corners[i:j], out=p[:b], mode="clip")  # (B, 3) corners
+        # half-edge j runs from corner j to corner j + 1: x and y of the first two at once, then the third
+        np.subtract(p[:b].view(np.float64).ravel()[2:], p[:b].view(np.float64).ravel()[:-2],
+                    out=d[:b].view(np.float64).ravel()[:-2])
+        np.subtract(p[:b, 0], p[:b, 2], out=d[:b, 2])
+        a = area[i:j]
+        np.multiply(d[:b, 0].imag, d[:b, 2].real, out=a)
+        a -= np.multiply(d[:b, 0].real, d[:b, 2].imag, out=product[:b])
         a *= 0.5
-        area[i:j] = a
         for (h, normal, length), r in zip(out, rows):
             r0, r1 = r[k], r[k + 1]
-            _face_block(h[r0:r1], i, dx, dy, normal[r0:r1], length[r0:r1])
+            if r1 > r0:
+                np.subtract(h[r0:r1], 3 * i, out=local[: r1 - r0])
+                np.take(d[:b].ravel(), local[: r1 - r0], out=v[: r1 - r0], mode="clip")
+                _unit_normals(v[: r1 - r0], normal[r0:r1], length[r0:r1])
     (_, In, Il), (_, Bn, Bl) = out
     if s != 1:
         area *= s  # twice, as s * s may overflow
@@ -459,20 +430,14 @@ def _face_geometry(nodes: np.ndarray, corners: np.ndarray, hL: np.ndarray, hb: n
 
 def _interior_half_edges(topo: EdgeTopology) -> tuple[np.ndarray, np.ndarray]:
     """The two half-edges (smaller first) of every two-sided edge, in the order of the first: the order the
-    seed's element loop meets the faces. One packed sort where the pair fits an int64."""
-    two = topo.second >= 0
-    idx_bits = _bits(topo.he_edge.size)
-    if 2 * idx_bits > 63:
-        hL, hR = topo.first[two], topo.second[two]
-        order = np.argsort(hL, kind="stable")
-        return hL[order], hR[order]
-    packed = topo.first[two]
-    packed <<= idx_bits
-    packed |= topo.second[two]
-    packed.sort()
-    hR = packed & ((1 << idx_bits) - 1)
-    packed >>= idx_bits
-    return packed, hR
+    seed's element loop meets the faces. No sort: each second half-edge is scattered at its first, and the
+    firsts are read off in order."""
+    two = np.flatnonzero(topo.second >= 0)
+    n = topo.he_edge.size
+    partner = np.full(n, -1, dtype=np.int32 if n < 2**31 else np.int64)
+    partner[np.take(topo.first, two)] = np.take(topo.second, two)
+    hL = np.flatnonzero(partner >= 0)
+    return hL, np.take(partner, hL).astype(np.int64)
 
 
 PERIODIC_MODES = ("interior", "boundary")
@@ -558,7 +523,14 @@ def periodic_face_pairs(mesh: Mesh, topo: EdgeTopology, unmatched: np.ndarray, t
 
 
 def _connectivity(mesh: Mesh, periodic_interior: bool = True) -> Connectivity:
-    topo = mesh_edges(mesh)
+    made = []
+
+    def build():  # the edges, and the interior faces from the same scatter
+        topo, *faces = _edges(mesh.corners, mesh.n_nodes, True)
+        made.extend(faces)
+        return topo
+
+    topo = mesh.cached("edges", build)
     corners = mesh.corners
 
     edge_group = np.full(topo.n_edges, -1, dtype=np.int64)
@@ -568,7 +540,7 @@ def _connectivity(mesh: Mesh, periodic_interior: bool = True) -> Connectivity:
 
     one_sided = topo.second < 0
     unmatched = np.flatnonzero(one_sided & (edge_group < 0))
-    hL, hR = _interior_half_edges(topo)
+    hL, hR, iedge = made if made and made[0] is not None else (*_interior_half_edges(topo), None)
     boundary = one_sided & (edge_group >= 0)
     candidates = np.flatnonzero(one_sided) if periodic_interior else unmatched
     if mesh.periodic and candidates.size:
@@ -583,16 +555,17 @@ def _connectivity(mesh: Mesh, periodic_interior: bool = True) -> Connectivity:
             hR = np.concatenate([hR, pR])
             order = np.argsort(hL, kind="stable")
             hL, hR = hL[order], hR[order]
-    iedge = np.take(topo.he_edge, hL)
+            iedge = None
+    if iedge is None:
+        iedge = np.take(topo.he_edge, hL)
     hb = np.sort(topo.first[boundary])
     bedge = np.take(topo.he_edge, hb)
 
     I2E = np.empty((hL.size, 4), dtype=np.int64)
-    _elem_and_face(hL, I2E[:, 0], I2E[:, 1])
-    _elem_and_face(hR, I2E[:, 2], I2E[:, 3])
+    _face_rows(I2E, hL, hR)
     del hR
     B2E = np.empty((hb.size, 3), dtype=np.int64)
-    _elem_and_face(hb, B2E[:, 0], B2E[:, 1])
+    _face_rows(B2E, hb)
     B2E[:, 2] = edge_group[bedge]
 
     area, In, Il, Bn, Bl = _face_geometry(mesh.nodes, corners, hL, hb)

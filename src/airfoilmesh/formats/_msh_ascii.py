@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import quote
 from ._gmsh import MAX_TAG, OTHER_TYPES, Raw, Source, dim_of, nodes_per_element, unsupported
 from .common import FormatError
-from .textio import MAX_TOKEN, long_token, parse_numbers, scan_lines
+from .textscan import MAX_TOKEN, long_token, parse_numbers, scan_lines
 
 __all__ = ["physical_names", "entities_ascii", "nodes41_ascii", "elements41_ascii", "periodic41_ascii", "nodes22",
            "elements22", "periodic22"]

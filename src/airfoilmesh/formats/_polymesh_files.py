@@ -14,16 +14,8 @@ import numpy as np
 
 from ..errors import quote
 from .common import FormatError
-from .textio import (
-    MAX_TOKEN,
-    format_floats,
-    format_uints,
-    join_columns,
-    long_token,
-    parse_numbers,
-    scan_lines,
-    text_column,
-)
+from .textio import format_floats, format_uints, join_columns, text_column
+from .textscan import MAX_TOKEN, long_token, parse_numbers, scan_lines
 
 __all__ = ["Patch", "PolyMesh", "polymesh_files", "load_polymesh"]
 
@@ -237,7 +229,7 @@ def _faces(path: Path, text: bytes, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _boundary(path: Path, body: bytes) -> list[Patch]:
     """The patches ``name { key value; ... }``, found by their braces (no pattern that can rescan the text), every
-    token first bounded (:data:`~.textio.MAX_TOKEN`)."""
+    token first bounded (:data:`~.textscan.MAX_TOKEN`)."""
     n, text, uniform = _list(path, body, "boundary")
     long_at = scan_lines(text, max_token=MAX_TOKEN).long_token
     if long_at >= 0:

@@ -26,16 +26,8 @@ from .common import (
     sniff,
     unbounded_node,
 )
-from .textio import (
-    atomic_write,
-    fixed_width_ints,
-    format_floats,
-    format_uints,
-    join_columns,
-    parse_numbers,
-    scan_lines,
-    text_column,
-)
+from .textio import atomic_write, format_floats, format_uints, join_columns, text_column
+from .textscan import fixed_width_ints, parse_numbers, scan_lines
 
 __all__ = ["read_su2", "write_su2", "su2_bytes", "strict_refusal"]
 

@@ -10,22 +10,19 @@ import contextlib
 import errno
 import os
 import tempfile
-import warnings
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import quote
-
 __all__ = ["atomic_write", "atomic_write_parts", "check_output_path", "check_output_folder", "format_floats",
            "format_ints", "format_uints", "float_table", "int_table", "uint_table", "join_columns", "text_column",
-           "FIXED_POINT_BITS", "scan_fixed_point", "fixed_point_rows", "float_rows", "scan_lines", "LineScan",
-           "parse_numbers", "fixed_width_ints", "long_token", "MAX_TOKEN"]
+           "FIXED_POINT_BITS", "scan_fixed_point", "fixed_point_rows", "float_rows", "BLOCK_ROWS",
+           "POW10"]
 
 _DIGITS = 17
 _LONG_OK = np.finfo(np.longdouble).nmant >= 63  # 80-bit x87 or binary128: enough guard digits
+# x87 extended precision in 16 bytes: the 64-bit significand first (little-endian)
 
 
 def check_output_path(path: str | os.PathLike) -> Path:
@@ -121,7 +118,8 @@ def _reserve(fd: int, size: int | None) -> bool:
 
 _RESERVE_FROM = 1 << 20
 _PAIRS = np.array([[48 + i // 10, 48 + i % 10] for i in range(100)], dtype=np.uint8)
-_POW10 = np.power(np.longdouble(10), np.arange(-340, 341).astype(np.longdouble))
+POW10 = np.power(np.longdouble(10), np.arange(-340, 341).astype(np.longdouble))
+"""10^k in extended precision at index k + 340, for k = -340 .. 340."""
 
 
 def _digits_to_chars(values: np.ndarray, width: int, out: np.ndarray | None = None) -> np.ndarray:
@@ -157,13 +155,13 @@ def _write_floats(v: np.ndarray, out: np.ndarray) -> None:
     if any_special or zero.any():
         a = np.where(special | zero, 1.0, a)
     e10 = np.floor(np.log10(a)).astype(np.int64)
-    mant = np.rint(a.astype(np.longdouble) * _POW10[_DIGITS - 1 - e10 + 340]).astype(np.int64)
+    mant = np.rint(a.astype(np.longdouble) * POW10[_DIGITS - 1 - e10 + 340]).astype(np.int64)
     # log10 can be off by one next to a power of ten; fix the exponent so the mantissa has 17 digits.
-    off = (mant >= 10**_DIGITS).astype(np.int64) - (mant < 10 ** (_DIGITS - 1))
-    if off.any():
+    if ((mant >= 10**_DIGITS) | (mant < 10 ** (_DIGITS - 1))).any():
+        off = (mant >= 10**_DIGITS).astype(np.int64) - (mant < 10 ** (_DIGITS - 1))
         fix = np.flatnonzero(off)
         e10[fix] += off[fix]
-        m = np.rint(a[fix].astype(np.longdouble) * _POW10[_DIGITS - 1 - e10[fix] + 340]).astype(np.int64)
+        m = np.rint(a[fix].astype(np.longdouble) * POW10[_DIGITS - 1 - e10[fix] + 340]).astype(np.int64)
         over = m >= 10**_DIGITS
         m[over] //= 10
         e10[fix[over]] += 1
@@ -171,11 +169,17 @@ def _write_floats(v: np.ndarray, out: np.ndarray) -> None:
     if zero.any():
         mant[zero] = 0
         e10[zero] = 0
-    digits = _digits_to_chars(mant, _DIGITS)
+    lead, rest = np.divmod(mant, 10 ** (_DIGITS - 1))
+    high, low = np.divmod(rest, 10**8)  # the 16 digits after the point: two halves of 8, four groups of 4
+    groups = np.empty((v.size, 4), dtype=np.uint32)
+    for col, half in ((0, high.astype(np.uint32)), (2, low.astype(np.uint32))):
+        q, r = np.divmod(half, 10**4)
+        groups[:, col] = np.take(_DIGITS4, q + 10**4)  # the zero-padded half of the table
+        groups[:, col + 1] = np.take(_DIGITS4, r + 10**4)
     out[:, 0] = np.where(np.signbit(v), 45, 32)
-    out[:, 1] = digits[:, 0]
+    out[:, 1] = lead + 48
     out[:, 2] = 46
-    out[:, 3:19] = digits[:, 1:]
+    out[:, 3:19] = groups.view(np.uint8)
     out[:, 19] = 101
     out[:, 20] = np.where(e10 < 0, 45, 43)
     ae = np.abs(e10)
@@ -205,7 +209,8 @@ def format_floats(values: np.ndarray) -> np.ndarray:
     """
     v = np.asarray(values, dtype=np.float64).ravel()
     out = np.empty((v.size, 24), dtype=np.uint8)
-    _write_floats(v, out)
+    for i in range(0, v.size, BLOCK_ROWS):
+        _write_floats(v[i : i + BLOCK_ROWS], out[i : i + BLOCK_ROWS])
     return out
 
 
@@ -254,10 +259,12 @@ def float_table(a: np.ndarray) -> bytes:
     if k == 0:
         return b""
     buf = np.empty((k, 25 * c), dtype=np.uint8)
-    for i in range(c):
-        _write_floats(np.ascontiguousarray(a[:, i]), buf[:, 25 * i : 25 * i + 24])
-        buf[:, 25 * i + 24] = 32
-    buf[:, -1] = 10
+    for r in range(0, k, BLOCK_ROWS):  # block by block: the digits' temporaries stay in the cache
+        rows = buf[r : r + BLOCK_ROWS]
+        for i in range(c):
+            _write_floats(np.ascontiguousarray(a[r : r + BLOCK_ROWS, i]), rows[:, 25 * i : 25 * i + 24])
+            rows[:, 25 * i + 24] = 32
+        rows[:, -1] = 10
     return buf.tobytes()
 
 
@@ -268,14 +275,36 @@ def int_table(a: np.ndarray) -> bytes:
         a = a[:, None]
     if a.shape[0] == 0:
         return b""
+    if a.min() >= 0:
+        return _uint_lines(a).tobytes()
     return join_columns([format_ints(a[:, i]) for i in range(a.shape[1])])
+
+
+def _uint_lines(a: np.ndarray) -> np.ndarray:
+    """(K, W) uint8 text lines of the non-negative (K, C) int64 ``a``, each column right-aligned to its widest
+    value (as :func:`format_ints` aligns it), one space between columns, block by block, four digits at a time."""
+    k = a.shape[0]
+    widths = [len(str(int(a[:, j].max()))) for j in range(a.shape[1])]
+    out = np.empty((k, sum(widths) + len(widths)), dtype=np.uint8)
+    for i in range(0, k, BLOCK_ROWS):
+        rows = out[i : i + BLOCK_ROWS]
+        at = 0
+        for j, w in enumerate(widths):
+            g = -(-w // 4)
+            chars = _int_groups(a[i : i + BLOCK_ROWS, j], g).view(np.uint8).reshape(rows.shape[0], 4 * g)
+            rows[:, at : at + w] = chars[:, 4 * g - w :]
+            rows[:, at + w] = 32
+            at += w + 1
+        rows[:, -1] = 10
+    return out
 
 
 # ------------------------------------------------------------------------ exact fixed-point rows
 FIXED_POINT_BITS = 10
 """Values that are multiples of 2^-FIXED_POINT_BITS below 2^20 in magnitude are written in fixed point."""
 _FIXED_LIMIT = 2**30  # 2^20 in units of 2^-10
-_ROWS = 1 << 14  # rows per block of the passes over a table (their temporaries stay in the cache)
+BLOCK_ROWS = 1 << 14
+"""Rows per block of the passes over a table (their temporaries stay in the cache)."""
 
 
 def _four_digit_table() -> np.ndarray:
@@ -291,11 +320,12 @@ _DIGITS4 = _four_digit_table()
 _ZERO = np.frombuffer(b"   0", dtype=np.uint32)[0]
 
 
-def _int_groups(v: np.ndarray) -> np.ndarray:
-    """Non-negative integers (K,) as right-aligned ASCII in four-byte groups: (K, G) uint32 (G groups, enough for
-    the largest), four digits at a time from a table: zero-padded below a non-zero group, else blank-padded."""
-    width = len(str(int(v.max()))) if v.size else 1
-    groups = -(-width // 4)
+def _int_groups(v: np.ndarray, groups: int | None = None) -> np.ndarray:
+    """Non-negative integers (K,) as right-aligned ASCII in four-byte groups: (K, G) uint32 (G groups: ``groups``,
+    by default enough for the largest), four digits at a time from a table: zero-padded below a non-zero group,
+    else blank-padded."""
+    if groups is None:
+        groups = -(-len(str(int(v.max()))) // 4) if v.size else 1
     out = np.empty((v.size, groups), dtype=np.uint32)
     small = v < 2**32
     high = v.astype(np.uint32) if small.all() else v  # uint32 divisions are the quicker
@@ -358,13 +388,13 @@ def scan_fixed_point(ref: np.ndarray) -> tuple[np.ndarray, int, int, int]:
     k = ref.shape[0]
     short = np.empty(k, dtype=bool)
     bits, lo, hi = 0, _FIXED_LIMIT, -_FIXED_LIMIT
-    for i in range(0, k, _ROWS):
-        n, ok = _units(ref[i : i + _ROWS])
+    for i in range(0, k, BLOCK_ROWS):
+        n, ok = _units(ref[i : i + BLOCK_ROWS])
         if ok.all():  # the usual block: one reduction, not one per row
-            short[i : i + _ROWS] = True
+            short[i : i + BLOCK_ROWS] = True
         else:
             ok = ok[:, 0] & ok[:, 1] & ok[:, 2] & ok[:, 3] & ok[:, 4] & ok[:, 5]
-            short[i : i + _ROWS] = ok
+            short[i : i + BLOCK_ROWS] = ok
             n = n[ok]
         if n.size:
             bits |= int(np.bitwise_or.reduce(n, axis=None))
@@ -435,13 +465,13 @@ def fixed_point_rows(ints: np.ndarray, vals: np.ndarray, index: np.ndarray | Non
 
     if index is not None:  # each different row once, then a gather per line
         of_row = codes(vals) if g == 6 else units(vals)
-    for i in range(0, k, _ROWS):
+    for i in range(0, k, BLOCK_ROWS):
         if g == 6:
-            code = codes(vals[i : i + _ROWS]) if index is None else np.take(of_row, index[i : i + _ROWS])
-            out64[i : i + _ROWS, wi // 8 :] = np.take(table64, code, axis=0, mode="clip")  # clip: long rows
+            code = codes(vals[i : i + BLOCK_ROWS]) if index is None else np.take(of_row, index[i : i + BLOCK_ROWS])
+            out64[i : i + BLOCK_ROWS, wi // 8 :] = np.take(table64, code, axis=0, mode="clip")  # clip: long rows
         else:
-            n = units(vals[i : i + _ROWS]) if index is None else np.take(of_row, index[i : i + _ROWS], axis=0)
-            rows = out[i : i + _ROWS]
+            n = units(vals[i : i + BLOCK_ROWS]) if index is None else np.take(of_row, index[i : i + BLOCK_ROWS], axis=0)
+            rows = out[i : i + BLOCK_ROWS]
             for c in range(6):
                 at = wi + pad + c * wf
                 rows[:, at : at + wf] = np.take(one, n[:, c], axis=0, mode="clip")
@@ -505,264 +535,3 @@ def uint_table(a: np.ndarray) -> bytes:
     if a.ndim == 1:
         a = a[:, None]
     return join_columns([format_uints(a[:, i]) for i in range(a.shape[1])]) if len(a) else b""
-
-
-# ------------------------------------------------------------------------------------------ reading text
-
-
-_CHUNK = 1 << 17  # bytes scanned at a time: the scan's scratch arrays stay in the cache
-MAX_TOKEN = 256
-"""Longest token (number or name) the text readers take: a longer one is refused before any conversion, so that no
-token costs more than a bounded parse (Python's int() refuses 4,300 digits; a regular expression on a long token
-can take seconds)."""
-
-
-class LineScan(NamedTuple):
-    """The lines of a text, as :func:`scan_lines` finds them (offsets absolute, into the data scanned)."""
-
-    ends: np.ndarray
-    """(L,) int64: where each line ends (its newline, or the end of the text for a last line without one)."""
-    counts: np.ndarray
-    """(L,) int32 (int64 for texts from 2 GiB): its number of whitespace-separated tokens."""
-    numbers: np.ndarray | None
-    """(L,) int64 1-based line numbers, counted from ``start``, when blank lines were dropped; None when line k
-    is line k + 1."""
-    last_line: int
-    """The number of the line after the last newline."""
-    start: int
-    """Where the scan started."""
-    long_token: int = -1
-    """Where the first token longer than ``max_token`` starts (absolute offset), -1 for none (or not checked)."""
-
-    def starts(self) -> np.ndarray:
-        """(L,) int64: where each line starts (after the previous line's newline; with blank lines dropped, the
-        blank lines before a line are part of it)."""
-        starts = np.empty_like(self.ends)
-        if starts.size:
-            starts[0] = self.start
-            starts[1:] = self.ends[:-1] + 1
-        return starts
-
-
-def scan_lines(data: bytes | memoryview, start: int = 0, end: int | None = None, *, drop_blank: bool = False,
-               on_control: Callable[[np.ndarray, int], None] | None = None,
-               max_token: int | None = None) -> LineScan:
-    """The lines of ``data[start:end]`` and the number of tokens (split on ASCII whitespace) on each.
-
-    One vectorised pass, chunk by chunk (docs/design/formats.md, "Scanning"). A last line without a newline
-    counts as a line.
-
-    Parameters
-    ----------
-    drop_blank : bool
-        Leave out the lines without a token (and give their numbers in ``numbers``).
-    on_control : callable, optional
-        Called as ``on_control(chunk, lines_before)`` for a chunk (uint8) that holds a byte below 32 other than
-        a newline (a tab, a CR, or a control character), ``lines_before`` the newlines before it; it may raise.
-    max_token : int, optional
-        Find the first token longer than this (``long_token``), from the gaps between token starts and newlines.
-
-    Examples
-    --------
-    >>> scan = scan_lines(b"3 4\\n\\n 5 6 7\\nend")
-    >>> scan.counts.tolist(), scan.ends.tolist(), scan.starts().tolist()
-    ([2, 0, 3, 1], [3, 4, 11, 15], [0, 4, 5, 12])
-    >>> scan_lines(b"3 4\\n\\n 5 6 7\\nend", drop_blank=True).numbers.tolist()
-    [1, 3, 4]
-    >>> scan_lines(b"3 4\\n12345678 5\\n", max_token=6).long_token
-    4
-    """
-    buf = np.frombuffer(data, dtype=np.uint8)
-    end = buf.size if end is None else end
-    word = np.zeros(_CHUNK + 1, dtype=bool)  # word[1 + i]: byte i is not whitespace; word[0]: the byte before
-    event = np.empty(_CHUNK, dtype=bool)  # a token starts or a line ends
-    newline = np.empty(_CHUNK, dtype=bool)
-    low = np.empty(_CHUNK, dtype=bool) if on_control is not None else None
-    count_type = np.int32 if end - start < 2**31 else np.int64
-    ends, counts, numbers = [], [], []
-    dense = True  # no blank line dropped yet: line k is line k + 1
-    kept = 0
-    pending = 0  # tokens since the last newline
-    n_lines = 0  # newlines before the chunk
-    long_at = -1  # the first token longer than max_token
-    last_event = -1  # the last token start or newline before the chunk (absolute)
-    last_newline = start - 1  # the last newline before the chunk (absolute; before the start: none)
-
-    def keep(line_end: np.ndarray, c: np.ndarray):
-        nonlocal dense, kept
-        if drop_blank:
-            full = c.all()
-            if not full and dense:
-                dense = False
-                numbers.append(np.arange(1, kept + 1))
-            if not dense:
-                numbers.append(np.flatnonzero(c) + (n_lines + 1))
-            if not full:
-                line_end, c = line_end[c > 0], c[c > 0]
-            kept += c.size
-        ends.append(line_end)
-        counts.append(c)
-
-    for i in range(start, end, _CHUNK):
-        b = buf[i : min(i + _CHUNK, end)]
-        m = b.size
-        np.greater(b, 32, out=word[1 : m + 1])
-        np.greater(word[1 : m + 1], word[:m], out=event[:m])
-        np.equal(b, 10, out=newline[:m])
-        np.logical_or(event[:m], newline[:m], out=event[:m])
-        ev = np.flatnonzero(event[:m])
-        at = np.flatnonzero(newline[:m][ev])
-        if low is not None:
-            np.less(b, 32, out=low[:m])
-            if np.count_nonzero(low[:m]) != at.size:  # tabs or CRs, or bytes that are not text
-                on_control(b, n_lines)
-        c = np.empty(at.size, dtype=count_type)
-        if at.size:
-            c[0] = at[0] + pending
-            np.subtract(at[1:], at[:-1], out=c[1:], casting="unsafe")
-            c[1:] -= 1
-            pending = ev.size - 1 - int(at[-1])
-        else:
-            pending += ev.size
-        line_end = ev[at] + i
-        keep(line_end, c)
-        n_lines += at.size
-        if max_token is not None and long_at < 0 and ev.size:
-            # no token is longer than its line: only a chunk with a line longer than max_token is looked at
-            if at.size == 0 or line_end[0] - last_newline > max_token or i + m - 1 - line_end[-1] > max_token or (
-                    at.size > 1 and int(np.diff(line_end).max()) > max_token):
-                if last_event >= 0 and ev[0] + i - last_event > max_token:
-                    long_at = _long_token_in(buf, last_event, ev[0] + i, max_token)
-                if long_at < 0:
-                    long_at = _long_token_of_chunk(b, word[1 : m + 1], ev, max_token, i)
-            last_event = int(ev[-1]) + i
-        if at.size:
-            last_newline = int(line_end[-1])
-        word[0] = word[m]
-    if max_token is not None and long_at < 0 and last_event >= 0 and end - last_event > max_token:
-        long_at = _long_token_in(buf, last_event, end, max_token)
-    if end > start and buf[end - 1] != 10:  # the last line, without a newline
-        keep(np.array([end], dtype=np.int64), np.array([pending], dtype=count_type))
-    if not ends:
-        return LineScan(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=count_type), None, n_lines + 1, start,
-                        long_at)
-    return LineScan(np.concatenate(ends), np.concatenate(counts), None if dense else np.concatenate(numbers),
-                    n_lines + 1, start, long_at)
-
-
-def _long_token_of_chunk(b: np.ndarray, word: np.ndarray, ev: np.ndarray, max_token: int, offset: int) -> int:
-    """The first token of the chunk ``b`` (its bytes above the space: ``word``) longer than ``max_token``
-    between two of its events ``ev`` (token starts and newlines), as an absolute offset; -1 for none.
-
-    A token is no longer than the gap to the next event, so only the (rare) wide gaps are measured, all at
-    once: the token ends where its run of ``word`` falls, before the next event."""
-    wide = np.flatnonzero(np.diff(ev) > max_token)
-    if wide.size == 0:
-        return -1
-    s = ev[wide]
-    s = s[b[s] != 10]  # token starts, not newlines
-    if s.size == 0:
-        return -1
-    fall = np.flatnonzero(word[:-1] > word[1:]) + 1  # the first byte after each run of token bytes
-    e = fall[np.minimum(np.searchsorted(fall, s), fall.size - 1)]
-    long = np.flatnonzero(e - s > max_token)
-    return int(s[long[0]]) + offset if long.size else -1
-
-
-def _long_token_in(buf: np.ndarray, a: int, b: int, max_token: int) -> int:
-    """``a`` if a token starts there and runs more than ``max_token`` bytes before ``b``, else -1."""
-    if buf[a] <= 32:
-        return -1
-    space = np.flatnonzero(buf[a : min(b, a + max_token + 1)] <= 32)
-    return -1 if space.size else a
-
-
-def long_token(data: bytes | memoryview, offset: int, expected: str) -> str:
-    """The message for the token longer than :data:`MAX_TOKEN` that starts at ``offset`` (``expected``: what the
-    reader takes there, e.g. "numbers"), quoting its start."""
-    buf = np.frombuffer(data, dtype=np.uint8)
-    space = np.flatnonzero(buf[offset:] <= 32)
-    length = int(space[0]) if space.size else buf.size - offset
-    return (f"found a token of {length} characters ({quote(bytes(data[offset : offset + 200]).split()[0])}); "
-            f"expected {expected} of at most {MAX_TOKEN} characters")
-
-
-def parse_numbers(text: bytes | memoryview, dtype, count: int | None = None) -> np.ndarray | None:
-    """The numbers of ``text`` in one numpy call, or None if the text holds anything else (or, ``count`` given,
-    not ``count`` numbers).
-
-    Text of whitespace only holds no number (numpy 2.4's ``fromstring`` finds one there: ``[0]`` or ``[-1.]``).
-
-    Examples
-    --------
-    >>> parse_numbers(b" 1 2\\n3 ", np.int64, 3).tolist(), parse_numbers(b"\\n", np.int64, 0).tolist()
-    ([1, 2, 3], [])
-    >>> parse_numbers(b"1 x", np.float64) is None
-    True
-    """
-    text = bytes(text) if isinstance(text, memoryview) else text
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", DeprecationWarning)
-        try:
-            a = np.fromstring(text, dtype=dtype, sep=" ")
-        except (ValueError, DeprecationWarning):  # numpy < 2 warns where 2 raises
-            return None
-    if a.size == 1 and not text.strip():
-        a = a[:0]
-    return a if count is None or a.size == count else None
-
-
-def fixed_width_ints(data: bytes, start: int, n: int) -> tuple[np.ndarray, int] | None:
-    """Parse ``n`` lines of right-aligned non-negative integer columns of one fixed width (as our writers and
-    :func:`int_table` write them) starting at byte ``start``, without a per-number parse.
-
-    Every line must have the first line's length, a space in every column between tokens on every line, and
-    each token's digits right-aligned in its column: that is the whole structure checked, so tokens cannot shift
-    between lines. Returns ``(values (n, columns) int64, end offset)``, or None where the lines are not so
-    (the caller then parses them the general way).
-    """
-    if n == 0:
-        return None
-    nl = data.find(b"\n", start)
-    if nl < 0:
-        return None
-    width = nl - start + 1
-    end = start + n * width
-    if width < 2 or end > len(data):
-        return None
-    a = np.frombuffer(data, dtype=np.uint8, count=n * width, offset=start).reshape(n, width)
-    if (a[:, -1] != 10).any():
-        return None
-    body = a[:, :-1]
-    if body.shape[1] and body[0, -1] == 13:  # CRLF
-        body = body[:, :-1]
-    cols = np.ascontiguousarray(body.T)  # (width, n): each column of the text contiguous
-    digit = cols - np.uint8(48)  # wraps below '0': a digit is <= 9
-    is_digit = digit <= 9
-    space = cols == 32
-    if not (is_digit | space).all():
-        return None
-    sep = space.all(axis=1)
-    at = np.flatnonzero(~sep)
-    if at.size == 0:
-        return None
-    breaks = np.flatnonzero(np.diff(at) > 1)
-    first_col = np.concatenate([[at[0]], at[breaks + 1]])
-    last_col = np.concatenate([at[breaks], [at[-1]]])
-    if (last_col - first_col >= 18).any():
-        return None
-    # right-aligned: a token's last column is a digit on every line, and inside a token no space follows a digit
-    if not is_digit[last_col].all():
-        return None
-    for s_, e_ in zip(first_col, last_col):
-        if e_ > s_ and (is_digit[s_:e_] & space[s_ + 1 : e_ + 1]).any():
-            return None
-    digit[space] = 0
-    out = np.empty((n, first_col.size), dtype=np.int64)
-    for t, (s_, e_) in enumerate(zip(first_col, last_col)):
-        v = digit[s_].astype(np.int64)
-        for c in range(s_ + 1, e_ + 1):
-            v *= 10
-            v += digit[c]
-        out[:, t] = v
-    return out, end

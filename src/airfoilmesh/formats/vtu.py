@@ -31,7 +31,8 @@ from .common import (
     unused_nodes,
 )
 from .nodeorder import gri_from_recursive, line_order, recursive_from_gri, reflect_permutation
-from .textio import atomic_write, parse_numbers
+from .textio import atomic_write
+from .textscan import parse_numbers
 
 __all__ = ["read_vtu", "write_vtu", "vtu_bytes", "VTK_TRIANGLE", "VTK_LAGRANGE_TRIANGLE", "VTK_LINE",
            "VTK_LAGRANGE_CURVE"]
