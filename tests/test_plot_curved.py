@@ -161,6 +161,8 @@ def test_quality_figure_of_a_curved_mesh_has_the_scaled_jacobian_panel(meshes):
     fig = plot.quality_figure(report, None)
     assert len(fig.axes) == 4
     ax = fig.axes[3]
-    heights = [p.get_height() for p in ax.patches]
-    assert sum(heights) == report.scaled_jacobian.size == 12  # every curved element in one bar
+    (hist,) = ax.patches  # one StepPatch: its counts and bin edges
+    counts, bins, _ = hist.get_data()
+    assert counts.sum() == report.scaled_jacobian.size == 12  # every curved element in a bar
+    assert bins[0] <= report.scaled_jacobian.min() and bins[-1] >= report.scaled_jacobian.max()
     assert ax.get_title() == f"scaled Jacobian: min {report.min_scaled_jacobian:.3g}"

@@ -112,18 +112,22 @@ def test_text_histogram_counts_every_value():
     assert "inf" in text_histogram(np.array([1.5, 1e9]), inf_bins)
 
 
+def histogram_of(ax):
+    """(counts, bin edges) of the one histogram (a StepPatch) an axes of :func:`plot_quality` draws."""
+    (patch,) = ax.patches
+    counts, edges, _ = patch.get_data()
+    return counts, edges
+
+
 def test_plot_quality_draws_three_histograms(tmp_path):
     m = random_mesh(80, seed=1)
     q = quality(m)
     axes = plot_quality(q)
     assert len(axes) == 3 and axes[0].figure is axes[2].figure
     # what is drawn: every corner in the angle bars, every element in each ratio's bars, at the right place
-    bars = [ax.patches for ax in axes]
-    assert sum(b.get_height() for b in bars[0]) == 3 * m.n_elements
-    assert [sum(b.get_height() for b in bars[k]) for k in (1, 2)] == [m.n_elements, m.n_elements]
-    counts, _ = np.histogram(q.angles.ravel(), ANGLE_BINS)
-    assert [b.get_height() for b in bars[0]] == counts.tolist()
-    assert [b.get_x() for b in bars[0]] == pytest.approx(ANGLE_BINS[:-1].tolist())
+    (angles, edges), aspect, area = (histogram_of(ax) for ax in axes)
+    assert angles.sum() == 3 * m.n_elements and aspect[0].sum() == area[0].sum() == m.n_elements
+    np.testing.assert_array_equal(angles, np.histogram(q.angles.ravel(), edges)[0])
     ref = reference_quality(m)
     assert axes[0].get_title() == f"angles: min {ref['min_angle']:.1f}, max {ref['max_angle']:.1f}"
     assert axes[1].get_title() == f"aspect ratio: max {ref['max_aspect_ratio']:.3g}"
@@ -132,6 +136,30 @@ def test_plot_quality_draws_three_histograms(tmp_path):
     path = tmp_path / "q.png"
     axes[0].figure.savefig(path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("n, seed", [(80, 1), (2000, 3)])
+def test_histogram_axes_are_marked_and_their_bins_fit_the_data(n, seed):
+    """Log axes say so in their label, every tick has a label, and the bins cover the data and not much more
+    (angles in 23-117 degrees: not 10 degree bins over 0-180)."""
+    from airfoilmesh.study.plot import quality_figure
+
+    q = quality(random_mesh(n, seed=seed))
+    fig = quality_figure(q, None)
+    fig.canvas.draw()
+    for ax, values in zip(fig.axes, (q.angles.ravel(), q.aspect, q.area_ratio)):
+        log = ax.get_xscale() == "log"
+        assert log == ("(log scale)" in ax.get_xlabel()), ax.get_xlabel()
+        lo, hi = ax.get_xlim()
+        ticks = [t for t in ax.xaxis.get_major_ticks() + ax.xaxis.get_minor_ticks()
+                 if lo <= t.get_loc() <= hi and t.tick1line.get_visible()]
+        assert ticks and all(t.label1.get_text() for t in ticks), [t.get_loc() for t in ticks]  # every tick labelled
+        counts, edges = histogram_of(ax)
+        assert edges[0] <= values.min() and edges[-1] >= values.max() and counts.sum() == values.size
+        f = np.log if log else (lambda v: v)
+        span = f(values.max()) - f(values.min())
+        assert f(edges[-1]) - f(edges[0]) <= max(1.5 * span, f(1.0 + 1e-6) if log else 1.0), ax.get_xlabel()
+        assert 15 <= len(counts) <= 40
 
 
 def test_matplotlib_is_not_imported_by_quality():

@@ -11,10 +11,11 @@ from .mesh import Mesh, as_mesh
 from .topology import element_areas, mesh_edges
 
 __all__ = ["quality", "QualityReport", "triangle_angles", "aspect_ratios", "neighbour_area_ratios",
-           "text_histogram", "plot_quality", "ANGLE_BINS", "ASPECT_BINS", "AREA_RATIO_BINS", "SCALED_JACOBIAN_BINS"]
+           "text_histogram", "plot_quality", "fitted_bins", "ANGLE_BINS", "ASPECT_BINS", "AREA_RATIO_BINS",
+           "SCALED_JACOBIAN_BINS"]
 
 ANGLE_BINS = np.arange(0.0, 181.0, 10.0)
-"""Histogram bins of the angles, degrees."""
+"""Histogram bins of the angles in the text report, degrees (the plots fit theirs to the data, :func:`fitted_bins`)."""
 ASPECT_BINS = np.array([1.0, 1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0, 100.0, np.inf])
 """Histogram bins of the aspect ratio (1 = equilateral)."""
 AREA_RATIO_BINS = np.array([1.0, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0, 100.0, np.inf])
@@ -265,9 +266,39 @@ def text_histogram(values: np.ndarray, bins: np.ndarray, width: int = 40, fmt: s
     return "\n".join(rows)
 
 
+def fitted_bins(values: np.ndarray, log: bool = False, count: int = 30) -> np.ndarray:
+    """Histogram bin edges fitted to the finite ``values``: 20 to 40 bins of a round width (1, 2, 2.5 or 5 x 10^k)
+    over the values' range rounded out to that width, or with ``log`` ``count`` bins of one ratio from the
+    smallest value to the largest (ratios >= 1). Constant or no values: one bin around them.
+
+    Examples
+    --------
+    >>> bins = fitted_bins(np.array([23.9, 117.3]))  # angles in degrees: 38 bins of 2.5
+    >>> float(bins[0]), float(bins[-1]), len(bins) - 1
+    (22.5, 117.5, 38)
+    """
+    v = np.asarray(values, dtype=np.float64).ravel()
+    v = v[np.isfinite(v)]
+    lo, hi = (float(v.min()), float(v.max())) if v.size else (1.0, 1.0)
+    if log:
+        lo = max(lo, 1e-300)
+        hi = max(hi, lo * (1.0 + 1e-9))
+        return np.geomspace(lo, hi * (1.0 + 1e-9), count + 1)
+    if hi <= lo:
+        return np.array([lo - 0.5, hi + 0.5])
+    span = hi - lo
+    for width in (m * 10.0 ** k for k in range(int(np.floor(np.log10(span))) - 2, 400) for m in (1, 2, 2.5, 5)):
+        a, b = np.floor(lo / width) * width, np.ceil(hi / width) * width
+        if (b - a) / width <= 40:
+            n = max(int(round((b - a) / width)), 1)
+            return np.linspace(min(a, lo), max(b, hi), n + 1)  # the rounding never drops an end value
+    return np.linspace(lo, hi, 31)  # not reached: a width of 10^k beyond the span always fits
+
+
 def plot_quality(report: QualityReport, axes=None):
     """Histograms of the angles, aspect ratios and area ratios on three matplotlib axes, and on a curved mesh
-    the certified scaled Jacobian of its curved elements on a fourth.
+    the certified scaled Jacobian of its curved elements on a fourth; bins fitted to the data
+    (:func:`fitted_bins`), the ratios on log axes marked "(log scale)", every tick labelled.
 
     Parameters
     ----------
@@ -277,7 +308,7 @@ def plot_quality(report: QualityReport, axes=None):
 
     Returns
     -------
-    The axes (their ``.figure`` can be saved).
+    The axes (their ``.figure`` can be saved); each histogram is a StepPatch (``get_data()``: counts, bin edges).
     """
     curved = report.scaled_jacobian is not None
     if axes is None:
@@ -285,43 +316,48 @@ def plot_quality(report: QualityReport, axes=None):
 
         fig = Figure(figsize=(16 if curved else 12, 3.6), layout="constrained")
         axes = fig.subplots(1, 4 if curved else 3)
-    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
 
-    def log_ticks(ax, top):
+    def log_ticks(ax, lo, top):
+        span = np.log(top / lo) if top > lo else 1.0
         ticks = []
-        for v in (1, 1.25, 1.5, 2, 3, 5, 10, 20, 50, 100, 1e3, 1e4, 1e5, 1e6):
+        for v in (1, 1.05, 1.1, 1.2, 1.25, 1.5, 1.75, 2, 2.5, 3, 4, 5, 7.5, 10, 15, 20, 30, 50, 100, 200, 500, 1e3,
+                  1e4, 1e5, 1e6):
             # at least a sixth of the axis apart, so that the labels do not run together
-            if v <= top * 1.0001 and (not ticks or np.log(v / ticks[-1]) >= np.log(top * 1.0001) / 6):
+            if lo / 1.0001 <= v <= top * 1.0001 and (not ticks or np.log(v / ticks[-1]) >= span / 6):
                 ticks.append(v)
+        if len(ticks) < 2:  # a narrow range: label its ends
+            ticks = [float(f"{lo:.3g}"), float(f"{top:.3g}")]
         ax.xaxis.set_major_locator(FixedLocator(ticks))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.xaxis.set_minor_formatter(NullFormatter())
+
+    def histogram(ax, values, bins, color, xlabel, ylabel, title):
+        counts, edges = np.histogram(values[np.isfinite(values)], bins=bins)
+        ax.stairs(counts, edges, fill=True, color=color)
+        ax.set_xlim(edges[0], edges[-1])
+        ax.set_ylim(0, max(int(counts.max(initial=0)), 1) * 1.05)
+        ax.xaxis.set_minor_locator(NullLocator())  # no tick without a label
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title, y=1.0)
 
     ax_a, ax_r, ax_q = axes[:3]
-    ax_a.hist(report.angles.ravel(), bins=ANGLE_BINS, color="tab:blue", edgecolor="white")
-    ax_a.set_xlabel("angle (degrees)")
-    ax_a.set_ylabel("corners")
-    ax_a.set_title(f"angles: min {report.min_angle:.1f}, max {report.max_angle:.1f}")
-    def ratio_histogram(ax, values, color, xlabel, title):  # ratios >= 1, on log-spaced bins
-        finite = values[np.isfinite(values)]
-        top = max(float(finite.max()) if finite.size else 2.0, 1.0 + 1e-9)
-        ax.hist(finite, bins=np.geomspace(1.0, top * 1.0001, 30), color=color, edgecolor="white")
+    angles = report.angles.ravel()
+    histogram(ax_a, angles, fitted_bins(angles), "tab:blue", "angle (degrees)", "corners",
+              f"angles: min {report.min_angle:.1f}, max {report.max_angle:.1f}")
+    for ax, values, color, xlabel, title in (
+            (ax_r, report.aspect, "tab:orange", "aspect ratio R / 2r",
+             f"aspect ratio: max {report.max_aspect_ratio:.3g}"),
+            (ax_q, report.area_ratio, "tab:green", "largest neighbour area ratio",
+             f"area ratio: max {report.max_area_ratio:.3g}")):
+        bins = fitted_bins(np.maximum(values, 1.0), log=True)  # ratios >= 1, on log-spaced bins
         ax.set_xscale("log")
-        log_ticks(ax, top)
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel("elements")
-        ax.set_title(title)
-
-    ratio_histogram(ax_r, report.aspect, "tab:orange", "aspect ratio R / 2r",
-                    f"aspect ratio: max {report.max_aspect_ratio:.3g}")
-    ratio_histogram(ax_q, report.area_ratio, "tab:green", "largest area ratio to a neighbour",
-                    f"area ratio: max {report.max_area_ratio:.3g}")
+        histogram(ax, values, bins, color, f"{xlabel} (log scale)", "elements", title)
+        log_ticks(ax, bins[0], bins[-1])
+        ax.xaxis.set_minor_locator(NullLocator())
     if curved and len(axes) > 3:
         ax_j = axes[3]
-        bins = SCALED_JACOBIAN_BINS.copy()
-        bins[0] = min(-0.1, float(report.scaled_jacobian.min(initial=0.0)))  # a finite edge for the "< 0" bin
-        ax_j.hist(report.scaled_jacobian, bins=bins, color="tab:purple", edgecolor="white")
-        ax_j.set_xlabel("scaled Jacobian min det J / max det J")
-        ax_j.set_ylabel("curved elements")
-        ax_j.set_title(f"scaled Jacobian: min {report.min_scaled_jacobian:.3g}")
+        sj = report.scaled_jacobian
+        histogram(ax_j, sj, fitted_bins(sj), "tab:purple", "scaled Jacobian min det J / max det J",
+                  "curved elements", f"scaled Jacobian: min {report.min_scaled_jacobian:.3g}")
     return axes
