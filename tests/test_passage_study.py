@@ -86,3 +86,69 @@ def test_study_without_figures_writes_no_figure(tmp_path):
     assert not list(tmp_path.glob("*.png")) and result.report.exists()
     assert all(check.ok for check in result.checks.values())
     assert result.loop.max_ratio <= 1.0 and result.projection["max_off_spline"] <= 1e-12
+
+
+@pytest.fixture(scope="module")
+def passage_figures(study):
+    """(task, Figure) of every figure of the passage study, rebuilt unsaved from its files, and its meshes."""
+    from airfoilmesh.config import preset_config
+    from airfoilmesh.formats.sidecar import find_sidecar
+    from airfoilmesh.mesh_quality import quality
+    from airfoilmesh.refine import refine_uniform
+    from airfoilmesh.sizing import Walls
+    from airfoilmesh.study import passage, plot
+
+    cfg = preset_config("passage")
+    p = cfg.passage
+    names = [n[:-4] for n in PASSAGE_MESHES]
+    meshes = {n: read_gri(study / f"{n}.gri") for n in names}
+    walls = Walls(p.walls, axial=p.axial)
+    fine = refine_uniform(meshes["coarse"], curves=find_sidecar(study / "coarse.gri"), levels=2).mesh
+    points = sample_points(p)
+    tasks = passage._figure_tasks(p, meshes, fine, cfg.sizing.function(walls).at(fine.nodes, walls), points,
+                                  walls.project(points), cfg.study.uniform_levels,
+                                  {n: quality(m) for n, m in meshes.items()})
+    figures = [(t, getattr(passage if t.function == "passage_figure" else plot, t.function)(path=None, **t.kwargs))
+               for t in tasks]
+    return meshes, figures
+
+
+def test_tiled_figures_give_one_passages_counts(passage_figures):
+    """fig01 shows three passages of the 1,259-element mesh: its subtitle says 1,259 elements (as the caption does),
+    and that three passages are shown; so does every panel of a tiled figure."""
+    import re
+
+    meshes, figures = passage_figures
+    coarse = meshes["coarse"]
+    task, fig = figures[0]
+    assert task.file == "fig01_coarse.png" and f"({coarse.n_elements:,} elements" in task.caption
+    assert fig.axes[0].get_title() == f"{coarse.n_elements:,} elements, {coarse.n_nodes:,} nodes; three passages shown"
+    counts = {(m.n_elements, m.n_nodes) for m in meshes.values()}
+    tiled_panels = 0
+    for task, fig in figures:
+        for ax in fig.axes:
+            for elements, nodes in re.findall(r"([\d,]+) elements, ([\d,]+) nodes", ax.get_title()):
+                pair = (int(elements.replace(",", "")), int(nodes.replace(",", "")))
+                if task.kwargs.get("tiles", 1) > 1:
+                    assert pair in counts and "three passages shown" in ax.get_title(), (task.file, ax.get_title())
+                    tiled_panels += 1
+    assert tiled_panels == 2 + 6 + 2 * 3 + 3
+
+
+def test_passage_figures_are_in_millimetres_readable_and_coloured_alike(passage_figures):
+    from test_plot import group_colours, readability
+
+    _, figures = passage_figures
+    seen: dict[str, set] = {}
+    mesh_panels = 0
+    for task, fig in figures:
+        for name, colour in group_colours(fig).items():
+            seen.setdefault(name, set()).add(colour)
+        for ax in fig.axes:
+            if any(c.get_gid() == "mesh-edges" for c in ax.collections):
+                assert ax.get_xlabel() == "x (mm)" and ax.get_ylabel() in ("y (mm)", ""), task.file
+                assert "x/c" not in ax.get_title()
+                assert readability(ax) >= 3.0, task.file
+                mesh_panels += 1
+    assert mesh_panels >= 15
+    assert len(seen) == 8 and all(len(c) == 1 for c in seen.values()), seen

@@ -3,6 +3,7 @@ leave the figure), valid images of it, and the ``plot`` command."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -50,6 +51,78 @@ def new_axes():
 def edge_collection(ax):
     (lc,) = [c for c in ax.collections if c.get_gid() == "mesh-edges"]
     return lc
+
+
+def drawn_edges(ax):
+    """(length, width) in pixels of every edge the mesh's edge collection draws within the axes, read from its
+    paths as drawn (each subpath an edge: a segment or a curved edge's polyline) and their line widths."""
+    fig = ax.figure
+    fig.canvas.draw()  # the axes' box and transform as drawn (equal aspect applied)
+    lc = edge_collection(ax)
+    paths = lc.get_paths()
+    widths = np.resize(np.asarray(lc.get_linewidths(), dtype=float), len(paths)) * fig.dpi / 72.0
+    box = ax.bbox
+    lengths, drawn = [], []
+    for path, width in zip(paths, widths):
+        v = ax.transData.transform(path.vertices)
+        starts = np.flatnonzero(path.codes == MplPath.MOVETO)
+        step = np.hypot(*np.diff(v, axis=0).T)
+        step[starts[1:] - 1] = 0.0  # no length from one edge's end to the next one's start
+        length = np.add.reduceat(np.append(step, 0.0), starts)
+        ends = np.append(starts[1:], len(v)) - 1
+        mid = 0.5 * (v[starts] + v[ends])
+        inside = (mid[:, 0] >= box.x0) & (mid[:, 0] <= box.x1) & (mid[:, 1] >= box.y0) & (mid[:, 1] <= box.y1)
+        lengths.append(length[inside])
+        drawn.append(np.full(inside.sum(), width))
+    return np.concatenate(lengths), np.concatenate(drawn)
+
+
+def readability(ax) -> float:
+    """The median over the edges in view of their length on screen over their width (both in pixels)."""
+    lengths, widths = drawn_edges(ax)
+    return float(np.median(lengths / widths))
+
+
+def group_collections(ax):
+    """name -> the collection drawing that boundary group (labelled by its name; the mesh's edges, the coloured
+    elements and unlabelled collections are not groups)."""
+    return {c.get_label(): c for c in ax.collections
+            if c.get_label() and not c.get_label().startswith("_") and c.get_gid() not in ("mesh-edges",
+                                                                                      "element-values")}
+
+
+def group_colours(fig):
+    """name -> colour (hex) of every boundary group drawn in the figure, and of every element's sampled outline
+    (lines labelled "NAME: sampled boundary, ...")."""
+    from matplotlib.colors import to_hex
+
+    colours = {}
+    for ax in fig.axes:
+        for name, c in group_collections(ax).items():
+            colours.setdefault(name, set()).add(to_hex(c.get_edgecolor()[0]))
+        for line in ax.lines:
+            m = re.match(r"^([\w -]+): sampled boundary", line.get_label())
+            if m:
+                colours.setdefault(m.group(1), set()).add(to_hex(line.get_color()))
+    assert all(len(c) == 1 for c in colours.values()), colours  # one colour per group within a figure
+    return {name: next(iter(c)) for name, c in colours.items()}
+
+
+def group_extents(ax):
+    """name -> how far (pixels) each boundary group drawn on ``ax`` spans within the axes, in x or y: its pieces
+    sampled at 33 points each, those inside the axes' box kept."""
+    fig = ax.figure
+    fig.canvas.draw()
+    box = ax.bbox
+    extents = {}
+    for name, c in group_collections(ax).items():
+        pieces = [np.asarray(seg) for seg in c.get_segments()]
+        t = np.linspace(0.0, 1.0, 33)[:, None]
+        pts = [ax.transData.transform(a + t * (b - a)) for p in pieces for a, b in zip(p[:-1], p[1:])]
+        pts = np.concatenate(pts) if pts else np.zeros((0, 2))
+        pts = pts[(pts[:, 0] >= box.x0) & (pts[:, 0] <= box.x1) & (pts[:, 1] >= box.y0) & (pts[:, 1] <= box.y1)]
+        extents[name] = float(np.ptp(pts, axis=0).max()) if len(pts) else 0.0
+    return extents
 
 
 def seg_key(seg):
@@ -186,26 +259,46 @@ def test_group_selection_and_linewidth(mesh, fine):
     assert len(ax.collections) == 1 and ax.get_legend() is None
     ax = plot.draw_mesh(new_axes(), mesh, groups=["Top"], linewidth=0.3)
     assert [c.get_label() for c in ax.collections[1:]] == ["Top"]
-    assert edge_collection(ax).get_linewidths()[0] == pytest.approx(0.3)
+    assert list(edge_collection(ax).get_linewidths()) == pytest.approx([0.3])
     with pytest.raises(InputError, match="Nowhere"):
         plot.draw_mesh(new_axes(), mesh, groups=["Nowhere"])
-    lw_coarse = edge_collection(plot.draw_mesh(new_axes(), mesh)).get_linewidths()[0]
-    lw_fine = edge_collection(plot.draw_mesh(new_axes(), fine)).get_linewidths()[0]
-    lw_zoom = edge_collection(plot.draw_mesh(new_axes(), fine, window=(0.4, 0.5, 0.4, 0.5))).get_linewidths()[0]
-    assert lw_fine < lw_coarse and lw_zoom > lw_fine
+
+
+def test_edge_widths_follow_the_edges_length_on_screen(mesh, fine):
+    """Each edge is drawn EDGE_RATIO times thinner than it is long on screen (at most 0.8 pt): a dense mesh
+    is an even grey, not a black blob, and a close-up of it draws its edges wider."""
+    for m, window in [(mesh, None), (fine, None), (fine, (0.4, 0.5, 0.4, 0.5))]:
+        ax = plot.draw_mesh(new_axes(), m, window=window)
+        lengths, widths = drawn_edges(ax)
+        thin = widths < draw.MAX_EDGE_WIDTH * ax.figure.dpi / 72 * 0.999
+        assert np.all(lengths[thin] / widths[thin] >= draw.EDGE_RATIO * 0.999), window
+        assert np.all(widths <= draw.MAX_EDGE_WIDTH * ax.figure.dpi / 72 + 1e-9)
+        assert readability(ax) >= draw.EDGE_RATIO
+    whole = np.median(drawn_edges(plot.draw_mesh(new_axes(), fine))[1])
+    zoom = np.median(drawn_edges(plot.draw_mesh(new_axes(), fine, window=(0.4, 0.5, 0.4, 0.5)))[1])
+    coarse = np.median(drawn_edges(plot.draw_mesh(new_axes(), mesh))[1])
+    assert whole < coarse and zoom > whole
+    assert len(edge_collection(plot.draw_mesh(new_axes(), fine)).get_paths()) <= 30
 
 
 def test_edges_are_one_compound_path(mesh, monkeypatch):
-    lc = edge_collection(plot.draw_mesh(new_axes(), mesh))
+    lc = edge_collection(plot.draw_mesh(new_axes(), mesh, linewidth=0.5))
     (path,) = lc.get_paths()  # one path object for all the edges, not one per edge
     n = mesh_edges(mesh).n_edges
     assert len(path.vertices) == 2 * n
     np.testing.assert_array_equal(path.codes, np.tile([MplPath.MOVETO, MplPath.LINETO], n))
     np.testing.assert_array_equal(path.vertices.reshape(-1, 2, 2), np.asarray(lc.get_segments()))
     monkeypatch.setattr(edges, "PATH_CHUNK", 100)  # large meshes: a few paths, each small enough for Agg
-    lc = edge_collection(plot.draw_mesh(new_axes(), mesh))
+    lc = edge_collection(plot.draw_mesh(new_axes(), mesh, linewidth=0.5))
     assert [len(p.vertices) for p in lc.get_paths()] == [200] * (n // 100) + [2 * (n % 100)]
     assert {seg_key(s) for s in lc.get_segments()} == {seg_key(mesh.nodes[e]) for e in mesh_edges(mesh).edges}
+    monkeypatch.undo()
+    lc = edge_collection(plot.draw_mesh(new_axes(), mesh))  # each edge its own width: one path per width
+    widths = list(lc.get_linewidths())
+    assert len(lc.get_paths()) == len(widths) == len(set(widths)) > 1 and widths == sorted(widths, reverse=True)
+    drawn = [seg_key(s) for p in lc.get_paths() for s in p.vertices.reshape(-1, 2, 2)]
+    assert sorted(drawn) == sorted(seg_key(s) for s in lc.get_segments())
+    assert set(drawn) == {seg_key(mesh.nodes[e]) for e in mesh_edges(mesh).edges} and len(drawn) == n
 
 
 def test_compound_path_draws_the_pixels_of_separate_segments(mesh):
@@ -511,6 +604,38 @@ def test_cli_plot(gri_files, tmp_path, capsys):
     assert main(["plot", str(coarse), "-o", str(out), "--window", "0.2", "0.6", "0.3", "0.5", "--groups",
                  "--title", "Zoom", "--dpi", "80"]) == 0
     check_png(out, width=640)
+
+
+def test_cli_plot_names_the_unit_of_the_geometry(gri_files, tmp_path, monkeypatch):
+    """A passage mesh (its sidecar's groups) is in mm, a mesh with an airfoil sidecar in chords, a .gri without a
+    sidecar in plain x and y."""
+    from airfoilmesh.formats.sidecar import write_sidecar
+    from airfoilmesh.generate.passage import generate_passage, write_passage
+    from airfoilmesh.geometry import CircleCurve
+    from airfoilmesh.geometry.passage import course_passage
+
+    drawn = []
+    save = plot.save_figure
+    monkeypatch.setattr(plot, "save_figure", lambda fig, path, dpi=150: (drawn.append(fig), save(fig, path, dpi))[1])
+
+    def labels(argv):
+        drawn.clear()
+        assert main(argv) == 0
+        (fig,) = drawn
+        return [(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes], [ax.get_title() for ax in fig.axes]
+
+    passage = tmp_path / "passage.gri"
+    write_passage(generate_passage(course_passage()), passage)
+    axes, titles = labels(["plot", str(passage), "-o", str(tmp_path / "p.png"), "--window", "-5", "5", "0", "8"])
+    assert axes == [("x (mm)", "y (mm)")] and "x [-5, 5], y [0, 8]" in titles[0]
+    coarse, fine = gri_files
+    assert labels(["plot", str(coarse), "-o", str(tmp_path / "a.png")])[0] == [("x", "y")]
+    axes, _ = labels(["plot", str(coarse), "--compare", str(fine), "-o", str(tmp_path / "b.png")])
+    assert axes == [("x", "y"), ("x", "")]
+    airfoil = tmp_path / "airfoil.gri"
+    write_gri(random_mesh(300, seed=4), airfoil)
+    write_sidecar(airfoil, {"Bottom": CircleCurve((0.5, 0.5), 0.1)})
+    assert labels(["plot", str(airfoil), "-o", str(tmp_path / "c.png")])[0] == [("x/c", "y/c")]
 
 
 def test_cli_plot_compare(gri_files, tmp_path):

@@ -14,6 +14,7 @@ from matplotlib.image import imread
 from airfoilmesh import verify
 from airfoilmesh.cli import main
 from airfoilmesh.formats.gri import read_gri
+from test_plot import group_colours, group_extents, readability
 
 SMALL = """
 [mesh]
@@ -367,12 +368,15 @@ uniform_levels = 1
 """
 
 
-def test_circle_gets_default_spots_front_and_back(tmp_path):
+def test_circle_gets_default_spots_front_and_back(tmp_path, capsys):
     cfg = tmp_path / "circle.toml"
     cfg.write_text(CIRCLE)
     out = tmp_path / "out"
-    assert main(["run", str(cfg), "-o", str(out), "--quiet", "--no-figures"]) == 0
+    assert main(["run", str(cfg), "-o", str(out), "--no-figures"]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if "] adaptation:" in line]
+    assert len(lines) == 1 and "] adaptation: 3 cycles at the front and back: " in lines[0]  # no gap on one body
     report = (out / "report.md").read_text()
+    assert "## Adaptation: 3 cycles at the front and back" in report and "the gaps" not in report
     assert "| Cylinder front | -0.5 | 0 | 0.04 |" in report and "| Cylinder back | 0.5 | 0 | 0.04 |" in report
     coarse, local = read_gri(out / "coarse.gri"), read_gri(out / "local.gri")
     assert local.n_elements > coarse.n_elements and verify(local).ok
@@ -445,10 +449,12 @@ def two_element(tmp_path_factory):
 def study_figures(folder, config_text):
     """(task, Figure) of every figure of the study in ``folder``, rebuilt from the files it wrote."""
     from airfoilmesh.config import default_spots, parse_config
+    from airfoilmesh.curving import curve
     from airfoilmesh.formats.sidecar import find_sidecar
     from airfoilmesh.mesh_quality import quality
     from airfoilmesh.refine import refine_local
     from airfoilmesh.study import plot, seed
+    from airfoilmesh.study.adaptation import run_adaptation
 
     cfg = parse_config(config_text)
     levels = cfg.study.uniform_levels
@@ -460,9 +466,20 @@ def study_figures(folder, config_text):
     if cfg.study.omega_compare is not None:
         compare = refine_local(meshes["coarse"], [(s.x, s.y, s.r) for s in spots], omega=cfg.study.omega_compare,
                                curves=curves).mesh
+    curved = curve(meshes["coarse"], cfg.study.order, curves=curves) if cfg.study.order > 1 else None
+    adaptation = None
+    if cfg.study.adapt_cycles:
+        adaptation = run_adaptation(meshes["coarse"], curves, cfg.elements, cfg.study.adapt_cycles,
+                                    omega=cfg.study.omega)
     tasks = seed._figure_tasks(cfg, curves, meshes, compare, spots, cfg.study, levels,
-                               {n: quality(m) for n, m in meshes.items()})
+                               {n: quality(m) for n, m in meshes.items()}, curved=curved, adaptation=adaptation)
     return cfg, spots, [(t, getattr(plot, t.function)(path=None, **t.kwargs)) for t in tasks]
+
+
+@pytest.fixture(scope="module")
+def small_figures(study):
+    """The figures of the small three-element study (every kind the study draws), rebuilt unsaved."""
+    return study_figures(study, SMALL)
 
 
 def test_figures_are_numbered_without_holes(two_element):
@@ -475,7 +492,7 @@ def test_figures_are_numbered_without_holes(two_element):
     assert re.findall(r"\]\((fig\d\d_\w+\.png)\)", report) == pngs  # embedded in that order
 
 
-def test_figures_name_the_elements_shown(two_element, study):
+def test_figures_name_the_elements_shown(two_element, small_figures):
     _, _, figures = study_figures(two_element, TWO)
     by_file = {t.file: (t, fig) for t, fig in figures}
     task, fig = by_file["fig08_uniform_airfoil.png"]
@@ -484,13 +501,13 @@ def test_figures_name_the_elements_shown(two_element, study):
     for t, fig in figures:
         words = " ".join([t.caption] + [x.get_text() for x in fig.texts] + [ax.get_title() for ax in fig.axes])
         assert not re.search(r"slat|flap", words, re.I), (t.file, words)
-    _, _, preset = study_figures(study, SMALL)
+    _, _, preset = small_figures
     (fig10,) = [fig for t, fig in preset if t.file == "fig10_uniform_airfoil.png"]
     assert fig10.texts[0].get_text() == "Uniform refinement near Slat, Main and Flap"
 
 
-def test_figure_titles_do_not_repeat_counts(study):
-    _, _, figures = study_figures(study, SMALL)
+def test_figure_titles_do_not_repeat_counts(small_figures):
+    _, _, figures = small_figures
     for task, fig in figures:
         heading = " ".join(t.get_text() for t in fig.texts)
         for ax in fig.axes:
@@ -503,22 +520,130 @@ def test_figures_draw_the_window_and_legend_the_groups_in_view(two_element):
 
     _, spots, figures = study_figures(two_element, TWO)
     by_file = {t.file: (t, fig) for t, fig in figures}
-    groups = ["Bottom", "Right", "Left", "Top", "Front", "Rear"]  # generate's order
+    far_field = ["Bottom", "Right", "Left", "Top"]  # generate's order; the elements too small to see there
     _, fig = by_file["fig07_uniform_whole.png"]
-    assert [t.get_text() for t in fig.legends[0].get_texts()] == groups
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == far_field
     for i, spot in enumerate(spots, 1):
         window = (spot.x - 2.5 * spot.r, spot.x + 2.5 * spot.r, spot.y - 1.875 * spot.r, spot.y + 1.875 * spot.r)
         for name in (f"fig{3 + i:02d}_local_{i}.png", f"fig{8 + i:02d}_uniform_spot_{i}.png"):
             task, fig = by_file[name]
             (legend,) = fig.legends
             entries = [t.get_text() for t in legend.get_texts()]
-            assert entries and not FAR_FIELD & set(entries), (name, entries)
+            assert entries[-1] == "refinement circle" and entries[:-1], (name, entries)
+            assert not FAR_FIELD & set(entries), (name, entries)
             for ax, mesh in zip(fig.axes, task.kwargs["meshes"]):
                 assert ax.get_xlim() + ax.get_ylim() == pytest.approx(window)
                 (edges,) = [c for c in ax.collections if c.get_gid() == "mesh-edges"]
                 assert len(edges.get_segments()) == len(plot.visible_edges(mesh, window)) > 10  # not a bare window
     _, fig = by_file["fig03_coarse_airfoil.png"]
     assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["Front", "Rear"]
+
+
+# What each figure shows, read from its artists (issue 19): edges readable at every level, one colour per
+# element, the refinement circles, the omega comparison's aspect ratios, legends of what is visible.
+def mesh_axes(fig):
+    """The visible axes of a figure that draw a mesh's edges."""
+    return [ax for ax in fig.axes if ax.get_visible() and any(c.get_gid() == "mesh-edges" for c in ax.collections)]
+
+
+def test_edges_are_readable_in_every_figure(small_figures):
+    """In every panel the median edge is at least 3 times longer on screen than it is wide: at uniform level 2
+    the slat-main gap is no black blob, level 3 of the airfoil close-up no grey moire."""
+    _, _, figures = small_figures
+    checked = 0
+    for task, fig in figures:
+        for k, ax in enumerate(mesh_axes(fig)):
+            assert readability(ax) >= 3.0, (task.file, k)
+            checked += 1
+    assert checked >= 30
+
+
+def test_one_colour_per_element_in_every_figure(small_figures):
+    """Slat, Main and Flap (and each far-field side) keep their colour in every figure, the sampling figure
+    (which draws no far field) included."""
+    _, _, figures = small_figures
+    seen: dict[str, set] = {}
+    for _, fig in figures:
+        for name, colour in group_colours(fig).items():
+            seen.setdefault(name, set()).add(colour)
+    assert {"Slat", "Main", "Flap", "Bottom", "Right", "Left", "Top"} <= set(seen)
+    assert all(len(c) == 1 for c in seen.values()), seen
+    assert len({next(iter(c)) for c in seen.values()}) == len(seen)  # and different groups differ
+    sampling = group_colours(figures[0][1])
+    assert set(sampling) == {"Slat", "Main", "Flap"}
+
+
+def test_local_figures_draw_the_refinement_circles(small_figures):
+    from matplotlib.patches import Circle
+
+    _, spots, figures = small_figures
+    circles = np.array(sorted((s.x, s.y, s.r) for s in spots))
+    local = [f"local_{i}" for i in range(1, len(spots) + 1)] + [f"uniform_spot_{i}" for i in range(1, len(spots) + 1)]
+    with_circles = 0
+    for task, fig in figures:
+        name = task.file[6:-4]
+        for ax in mesh_axes(fig):
+            drawn = np.array(sorted((*p.center, p.radius) for p in ax.patches if isinstance(p, Circle)))
+            if name in local or name == "omega":
+                np.testing.assert_allclose(drawn, circles, err_msg=task.file)
+                with_circles += 1
+            else:
+                assert len(drawn) == 0, task.file
+    assert with_circles == 2 + 4 * len(spots)
+
+
+def test_omega_figure_colours_the_elements_by_aspect_ratio(small_figures):
+    """fig04: both panels' elements coloured by their aspect ratio on one scale with a colour bar, and a caption
+    that says what differs (the numbers of the report's smoothing table)."""
+    from airfoilmesh.mesh_quality import aspect_ratios
+    from airfoilmesh.study.seed import spot_quality
+
+    _, spots, figures = small_figures
+    ((task, fig),) = [(t, f) for t, f in figures if t.file == "fig04_omega.png"]
+    panels = mesh_axes(fig)
+    assert len(panels) == 2
+    limits = []
+    for ax, mesh in zip(panels, task.kwargs["meshes"]):
+        (pc,) = [c for c in ax.collections if c.get_gid() == "element-values"]
+        ids = pc.element_ids
+        assert len(ids) > 50
+        np.testing.assert_allclose(pc.get_array(), aspect_ratios(mesh.nodes, mesh.corners)[ids])
+        limits.append(pc.get_clim())
+    assert limits[0] == limits[1]  # one scale
+    bar = [ax for ax in fig.axes if ax.get_ylabel() == "aspect ratio R / 2r"]
+    assert len(bar) == 1
+    big, small = (spot_quality(m, spots[0], "") for m in task.kwargs["meshes"])
+    assert f"{big.max_aspect_ratio:.3f} with ω = 0.25 against {small.max_aspect_ratio:.3f} with ω = 0.1" in task.caption
+
+
+def test_legends_list_only_what_is_visible(small_figures):
+    """A group is drawn and listed only where its part in the window spans a few points (fig02, the whole mesh:
+    the far field only, the airfoil a few pixels wide); every group listed is drawn."""
+    from airfoilmesh.study.draw import MIN_GROUP_EXTENT
+
+    _, _, figures = small_figures
+    for task, fig in figures[1:]:
+        legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+        listed = {t.get_text() for leg in legends for t in leg.get_texts()} - {"refinement circle"}
+        drawn = set()
+        for ax in mesh_axes(fig):
+            for name, extent in group_extents(ax).items():
+                assert extent >= MIN_GROUP_EXTENT * fig.dpi / 72 - 1.0, (task.file, name, extent)
+                drawn.add(name)
+        assert listed == drawn, task.file
+    by_file = {t.file: fig for t, fig in figures}
+    assert {t.get_text() for t in by_file["fig02_coarse.png"].axes[0].get_legend().get_texts()} == set(FAR_FIELD)
+    assert [t.get_text() for t in by_file["fig03_coarse_airfoil.png"].axes[0].get_legend().get_texts()] == [
+        "Slat", "Main", "Flap"]
+
+
+def test_where_the_indicator_peaks_in_words():
+    from airfoilmesh.geometry import AirfoilElement, three_element
+    from airfoilmesh.study.adaptation import centre_sites
+
+    assert centre_sites(three_element()) == "the gaps"
+    assert centre_sites(three_element()[1:2]) == "the leading and trailing edges"
+    assert centre_sites([AirfoilElement.circle("Cyl", (0.0, 0.0), 0.5)]) == "the front and back"
 
 
 def test_report_times_the_figures_step(two_element):
@@ -656,24 +781,28 @@ def test_adaptation_report_rows_are_the_files(study):
         previous = mesh
 
 
-def test_adaptation_figure_shows_the_three_meshes(study):
-    """The figure: a panel per cycle and gap, each cycle's mesh at its gap, three panels a row."""
+def test_adaptation_figure_shows_the_start_and_the_three_meshes(study):
+    """The figure: a panel per gap for the coarse mesh (cycle 0) and for each cycle, four panels a row."""
     from airfoilmesh.config import preset_config
     from airfoilmesh.study import plot
     from airfoilmesh.study.adaptation import WIDTH, adaptation_figure, run_adaptation
 
-    assert imread(study / "fig16_adaptation.png").shape[1] == 2160  # three panels a row
+    assert imread(study / "fig16_adaptation.png").shape[1] == 2700  # four panels a row
     cfg = preset_config()
-    example = run_adaptation(read_gri(study / "coarse.gri"), None, cfg.elements, 3)
+    coarse = read_gri(study / "coarse.gri")
+    example = run_adaptation(coarse, None, cfg.elements, 3)
     name, caption, function, kwargs, _ = adaptation_figure(example)
     fig = getattr(plot, function)(path=None, **kwargs)
-    assert name == "adaptation" and "Slat-Main gap and Main-Flap gap" in caption
-    assert len(fig.axes) == 6
+    assert name == "adaptation" and "Slat-Main gap and Main-Flap gap" in caption and "cycle 0" in caption
+    assert len(fig.axes) == 8
     for i, (ax, mesh) in enumerate(zip(fig.axes, kwargs["meshes"])):
-        assert mesh is example.cycles[i % 3].mesh
-        gap = example.centres[i // 3]
+        k = i % 4
+        assert mesh is ([example.start] + [c.mesh for c in example.cycles])[k]
+        gap = example.centres[i // 4]
         assert ax.get_xlim() == pytest.approx((gap.x - 2.5 * WIDTH, gap.x + 2.5 * WIDTH))
-        assert ax.get_title().startswith(f"{gap.name}: cycle {i % 3 + 1}")
+        first = ax.get_title().splitlines()[0]
+        assert first == f"{gap.name}: cycle {k}" + (" (coarse)" if k == 0 else "")
+        assert f"{mesh.n_elements:,} elements" in ax.get_title()
 
 
 def test_adaptation_refines_a_sensible_share_and_keeps_the_angles(seed_study):

@@ -1,4 +1,5 @@
-"""The ``airfoilmesh plot`` subcommand: a figure of a mesh, or of two side by side.
+"""The ``airfoilmesh plot`` subcommand: a figure of a mesh, or of two side by side, its axes in the unit of the
+mesh's geometry (x/c with a sidecar, mm for a passage, plain x and y without a sidecar).
 
 Matplotlib is imported only when the command runs (through :mod:`airfoilmesh.study.plot`), so the rest of the
 command line starts without it.
@@ -32,8 +33,10 @@ def add_args(p: argparse.ArgumentParser) -> None:
 def handler(args) -> int:
     """Run ``airfoilmesh plot``; return 0. Bad input raises :class:`~airfoilmesh.errors.InputError`."""
     from ..formats.gri import read_gri
+    from ..formats.sidecar import find_sidecar
     from ..formats.textio import check_output_path
-    from ..study.plot import check_window, compare_figure, mesh_figure
+    from ..study.plot import check_window, compare_figure, mesh_figure, relabel, save_figure
+    from ..study.units import CHORDS, axis_unit
 
     window = None if args.window is None else check_window(args.window)
     suffix = args.output.suffix.lower()
@@ -42,16 +45,17 @@ def handler(args) -> int:
                          "expected .png, .pdf or .svg")
     check_output_path(args.output)  # before any drawing: a folder or a missing folder fails at once
     mesh = read_gri(args.mesh)
+    unit = axis_unit(mesh, find_sidecar(args.mesh))  # mm for a passage, chords with a sidecar, else plain x, y
     if args.compare is None:
-        written = mesh_figure(mesh, args.output, window=window, title=args.title, groups=args.groups,
-                              dpi=args.dpi)
+        fig = mesh_figure(mesh, None, window=window, title=args.title, groups=args.groups, dpi=args.dpi)
     else:
         other = read_gri(args.compare)
         a, b = args.mesh.name, args.compare.name
         if a == b:
             a, b = str(args.mesh), str(args.compare)
-        written = compare_figure([mesh, other], [a, b], args.output, window=window, title=args.title,
-                                 groups=args.groups, dpi=args.dpi)
+        fig = compare_figure([mesh, other], [a, b], None, window=window, title=args.title, groups=args.groups,
+                             dpi=args.dpi)
+    written = save_figure(fig if unit == CHORDS else relabel(fig, unit), args.output, dpi=args.dpi)
     print(written)
     return 0
 

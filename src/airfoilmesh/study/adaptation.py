@@ -26,7 +26,7 @@ from ..topology import element_areas
 from ..verification import VerifyReport, verify
 from .runner import FigureSpec, listed, view_window
 
-__all__ = ["gap_centres", "gap_indicator", "run_adaptation", "write_adaptation", "adaptation_section",
+__all__ = ["gap_centres", "centre_sites", "gap_indicator", "run_adaptation", "write_adaptation", "adaptation_section",
            "adaptation_figure", "Adaptation", "AdaptationCycle", "FRACTION", "WIDTH"]
 
 #: The share of elements each cycle marks (``adapt(..., fraction=FRACTION)``); the closure refines a few more.
@@ -89,6 +89,25 @@ def gap_centres(elements: Sequence[AirfoilElement]) -> tuple[Spot, ...]:
     edges (a circle's front and back) stand in."""
     spots = default_spots(elements)
     return spots[1:-1] if len(spots) > 2 else spots
+
+
+def centre_sites(elements: Sequence[AirfoilElement]) -> str:
+    """Where the indicator peaks, in words: ``"the gaps"``, or for one element its two ends, ``"the leading and
+    trailing edges"`` (a circle's ``"the front and back"``).
+
+    Examples
+    --------
+    >>> from airfoilmesh.geometry import three_element
+    >>> centre_sites(three_element()), centre_sites(three_element()[1:2])
+    ('the gaps', 'the leading and trailing edges')
+    """
+    if len(elements) > 1:
+        return "the gaps"
+    prefix = len(elements[0].name) + 1
+    a, b = (s.name[prefix:] for s in gap_centres(elements))
+    if a.endswith(" edge") and b.endswith(" edge"):
+        return f"the {a[:-5]} and {b[:-5]} edges"
+    return f"the {a} and {b}"
 
 
 def gap_indicator(mesh: Mesh, centres: Sequence[Spot], width: float) -> np.ndarray:
@@ -172,41 +191,46 @@ def write_adaptation(example: Adaptation, folder: str | Path, curves: Mapping[st
     return paths
 
 
-def adaptation_figure(example: Adaptation) -> FigureSpec:
-    """The figure of the cycles' meshes, one column per cycle and one row per gap, as the study queues its
-    figures: ``(name, caption, plot function, its keyword arguments, elements drawn)``."""
+def adaptation_figure(example: Adaptation, start: str = "coarse", sites: str = "the gaps") -> FigureSpec:
+    """The figure of the meshes, one column for the starting mesh (cycle 0, named ``start``) and one per cycle,
+    one row per centre, as the study queues its figures: ``(name, caption, plot function, its keyword arguments,
+    elements drawn)``; ``sites`` says where the centres are (:func:`centre_sites`)."""
     meshes, labels, windows = [], [], []
     for spot in example.centres:
-        for c in example.cycles:
-            meshes.append(c.mesh)
-            labels.append(f"{spot.name}: cycle {c.name[len('adapt'):]}")
-            windows.append(view_window(spot.x, spot.y, 2.5 * example.width))
+        window = view_window(spot.x, spot.y, 2.5 * example.width)
+        for k, mesh in enumerate([example.start] + [c.mesh for c in example.cycles]):
+            meshes.append(mesh)
+            labels.append(f"{spot.name}: cycle {k}" + (f" ({start})" if k == 0 else ""))
+            windows.append(window)
     n = len(example.cycles)
     where = listed(s.name for s in example.centres)
-    caption = (f"The {n} adaptation cycle{'s' if n > 1 else ''} ({', '.join(c.name + '.gri' for c in example.cycles)}) "
-               f"at {where}: each refines the {example.fraction:.0%} of elements with the largest indicator "
-               "(Gaussians at the gaps times the element size) and the closure around them.")
-    kwargs = dict(meshes=meshes, labels=labels, window=windows, ncols=n, title=f"Adaptation at {where}")
+    caption = (f"The {start} mesh (cycle 0) and the {n} adaptation cycle{'s' if n > 1 else ''} "
+               f"({', '.join(c.name + '.gri' for c in example.cycles)}) at {where}: each refines the "
+               f"{example.fraction:.0%} of elements with the largest indicator (Gaussians at {sites} times the "
+               "element size) and the closure around them.")
+    kwargs = dict(meshes=meshes, labels=labels, window=windows, ncols=n + 1, title=f"Adaptation at {where}")
     return "adaptation", caption, "grid_figure", kwargs, sum(m.n_elements for m in meshes)
 
 
-def adaptation_section(example: Adaptation, figure: str | None = None, start: str = "coarse") -> list[str]:
+def adaptation_section(example: Adaptation, figure: str | None = None, start: str = "coarse",
+                       sites: str = "the gaps") -> list[str]:
     """The report's section: the indicator, and a row per cycle (elements, marked, refined, angles, checks).
 
-    ``figure`` is the file name of the figure when it was drawn; ``start`` names the starting mesh."""
+    ``figure`` is the file name of the figure when it was drawn; ``start`` names the starting mesh, ``sites``
+    where the indicator peaks (:func:`centre_sites`)."""
     cycles = example.cycles
     n = len(cycles)
     centres = ", ".join(f"{s.name} ({s.x:.4g}, {s.y:.4g})" for s in example.centres)
     shown = f" (figure `{figure}` below)" if figure else ""
     plural = "s" if n > 1 else ""
-    lines = [f"## Adaptation: {n} cycle{plural} at the gaps", "",
+    lines = [f"## Adaptation: {n} cycle{plural} at {sites}", "",
              f"The adaptation loop (`airfoilmesh adapt`) run {n} time{plural} from the {start} mesh{shown}, each "
              "cycle with the refinement history of the previous one. The indicator, a smooth analytic stand-in for "
              "a solver's, is e_K = sqrt(|K|) Σ_g exp(−|x_K − x_g|² / s²) at the centroid x_K of each element K (|K| "
-             f"its area), with the gap centres x_g {centres} and s = {example.width / example.chord:g} c (c = "
+             f"its area), with the centres x_g at {sites}, {centres}, and s = {example.width / example.chord:g} c (c = "
              f"{example.chord:.4g}, the largest element's extent in x); the factor sqrt(|K|), the element's size, "
              "makes it fall where the mesh is refined, as an error indicator does, so the refinement spreads out "
-             f"from the gaps. Each cycle marks the {example.fraction:.0%} of elements with the largest e_K "
+             f"from {sites}. Each cycle marks the {example.fraction:.0%} of elements with the largest e_K "
              f"(`fraction = {example.fraction:g}`); the red-green closure refines some more. `adaptK.history` is the "
              "history the next cycle reads, `adaptK.parents.txt` the parent of every element in the previous mesh "
              f"({start}.gri for the first) with its reference coordinates.", "",

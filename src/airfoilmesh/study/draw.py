@@ -5,7 +5,6 @@ Each ``draw_*`` function takes an ``Axes`` and returns it; bad input raises Inpu
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -25,8 +24,10 @@ from .edges import (
 )
 from .layout import style_axes
 
-__all__ = ["draw_mesh", "draw_points", "draw_airfoil_sampling", "groups_in_view", "group_selection", "group_names",
-           "palette", "auto_linewidth", "extent", "bounds", "EDGE_COLOR", "GROUP_COLORS", "MESH_GID"]
+__all__ = ["draw_mesh", "draw_points", "draw_airfoil_sampling", "draw_circles", "groups_in_view", "group_selection",
+           "group_names", "group_palette", "palette", "edge_widths", "pixels_per_unit", "extent", "bounds",
+           "EDGE_COLOR", "GROUP_COLORS", "MESH_GID", "VALUES_GID", "EDGE_RATIO", "MAX_EDGE_WIDTH", "MIN_EDGE_WIDTH",
+           "MIN_GROUP_EXTENT", "GROUP_WIDTH", "CIRCLE_LABEL"]
 
 
 #: The colour of a mesh's edges.
@@ -36,16 +37,64 @@ GROUP_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"
                 "#17becf")
 #: The gid of the collection of a mesh's edges (figures find it by this).
 MESH_GID = "mesh-edges"
+#: The gid of the collection of elements coloured by a value (``draw_mesh(element_values=...)``).
+VALUES_GID = "element-values"
+#: An edge is drawn this many times thinner than it is long on screen (up to :data:`MAX_EDGE_WIDTH`), so that a
+#: region of edges too short to tell apart becomes an even grey instead of a black blob.
+EDGE_RATIO = 8.0
+#: The widest and the thinnest edge, points.
+MAX_EDGE_WIDTH, MIN_EDGE_WIDTH = 0.8, 0.005
+#: Edge widths are rounded down to steps of this ratio (each width one compound path).
+_WIDTH_STEP = 2.0 ** 0.25
+#: The width of a boundary group's line, points (with an explicit edge width w: 2.5 w within 1 to 2).
+GROUP_WIDTH = 1.5
+#: A boundary group is drawn and listed in a legend only where its part in the window spans this many points.
+MIN_GROUP_EXTENT = 6.0
+#: The legend label of the refinement circles of :func:`draw_circles`.
+CIRCLE_LABEL = "refinement circle"
 
 
-def auto_linewidth(n_edges: int) -> float:
-    """Edge line width in points: 0.8 for a few thousand edges, thinner as more are drawn (>= 0.1)."""
-    return float(np.clip(0.8 * math.sqrt(5000.0 / max(n_edges, 1)), 0.1, 0.8))
+def edge_widths(lengths: Any, dpi: float) -> np.ndarray:
+    """Line widths (points) of edges ``lengths`` pixels long on screen: 1 / :data:`EDGE_RATIO` of the length,
+    rounded down to a step of 2^(1/4), within :data:`MIN_EDGE_WIDTH` .. :data:`MAX_EDGE_WIDTH`.
+
+    Examples
+    --------
+    >>> edge_widths([100.0, 4.0, 0.0], 72).round(4).tolist()  # 4 px at 72 dpi: 0.5 pt, rounded down
+    [0.8, 0.4757, 0.005]
+    """
+    want = np.asarray(lengths, dtype=np.float64) / EDGE_RATIO * 72.0 / dpi
+    with np.errstate(divide="ignore"):
+        steps = np.ceil(np.log(MAX_EDGE_WIDTH / np.maximum(want, MIN_EDGE_WIDTH)) / np.log(_WIDTH_STEP) - 1e-9)
+    return np.maximum(MAX_EDGE_WIDTH * _WIDTH_STEP ** -np.maximum(steps, 0.0), MIN_EDGE_WIDTH)
+
+
+def pixels_per_unit(ax, window: Window) -> float:
+    """Pixels per unit length of ``ax`` showing ``window`` at equal aspect (the box shrinks to the window)."""
+    fig = ax.figure
+    _, _, w, h = ax.get_position().bounds
+    width, height = fig.get_size_inches() * fig.dpi
+    x0, x1, y0, y1 = window
+    return float(min(w * width / (x1 - x0), h * height / (y1 - y0)))
 
 
 def palette(names: Sequence[str]) -> dict[str, str]:
     """A colour of :data:`GROUP_COLORS` for each name, in order (repeating after nine)."""
     return {name: GROUP_COLORS[i % len(GROUP_COLORS)] for i, name in enumerate(names)}
+
+
+def _closed(faces: np.ndarray) -> bool:
+    """Whether the (K, 2) faces close on themselves: every node is the end of exactly two faces."""
+    return len(faces) > 2 and bool(np.all(np.bincount(faces.ravel())[np.unique(faces)] == 2))
+
+
+def group_palette(meshes: Sequence[Mesh]) -> dict[str, str]:
+    """A colour for each boundary group of the meshes: the closed groups (the walls of bodies, such as airfoil
+    elements) first, in order, then the others (a far field's sides), so that an element has the colour of
+    :func:`draw_airfoil_sampling` in every figure, whether or not the far field is in it."""
+    names = group_names(meshes)
+    closed = {n for m in meshes for n, faces in m.boundaries.items() if _closed(faces)}
+    return palette([n for n in names if n in closed] + [n for n in names if n not in closed])
 
 
 def group_names(meshes: Sequence[Mesh]) -> list[str]:
@@ -82,8 +131,10 @@ def group_selection(mesh: Mesh, groups: bool | Sequence[str] | None) -> list[str
     return names
 
 
-def groups_in_view(mesh: Mesh, window: Any = None, groups: bool | Sequence[str] = True) -> list[str]:
-    """The boundary groups a view of ``mesh`` shows: those with a face that meets the window.
+def groups_in_view(mesh: Mesh, window: Any = None, groups: bool | Sequence[str] = True,
+                   scale: float | None = None) -> list[str]:
+    """The boundary groups a view of ``mesh`` shows: those with a face that meets the window, and with ``scale``
+    only those whose part in the window spans at least :data:`MIN_GROUP_EXTENT` points.
 
     Parameters
     ----------
@@ -92,6 +143,8 @@ def groups_in_view(mesh: Mesh, window: Any = None, groups: bool | Sequence[str] 
         None: the whole mesh (every group with a face).
     groups : bool or sequence of str
         The groups asked for (see :func:`draw_mesh`).
+    scale : float, optional
+        Points per unit length of the view; a group smaller than that on screen is not visible.
 
     Returns
     -------
@@ -99,7 +152,21 @@ def groups_in_view(mesh: Mesh, window: Any = None, groups: bool | Sequence[str] 
         In the mesh's order (or the order asked for); these are the legend entries of :func:`draw_mesh`.
     """
     w = None if window is None else check_window(window)
-    return [n for n in group_selection(mesh, groups) if len(segments_meeting(mesh.nodes, mesh.boundaries[n], w))]
+    view = w if w is not None else bounds([mesh])
+    shown = []
+    for name in group_selection(mesh, groups):
+        faces = mesh.boundaries[name]
+        rows = segments_meeting(mesh.nodes, faces, w)
+        if not len(rows):
+            continue
+        if scale is not None:
+            p = mesh.nodes[faces[rows].ravel()]
+            lo = np.maximum(p.min(axis=0), (view[0], view[2]))
+            hi = np.minimum(p.max(axis=0), (view[1], view[3]))
+            if float(np.max(hi - lo)) * scale < MIN_GROUP_EXTENT:
+                continue
+        shown.append(name)
+    return shown
 
 
 def draw_mesh(
@@ -111,30 +178,39 @@ def draw_mesh(
     color: Any = EDGE_COLOR,
     group_colors: Mapping[str, Any] | None = None,
     legend: bool = True,
+    element_values: Any = None,
+    norm: Any = None,
 ):
     """Draw the edges of a mesh, each once, with its boundary groups overlaid.
 
     Parameters
     ----------
     ax : matplotlib.axes.Axes
+        Placed in its figure (the edges' widths follow its size).
     mesh : Mesh
         Straight edges between their end nodes, curved ones through the points of :func:`~.edges.curved_edges`.
     window : (x0, x1, y0, y1), optional
         The axis limits; only the edges whose bounding box overlaps it are drawn (default: the whole mesh).
     groups : bool or sequence of str
-        The groups to overlay (True: all), each in its colour; a group with no face in the window is left out.
+        The groups to overlay (True: all), each in its colour; a group with no face in the window, or too small
+        there to see (:func:`groups_in_view`), is left out.
     linewidth, color : optional
-        The edges' width in points (default: 0.8 down to 0.1 as more are drawn) and colour.
+        The edges' width in points (default: each its own, :func:`edge_widths` of its length on screen), colour.
     group_colors, legend : optional
-        Overrides of the colours of :func:`palette`; whether to add a legend of the groups shown, beside the axes.
+        Overrides of the colours of :func:`group_palette`; whether to add a legend of the groups shown, beside.
+    element_values, norm : optional
+        (M,) values, one per element, to colour the elements by (YlOrRd, through ``norm``, default their range).
 
     Returns
     -------
     matplotlib.axes.Axes
-        ``ax``, equal aspect; the edges are its collection of gid :data:`MESH_GID`, each group one labelled by it.
+        ``ax``, equal aspect; the edges are its collection of gid :data:`MESH_GID`, each group one labelled by it,
+        the coloured elements one of gid :data:`VALUES_GID` (its ``element_ids``: the 0-based elements drawn).
     """
     w = None if window is None else check_window(window)
-    names = group_selection(mesh, groups)
+    view = w if w is not None else bounds([mesh])
+    px = pixels_per_unit(ax, view)
+    names = groups_in_view(mesh, w, groups, scale=px * 72.0 / ax.figure.dpi)
     nodes = mesh.nodes
     topo = mesh_edges(mesh)
     edges = topo.edges
@@ -142,23 +218,28 @@ def draw_mesh(
     rows = segments_overlapping(nodes, edges, w)
     if curved_ids.size:  # curved edges are culled by their own points' box, which a bulge may take into view
         rows = rows[~np.isin(rows, curved_ids, assume_unique=True)]
-    shown = edges[rows]
+    shown = nodes[edges[rows]]
     curved_shown = curved_points[polylines_overlapping(curved_points, w)]
-    lw = auto_linewidth(len(shown) + len(curved_shown)) if linewidth is None else float(linewidth)
-    lc = EdgeCollection(nodes[shown], curved=curved_shown, linewidths=lw, colors=color, zorder=1,
-                         label="_mesh edges")
+    if linewidth is None:
+        lengths = np.concatenate([np.hypot(*(shown[:, 1] - shown[:, 0]).T),
+                                  np.hypot(*np.diff(curved_shown, axis=1).transpose(2, 0, 1)).sum(axis=1)])
+        widths = edge_widths(lengths * px, ax.figure.dpi)
+        lc = EdgeCollection(shown, curved=curved_shown, widths=widths, colors=color, zorder=1, label="_mesh edges")
+        glw = GROUP_WIDTH
+    else:
+        lc = EdgeCollection(shown, curved=curved_shown, linewidths=float(linewidth), colors=color, zorder=1,
+                            label="_mesh edges")
+        glw = min(max(2.5 * float(linewidth), 1.0), 2.0)
     lc.set_gid(MESH_GID)
     ax.add_collection(lc, autolim=False)  # limits are set below; autoscaling would walk every segment
+    if element_values is not None:
+        _draw_values(ax, mesh, element_values, w, norm)
 
-    colors = dict(palette(list(mesh.boundaries)))
+    colors = group_palette([mesh])
     colors.update(group_colors or {})
-    glw = min(max(2.5 * lw, 1.0), 2.0)
-    in_view = []
     for name in names:
         faces = mesh.boundaries[name]
         faces = faces[segments_meeting(nodes, faces, w)]
-        if len(faces) == 0:
-            continue
         bent = np.zeros(len(faces), dtype=bool)
         bent_points = None
         if curved_ids.size:
@@ -169,11 +250,65 @@ def draw_mesh(
         gc = EdgeCollection(nodes[faces[~bent]], curved=bent_points, linewidths=glw, colors=colors[name],
                              zorder=2, label=name, capstyle="round")
         ax.add_collection(gc, autolim=False)
-        in_view.append(name)
-    style_axes(ax, w if w is not None else bounds([mesh]))
-    if legend and in_view:
+    style_axes(ax, view)
+    if legend and names:
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", title="boundary groups",
                   title_fontsize="small", borderaxespad=0.0)
+    return ax
+
+
+def _draw_values(ax, mesh: Mesh, values: Any, window: Window | None, norm: Any) -> None:
+    """The elements whose bounding box overlaps ``window``, filled by their value."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.colors import Normalize
+
+    v = np.asarray(values, dtype=np.float64).ravel()
+    if v.shape != (mesh.n_elements,):
+        raise InputError(f"element_values: {v.size} values for {mesh.n_elements} elements; expected one each")
+    tri = mesh.nodes[mesh.corners]  # (M, 3, 2)
+    keep = np.arange(mesh.n_elements)
+    if window is not None:
+        x0, x1, y0, y1 = window
+        lo, hi = tri.min(axis=1), tri.max(axis=1)
+        keep = np.flatnonzero((lo[:, 0] <= x1) & (hi[:, 0] >= x0) & (lo[:, 1] <= y1) & (hi[:, 1] >= y0))
+    finite = v[keep][np.isfinite(v[keep])]
+    if norm is None:
+        norm = Normalize(*(finite.min(), finite.max()) if finite.size else (0.0, 1.0))
+    pc = PolyCollection(tri[keep], array=v[keep], cmap="YlOrRd", norm=norm, edgecolors="none", zorder=0.5)
+    pc.set_gid(VALUES_GID)
+    pc.element_ids = keep  # the 0-based elements drawn, in the order of the array
+    ax.add_collection(pc, autolim=False)
+
+
+def draw_circles(ax, circles: Any, label: str = CIRCLE_LABEL):
+    """Draw circles ``(x, y, r)`` (refinement spots) dashed, black over a white halo, so they show on any mesh.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    circles : sequence of (x, y, r)
+        Centres and radii, in the mesh's coordinates (r > 0), else InputError.
+    label : str
+        The legend label of the circles (one entry for all).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``, with one :class:`matplotlib.patches.Circle` per circle (and an empty line labelled ``label``).
+    """
+    from matplotlib import patheffects
+    from matplotlib.patches import Circle
+
+    c = np.asarray(circles, dtype=np.float64).reshape(-1, 3) if len(circles) else np.zeros((0, 3))
+    if not (np.all(np.isfinite(c)) and np.all(c[:, 2] > 0)):
+        raise InputError(f"circles {np.asarray(circles).tolist()}: expected (x, y, r) rows, finite, r > 0")
+    halo = [patheffects.withStroke(linewidth=3.0, foreground="white")]
+    style = dict(color="k", linewidth=1.3, linestyle=(0, (4, 2.5)))
+    for x, y, r in c:
+        ax.add_patch(Circle((x, y), r, fill=False, zorder=3, path_effects=halo, label="_" + label,
+                            **{("edgecolor" if k == "color" else k): v for k, v in style.items()}))
+    if len(c):
+        ax.plot([], [], label=label, **style)  # the legend's entry: a dashed line, not a dashed box
     return ax
 
 

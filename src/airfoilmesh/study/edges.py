@@ -37,35 +37,66 @@ class EdgeCollection(LineCollection):
     Drawn the same as one path per segment, except that where thin edges overlap inside one pixel their
     coverage adds up (darker) instead of being composited edge by edge; building and drawing it costs no
     Python object per segment. ``get_segments`` gives the (2, 2) segments back, then the (P, 2) polylines.
+
+    ``widths``, one per segment then one per polyline (points), draws each with its own width: the paths are
+    made per width, each of them with its linewidth (``get_paths()[i]`` is drawn ``get_linewidths()[i]``
+    wide); without it every edge takes ``linewidths``.
     """
 
-    def __init__(self, segments, curved=None, **kwargs):
+    def __init__(self, segments, curved=None, widths=None, **kwargs):
         self._curved = np.zeros((0, 2, 2)) if curved is None else np.asarray(curved, dtype=np.float64)
+        self._widths = None if widths is None else np.asarray(widths, dtype=np.float64).ravel()
+        self._path_widths: list[float] = []
         super().__init__(segments, **kwargs)
+        if self._widths is not None:
+            self.set_linewidth(self._path_widths)
 
     def set_segments(self, segments):
         if segments is None:
             return
         seg = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2)
         self._segment_array = seg
-        self._paths = []
+        self._paths, self._path_widths = [], []
+        widths = self._widths
+        if widths is not None and len(widths) != len(seg) + len(self._curved):
+            raise ValueError(f"{len(widths)} widths for {len(seg)} segments and {len(self._curved)} polylines")
+        offset = 0
         for lines in (seg, self._curved):
-            if not len(lines):
-                continue
-            n = lines.shape[1]
-            code = np.full(n, MplPath.LINETO, dtype=MplPath.code_type)
-            code[0] = MplPath.MOVETO
-            step = max(PATH_CHUNK * 2 // n, 1)  # about as many vertices per path as straight chunks have
-            for start in range(0, len(lines), step):
-                part = lines[start:start + step]
-                self._paths.append(MplPath(part.reshape(-1, 2), np.tile(code, len(part))))
+            if len(lines):
+                own = None if widths is None else widths[offset:offset + len(lines)]
+                for w, rows in _by_width(own, len(lines)):
+                    self._add_paths(lines[rows], w)
+            offset += len(lines)
         self.stale = True
+
+    def _add_paths(self, lines: np.ndarray, width: float | None) -> None:
+        n = lines.shape[1]
+        code = np.full(n, MplPath.LINETO, dtype=MplPath.code_type)
+        code[0] = MplPath.MOVETO
+        step = max(PATH_CHUNK * 2 // n, 1)  # about as many vertices per path as straight chunks have
+        for start in range(0, len(lines), step):
+            part = lines[start:start + step]
+            self._paths.append(MplPath(part.reshape(-1, 2), np.tile(code, len(part))))
+            if width is not None:
+                self._path_widths.append(width)
 
     set_verts = set_segments
     set_paths = set_segments
 
     def get_segments(self):
         return list(self._segment_array) + list(self._curved)
+
+
+def _by_width(widths: np.ndarray | None, n: int):
+    """(width, rows) for each distinct width (all ``n`` rows and None without widths), widest first."""
+    if widths is None:
+        yield None, slice(None)
+        return
+    values, inverse = np.unique(widths, return_inverse=True)
+    order = np.argsort(inverse, kind="stable")
+    starts = np.searchsorted(inverse[order], np.arange(len(values) + 1))
+    for k in range(len(values) - 1, -1, -1):
+        yield float(values[k]), order[starts[k]:starts[k + 1]]
 
 
 def check_window(window: Any) -> Window:

@@ -18,7 +18,17 @@ from matplotlib.figure import Figure
 from ..errors import InputError
 from ..mesh import Mesh
 from .canvas import DPI, check_output, finish, new_figure
-from .draw import MESH_GID, bounds, draw_airfoil_sampling, draw_mesh, group_names, groups_in_view, palette
+from .draw import (
+    CIRCLE_LABEL,
+    MESH_GID,
+    bounds,
+    draw_airfoil_sampling,
+    draw_circles,
+    draw_mesh,
+    group_palette,
+    groups_in_view,
+    palette,
+)
 from .edges import Window, check_window
 from .layout import (
     legend_height,
@@ -47,14 +57,18 @@ def _describe(mesh: Mesh, window: Window | None) -> str:
 
 
 def _figure_legend(fig: Figure, axes) -> None:
-    """One legend for the whole figure below the panels: each boundary group in view once."""
+    """One legend for the whole figure below the panels: each boundary group in view once (and the refinement
+    circle, when drawn, last)."""
     handles: dict[str, Any] = {}
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(lab, h)
+    if CIRCLE_LABEL in handles:
+        handles[CIRCLE_LABEL] = handles.pop(CIRCLE_LABEL)
     if handles:
+        title = "boundary groups" if CIRCLE_LABEL not in handles else None
         fig.legend(list(handles.values()), list(handles), loc="lower center", ncols=min(len(handles), 7),
-                   fontsize="small", title="boundary groups", title_fontsize="small", borderaxespad=0.4)
+                   fontsize="small", title=title, title_fontsize="small", borderaxespad=0.4)
 
 
 def _windows(window: Any, n: int) -> list[Window | None]:
@@ -87,6 +101,8 @@ def mesh_figure(
     groups: bool | Sequence[str] = True,
     dpi: int = DPI,
     linewidth: float | None = None,
+    *,
+    circles: Any = None,
 ) -> Path | Figure:
     """Write a figure of one mesh, whole or in a window, 8 in wide (docs/reference.md [R12], Figs. 2-3).
 
@@ -99,6 +115,8 @@ def mesh_figure(
         The view (default: the whole mesh); a bad one, like a bad dpi or path, raises InputError.
     title, groups, dpi, linewidth
         The heading (default "Whole mesh" or "Mesh close-up"), the resolution, and as :func:`~.draw.draw_mesh`.
+    circles : sequence of (x, y, r), optional
+        Refinement circles to draw (:func:`~.draw.draw_circles`), listed in the legend.
 
     Returns
     -------
@@ -115,22 +133,40 @@ def mesh_figure(
     w = None if window is None else check_window(window)
     check_output(path)
     view = w if w is not None else bounds([mesh])
-    shown = groups_in_view(mesh, w, groups)
     heading = title if title is not None else ("Whole mesh" if w is None else "Mesh close-up")
     caption = _describe(mesh, w)
     width = 8.0
     label = x_label_width([view], 5.0)  # an x tick label may sit on either edge of the panel
     left = max(y_band([view], 4.0), label / 2 + 0.05)
-    right = side_legend_width(shown, "boundary groups") if shown else max(0.3, label / 2 + 0.05)
-    panel_w = width - left - right
+    extra = [CIRCLE_LABEL] if circles is not None and len(circles) else []
+
+    def right(names):
+        return side_legend_width(names + extra, "boundary groups") if names + extra else max(0.3, label / 2 + 0.05)
+
+    shown = groups_in_view(mesh, w, groups)
+    panel_w = width - left - right(shown)
     panel_h = float(np.clip(panel_w * max_aspect([view]), 1.6, 4.6))  # a tall window narrows the box instead
+    shown = groups_in_view(mesh, w, groups, scale=_points_per_unit(view, panel_w, panel_h))
+    panel_w = width - left - right(shown)  # a smaller legend: a wider panel, still showing those groups
+    panel_h = float(np.clip(panel_w * max_aspect([view]), 1.6, 4.6))
     top = text_block(heading, "large", 8.0) + text_block(caption, "small", 8.0)
     fig = new_figure(width, top + panel_h + x_band() + 0.1, dpi)
     (ax,) = place(fig, 1, 1, (panel_w, panel_h), left, top, 0.0, 0.0)
-    draw_mesh(ax, mesh, window=w, groups=shown, linewidth=linewidth)
+    draw_mesh(ax, mesh, window=w, groups=shown, linewidth=linewidth, legend=False)
+    if extra:
+        draw_circles(ax, circles)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small",
+                  title="boundary groups" if not extra else None, title_fontsize="small", borderaxespad=0.0)
     ax.set_title(caption, fontsize="small", y=1.0)
     suptitle(fig, heading)
     return finish(fig, path, dpi)
+
+
+def _points_per_unit(view: Window, panel_w: float, panel_h: float) -> float:
+    """Points per unit length of a panel ``panel_w`` x ``panel_h`` inches showing ``view`` at equal aspect."""
+    x0, x1, y0, y1 = view
+    return 72.0 * min(panel_w / (x1 - x0), panel_h / (y1 - y0))
 
 
 def compare_figure(
@@ -141,6 +177,10 @@ def compare_figure(
     title: str | None = None,
     groups: bool | Sequence[str] = True,
     dpi: int = DPI,
+    *,
+    circles: Any = None,
+    element_values: Sequence[Any] | None = None,
+    value_label: str = "value",
 ) -> Path | Figure:
     """Write meshes side by side in one window (before and after; docs/reference.md [R10]: two omegas).
 
@@ -152,6 +192,11 @@ def compare_figure(
         As :func:`mesh_figure` (default title: the labels joined by "vs"); one legend below the panels.
     window : (x0, x1, y0, y1), optional
         The view of every panel (default: all the meshes).
+    circles : sequence of (x, y, r), optional
+        Refinement circles drawn on every panel (:func:`~.draw.draw_circles`).
+    element_values, value_label : optional
+        One (M,) array per mesh (e.g. aspect ratios) to colour its elements by, on one scale with a colour bar
+        named ``value_label``.
 
     Returns
     -------
@@ -172,8 +217,18 @@ def compare_figure(
                + f"\nx/c [{x0:.4g}, {x1:.4g}], y/c [{y0:.4g}, {y1:.4g}]")
     captions = [f"{label}\n{_describe(mesh, None)}" for label, mesh in zip(labels, meshes)]
     fig = _mesh_panels(meshes, [w] * n, captions, heading, n, groups, dpi, min(6.0 * n, 18.0), (1.5, 6.0),
-                       share=True)
+                       share=True, circles=circles, values=_values(element_values, n), value_label=value_label)
     return finish(fig, path, dpi)
+
+
+def _values(values: Sequence[Any] | None, n: int) -> list[Any] | None:
+    """The per-panel element values (None: none), one array (or None) per panel, else InputError."""
+    if values is None:
+        return None
+    values = list(values)
+    if len(values) != n:
+        raise InputError(f"{len(values)} element_values for {n} panels; expected one array (or None) per panel")
+    return values
 
 
 def grid_figure(
@@ -185,6 +240,10 @@ def grid_figure(
     ncols: int | None = None,
     groups: bool | Sequence[str] = True,
     dpi: int = DPI,
+    *,
+    circles: Any = None,
+    element_values: Sequence[Any] | None = None,
+    value_label: str = "value",
 ) -> Path | Figure:
     """Write a grid of mesh panels, each in its own window (docs/reference.md [R12], Figs. 9-14).
 
@@ -200,6 +259,8 @@ def grid_figure(
         One window for every panel, or one per panel (e.g. four spots after levels 1 and 2, ``ncols=2``).
     ncols : int, optional
         Panels per row (default: up to 3).
+    circles, element_values, value_label : optional
+        As :func:`compare_figure`.
 
     Returns
     -------
@@ -217,48 +278,60 @@ def grid_figure(
     captions = [f"{label}\n{_describe(mesh, w)}" for label, mesh, w in zip(labels, meshes, windows)]
     heading = title if title is not None else f"{n} meshes"
     fig = _mesh_panels(meshes, windows, captions, heading, ncols, groups, dpi, min(4.8 * ncols, 18.0),
-                       (1.2, 6.0), share=False)
+                       (1.2, 6.0), share=False, circles=circles, values=_values(element_values, n),
+                       value_label=value_label)
     return finish(fig, path, dpi)
 
 
 def _mesh_panels(meshes: Sequence[Mesh], windows: Sequence[Window | None], captions: Sequence[str],
                  heading: str, ncols: int, groups, dpi: int, width: float, heights: tuple[float, float],
-                 share: bool) -> Figure:
+                 share: bool, circles: Any = None, values: list[Any] | None = None,
+                 value_label: str = "value") -> Figure:
     """The layout of :func:`compare_figure` and :func:`grid_figure`: panels in rows of ``ncols``, each with its
     caption above, the heading on top and one legend of the groups in view below.
 
     ``width`` is the figure's width (inches); a panel is as tall as the widest window's shape needs within
-    ``heights``. ``share``: one window for all, so only the first panel labels the y axis.
+    ``heights``. ``share``: one window for all, so only the first panel labels the y axis. ``circles`` are
+    drawn on every panel; ``values`` colour each panel's elements on one scale, with a colour bar at the right.
     """
     n = len(meshes)
     nrows = -(-n // ncols)
     views = [w if w is not None else bounds([m]) for m, w in zip(meshes, windows)]
-    shown = [groups_in_view(m, w, groups) for m, w in zip(meshes, windows)]
-    entries = len(dict.fromkeys(name for names in shown for name in names))
+    circled = circles is not None and len(circles) > 0
     aspect = max_aspect(views)
     caption = max(text_block(c, "small", 8.0) for c in captions)
     top = text_block(heading, "large", 8.0) + caption
     hspace = x_band() + caption + 0.1
-    bottom = x_band() + legend_height(entries, min(entries, 7), True) + 0.05
 
     label = x_label_width(views, width / ncols)  # an x tick label may sit on either edge of a panel
     right = max(0.25, label / 2 + 0.05)
 
-    def panel(band: float) -> tuple[float, float, float, float]:
+    def bottom(shown) -> float:
+        entries = len(dict.fromkeys(name for names in shown for name in names)) + circled
+        return x_band() + legend_height(entries, min(entries, 7), not circled) + 0.05
+
+    def panel(band: float, below: float) -> tuple[float, float, float, float]:
         left = max(band, label / 2 + 0.05)
         wspace = label + 0.15 if share else max(band + 0.1, label + 0.15)  # shared: no y labels between
         panel_w = (width - left - right - (ncols - 1) * wspace) / ncols
         panel_h = float(np.clip(panel_w * aspect, *heights))
-        panel_h = max(min(panel_h, (24.0 - top - bottom - (nrows - 1) * hspace) / nrows), 0.8)  # <= 24 in
+        panel_h = max(min(panel_h, (24.0 - top - below - (nrows - 1) * hspace) / nrows), 0.8)  # <= 24 in
         return left, wspace, panel_w, panel_h
 
-    band = y_band(views, panel(0.8)[3])  # the y labels' width depends on the panel height, and back
-    left, wspace, panel_w, panel_h = panel(band)
-    fig = new_figure(width, top + nrows * panel_h + (nrows - 1) * hspace + bottom, dpi)
+    below = bottom([groups_in_view(m, w, groups) for m, w in zip(meshes, windows)])
+    band = y_band(views, panel(0.8, below)[3])  # the y labels' width depends on the panel height, and back
+    left, wspace, panel_w, panel_h = panel(band, below)
+    below = bottom([groups_in_view(m, w, groups, scale=_points_per_unit(v, panel_w, panel_h))
+                    for m, w, v in zip(meshes, windows, views)])
+    fig = new_figure(width, top + nrows * panel_h + (nrows - 1) * hspace + below, dpi)
     axes = place(fig, nrows, ncols, (panel_w, panel_h), left, top, wspace, hspace, share=share)
-    colors = palette(group_names(meshes))
-    for ax, mesh, w, names, text in zip(axes, meshes, windows, shown, captions):
-        draw_mesh(ax, mesh, window=w, groups=names, group_colors=colors, legend=False)
+    colors = group_palette(meshes)
+    norm = _shared_norm(meshes, windows, values)
+    for k, (ax, mesh, w, text) in enumerate(zip(axes, meshes, windows, captions)):
+        draw_mesh(ax, mesh, window=w, groups=groups, group_colors=colors, legend=False,
+                  element_values=None if values is None else values[k], norm=norm)
+        if circled:
+            draw_circles(ax, circles)
         ax.set_title(text, fontsize="small", y=1.0)
     if share:
         for ax in axes[1:]:
@@ -267,8 +340,51 @@ def _mesh_panels(meshes: Sequence[Mesh], windows: Sequence[Window | None], capti
     for ax in axes[n:]:
         ax.set_visible(False)
     _figure_legend(fig, axes[:n])
+    if norm is not None:
+        _colour_bar(fig, axes[:n], norm, value_label)
     suptitle(fig, heading)
     return fig
+
+
+def _shared_norm(meshes: Sequence[Mesh], windows: Sequence[Window | None], values: list[Any] | None):
+    """One colour scale over the values of the elements in view in every panel (None without values)."""
+    if values is None or all(v is None for v in values):
+        return None
+    from matplotlib.colors import Normalize
+
+    lo, hi = np.inf, -np.inf
+    for mesh, w, v in zip(meshes, windows, values):
+        if v is None:
+            continue
+        v = np.asarray(v, dtype=np.float64).ravel()
+        if v.shape != (mesh.n_elements,):
+            raise InputError(f"element_values: {v.size} values for {mesh.n_elements} elements; expected one each")
+        tri = mesh.nodes[mesh.corners]
+        if w is not None:
+            lo_xy, hi_xy = tri.min(axis=1), tri.max(axis=1)
+            v = v[(lo_xy[:, 0] <= w[1]) & (hi_xy[:, 0] >= w[0]) & (lo_xy[:, 1] <= w[3]) & (hi_xy[:, 1] >= w[2])]
+        v = v[np.isfinite(v)]
+        if v.size:
+            lo, hi = min(lo, float(v.min())), max(hi, float(v.max()))
+    if not lo <= hi:
+        lo, hi = 0.0, 1.0
+    return Normalize(lo, hi if hi > lo else lo + 1.0)
+
+
+def _colour_bar(fig: Figure, axes, norm, label: str) -> None:
+    """A colour bar of ``norm`` right of the panels, as tall as they are (the figure widened for it)."""
+    from matplotlib.cm import ScalarMappable
+
+    width, height = widened(fig, 1.1)
+    for ax in axes:
+        ax.apply_aspect()  # the boxes as drawn: shrunk to their windows' shape
+    boxes = [ax.get_position() for ax in axes]
+    x1 = max(b.x1 for b in boxes)
+    y0, y1 = min(b.y0 for b in boxes), max(b.y1 for b in boxes)
+    cax = fig.add_axes((x1 + 0.2 / width, y0, 0.18 / width, y1 - y0))
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap="YlOrRd"), cax=cax)
+    bar.set_label(label, fontsize="small")
+    cax.tick_params(labelsize="small")
 
 
 def sampling_figure(
@@ -412,15 +528,16 @@ def quality_figure(report: Any, path: str | os.PathLike | None, title: str | Non
     return finish(fig, path, dpi)
 
 
-def relabel(fig: Figure, unit: str) -> Figure:
-    """Name the axes of a figure's mesh panels ``x (unit)``, ``y (unit)`` instead of x/c, y/c (chords), in their
-    labels and window captions too; returns ``fig``.
+def relabel(fig: Figure, unit: str | None) -> Figure:
+    """Name the axes of a figure's mesh panels ``x (unit)``, ``y (unit)`` (plain ``x``, ``y`` when ``unit`` is
+    None) instead of x/c, y/c (chords), in their labels and window captions too; returns ``fig``.
     """
+    x, y = ("x", "y") if unit is None else (f"x ({unit})", f"y ({unit})")
     for ax in fig.axes:
         if ax.get_xlabel() == "x/c":
-            ax.set_xlabel(f"x ({unit})")
+            ax.set_xlabel(x)
         if ax.get_ylabel() == "y/c":
-            ax.set_ylabel(f"y ({unit})")
+            ax.set_ylabel(y)
         title = ax.get_title()
         if "x/c [" in title:
             ax.set_title(title.replace("x/c [", "x [").replace("y/c [", "y ["), fontsize="small", y=1.0)

@@ -7,6 +7,7 @@ verification, figures with the neighbouring passages tiled, ``report.md``.
 
 from __future__ import annotations
 
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,13 +43,13 @@ from .runner import (
     worker_count,
     write_meshes,
 )
+from .units import PASSAGE_UNIT
 
 __all__ = ["run_passage_study", "PassageStudyResult", "tiled", "sample_points", "passage_figure", "PASSAGE_MESHES"]
 
 #: The meshes the passage study writes, in order (uniform levels beyond 3 follow the pattern).
 PASSAGE_MESHES = ("coarse.gri", "refined.gri", "uniform1.gri", "uniform2.gri", "uniform3.gri")
 
-_UNIT = "mm"
 
 
 @dataclass
@@ -94,13 +95,30 @@ def sample_points(passage, count: int = 48, seed: int = 0) -> np.ndarray:
     return np.concatenate([pts, *edges])
 
 
-def passage_figure(kind: str, path, unit: str = _UNIT, **kwargs):
+def passage_figure(kind: str, path, unit: str = PASSAGE_UNIT, tiles: int = 1, **kwargs):
     """Draw ``airfoilmesh.study.plot.<kind>`` with its axes in ``unit`` (the plot functions say chords) and write
-    it to ``path``; the figure workers call this."""
+    it to ``path`` (None: return the Figure); the figure workers call this.
+
+    ``tiles``: the meshes drawn are that many passages tiled (:func:`tiled`), so each panel's counts are a
+    passage's, with "three passages shown".
+    """
     from . import plot
 
-    fig = getattr(plot, kind)(path=None, **kwargs)
-    return plot.save_figure(plot.relabel(fig, unit), path)
+    fig = plot.relabel(getattr(plot, kind)(path=None, **kwargs), unit)
+    if tiles > 1:
+        shown = {2: "two", 3: "three"}.get(tiles, str(tiles))
+        for ax in fig.axes:
+            ax.set_title(_per_tile(ax.get_title(), tiles, shown), fontsize="small", y=1.0)
+    return fig if path is None else plot.save_figure(fig, path)
+
+
+def _per_tile(text: str, tiles: int, shown: str) -> str:
+    """``"3,777 elements, 2,094 nodes"`` of ``tiles`` tiled copies as one copy's counts, and how many are shown."""
+    def one(match: re.Match) -> str:
+        elements, nodes = (int(g.replace(",", "")) // tiles for g in match.groups())
+        return f"{elements:,} elements, {nodes:,} nodes; {shown} passages shown"
+
+    return re.sub(r"([\d,]+) elements, ([\d,]+) nodes", one, text)
 
 
 def _window(centre: np.ndarray, half: float = 3.0) -> tuple[float, float, float, float]:
@@ -219,7 +237,7 @@ def _figure_tasks(passage, meshes: dict[str, Mesh], fine: Mesh, h_fine: np.ndarr
 
     add("coarse", f"The coarse mesh ({coarse.n_elements:,} elements, the same size everywhere: no clustering) with the "
         "neighbouring passages tiled above and below: the periodic lines (coloured) match node for node.",
-        "mesh_figure", 3 * coarse.n_elements, mesh=tiles["coarse"], title="Coarse passage mesh, tiled")
+        "mesh_figure", 3 * coarse.n_elements, mesh=tiles["coarse"], tiles=3, title="Coarse passage mesh, tiled")
     add("projections", f"{len(points)} sample points joined to their closest points on the walls (the wall "
         "distance d and the projected point, whose x is x_b): the suction side of the blade below, the pressure "
         "side of the blade above, and the corners at the leading and trailing edges.", "projection_figure",
@@ -231,22 +249,23 @@ def _figure_tasks(passage, meshes: dict[str, Mesh], fine: Mesh, h_fine: np.ndarr
         label="h (mm)", title="Sizing function h(d, x_b)")
     add("refined", f"The mesh refined to the sizing function ({refined.n_elements:,} elements), tiled: every edge no "
         "longer than h at its midpoint; the periodic faces stay matched.", "mesh_figure", 3 * refined.n_elements,
-        mesh=tiles["refined"], title="Refined passage mesh, tiled")
+        mesh=tiles["refined"], tiles=3, title="Refined passage mesh, tiled")
     add("refined_edges", "Leading edge, trailing edge and the outlet's periodic seam of the coarse and the refined "
         "mesh, neighbouring passages tiled.", "grid_figure", 6 * (coarse.n_elements + refined.n_elements),
         meshes=[tiles["coarse"], tiles["refined"]] * 3, labels=["coarse", "refined"] * 3,
-        window=[le, le, te, te, seam, seam], ncols=2, title="Coarse and refined at the edges and a periodic seam")
+        window=[le, le, te, te, seam, seam], ncols=2, tiles=3,
+        title="Coarse and refined at the edges and a periodic seam")
     uniform = [f"uniform{k}" for k in range(1, levels + 1)]
     if uniform:
         drawn = sum(3 * meshes[n].n_elements for n in uniform)
         add("uniform", "Each uniform refinement (every triangle into four, new wall nodes on the spline), tiled.",
             "grid_figure", drawn, meshes=[tiles[n] for n in uniform],
-            labels=[f"level {k}" for k in range(1, levels + 1)],
+            labels=[f"level {k}" for k in range(1, levels + 1)], tiles=3,
             title="Uniform refinement, tiled")
         add("uniform_edges", "The leading edge and the outlet's periodic seam after each uniform refinement.",
             "grid_figure", drawn // 20, meshes=[tiles[n] for n in uniform] * 2,
             labels=[f"level {k}" for k in range(1, levels + 1)] * 2, window=[le] * len(uniform) + [seam] * len(uniform),
-            ncols=len(uniform), title="Uniform refinement at the leading edge and a periodic seam")
+            ncols=len(uniform), tiles=3, title="Uniform refinement at the leading edge and a periodic seam")
     return numbered(figs, __name__) + quality_tasks(meshes, qualities)
 
 

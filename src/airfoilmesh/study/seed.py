@@ -23,7 +23,14 @@ from ..mesh_quality import QualityReport, aspect_ratios, triangle_angles
 from ..refine import elements_in_circles, refine_local
 from ..topology import connectivity
 from ..verification import verify
-from .adaptation import Adaptation, adaptation_figure, adaptation_section, run_adaptation, write_adaptation
+from .adaptation import (
+    Adaptation,
+    adaptation_figure,
+    adaptation_section,
+    centre_sites,
+    run_adaptation,
+    write_adaptation,
+)
 from .runner import (
     FigurePool,
     FigureSpec,
@@ -193,7 +200,8 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
                 high = [len(r.mesh.element_groups[0]) for r in result.curved.values()]
                 step.name += f": {' and '.join(f'{n:,}' for n in high)} elements of order {q}"
         if study.adapt_cycles:
-            with progress.step(f"adaptation: {study.adapt_cycles} cycles at the gaps") as step:
+            cycles = f"{study.adapt_cycles} cycle{'s' if study.adapt_cycles > 1 else ''}"
+            with progress.step(f"adaptation: {cycles} at {centre_sites(cfg.elements)}") as step:
                 result.adaptation = run_adaptation(coarse, curves, cfg.elements, study.adapt_cycles, omega=study.omega)
                 step.name += f": {' -> '.join(f'{c.mesh.n_elements:,}' for c in result.adaptation.cycles)} elements"
                 for c in result.adaptation.cycles:
@@ -270,17 +278,15 @@ def _figure_tasks(cfg: Config, curves, meshes: dict[str, Mesh], compare: Mesh | 
                  "mesh_figure", dict(mesh=coarse, window=airfoil, title=f"Coarse mesh near {elements}"),
                  coarse.n_elements))
     first = spots[0]
+    circles = [(s.x, s.y, s.r) for s in spots]
     if compare is not None:
-        figs.append(("omega", f"Local refinement smoothed with ω = {study.omega_compare:g} against "
-                     f"ω = {study.omega:g} at {first.name}.", "compare_figure",
-                     dict(meshes=[compare, local], labels=[f"ω = {study.omega_compare:g}", f"ω = {study.omega:g}"],
-                          window=_spot_window(first), title=f"Smoothing after local refinement at {first.name}"),
-                     2 * local.n_elements))
+        figs.append(_omega_figure(compare, local, first, circles, study))
     for i, spot in enumerate(spots, 1):
         figs.append((f"local_{i}", f"Before and after local refinement (ω = {study.omega:g}) at {spot.name} "
-                     f"(r = {spot.r:g}).", "compare_figure",
+                     f"(r = {spot.r:g}, the circle dashed).", "compare_figure",
                      dict(meshes=[coarse, local], labels=["coarse", "locally refined"], window=_spot_window(spot),
-                          title=f"Local refinement at {spot.name}"), coarse.n_elements + local.n_elements))
+                          title=f"Local refinement at {spot.name}", circles=circles),
+                     coarse.n_elements + local.n_elements))
     uniform = [meshes[f"uniform{k}"] for k in range(1, levels + 1)]
     labels = [f"level {k}" for k in range(1, levels + 1)]
     drawn = sum(m.n_elements for m in uniform)
@@ -294,13 +300,32 @@ def _figure_tasks(cfg: Config, curves, meshes: dict[str, Mesh], compare: Mesh | 
         for i, spot in enumerate(spots, 1):
             figs.append((f"uniform_spot_{i}", f"{spot.name} after uniform levels "
                          f"{', '.join(str(k) for k in range(1, len(two) + 1))}.", "grid_figure",
-                         dict(meshes=two, labels=labels[:2], window=_spot_window(spot),
+                         dict(meshes=two, labels=labels[:2], window=_spot_window(spot), circles=circles,
                               title=f"Uniform refinement at {spot.name}"), sum(m.n_elements for m in two)))
     if curved is not None:
         figs.append(_curved_figure(coarse, curved, spots))
     if adaptation is not None:
-        figs.append(adaptation_figure(adaptation))
+        figs.append(adaptation_figure(adaptation, sites=centre_sites(cfg.elements)))
     return numbered(figs) + quality_tasks(meshes, qualities)
+
+
+def _omega_figure(compare: Mesh, local: Mesh, spot: Spot, circles, study) -> FigureSpec:
+    """omega_compare against omega at the first spot, the elements coloured by aspect ratio on one scale, and a
+    caption that says what differs, from the numbers of the report's smoothing section."""
+    big, small = (spot_quality(m, spot, "") for m in (compare, local))
+    a, b = f"ω = {study.omega_compare:g}", f"ω = {study.omega:g}"
+    rounder = big.mean_aspect_ratio < small.mean_aspect_ratio
+    caption = (f"Local refinement at {spot.name} smoothed with {a} (left) and {b} (right), each element coloured "
+               "by its aspect ratio R / 2r on one scale (1 = equilateral, darker = more stretched), the refinement "
+               f"circle dashed. In the circle the largest aspect ratio is {big.max_aspect_ratio:.3f} with {a} "
+               f"against {small.max_aspect_ratio:.3f} with {b} and the mean {big.mean_aspect_ratio:.3f} against "
+               f"{small.mean_aspect_ratio:.3f}: the larger ω leaves the elements "
+               + ("a little rounder, not more stretched." if rounder else "more stretched."))
+    return ("omega", caption, "compare_figure",
+            dict(meshes=[compare, local], labels=[a, b], window=_spot_window(spot), circles=circles,
+                 element_values=[aspect_ratios(m.nodes, m.corners) for m in (compare, local)],
+                 value_label="aspect ratio R / 2r", title=f"Smoothing after local refinement at {spot.name}"),
+            2 * local.n_elements)
 
 
 def _curved_figure(coarse: Mesh, curved: CurveResult, spots) -> FigureSpec:
@@ -357,7 +382,8 @@ def _report(cfg: Config, result: StudyResult, spots, names, levels) -> str:
         lines += [""] + _curved_section(result)
     if result.adaptation is not None:
         shown = [p.name for p, _ in result.figures if p.name.endswith("_adaptation.png")]
-        lines += [""] + adaptation_section(result.adaptation, shown[0] if shown else None)
+        lines += [""] + adaptation_section(result.adaptation, shown[0] if shown else None,
+                                           sites=centre_sites(cfg.elements))
     lines += ["", "Connectivity tables of the coarse mesh (the seed's I2E, B2E, In, Bn, Area): "
               + ", ".join(f"[{t}](coarse/{t})" for t in ("I2E.txt", "B2E.txt", "In.txt", "Bn.txt", "Area.txt"))
               + ". The Gmsh model: [coarse.geo](coarse.geo).", ""]
