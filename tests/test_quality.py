@@ -138,13 +138,31 @@ def test_plot_quality_draws_three_histograms(tmp_path):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.mark.parametrize("n, seed", [(80, 1), (2000, 3)])
-def test_histogram_axes_are_marked_and_their_bins_fit_the_data(n, seed):
+def jittered_grid(n: int = 24, jitter: float = 0.12, seed: int = 0) -> Mesh:
+    """An n x n grid of squares cut in two, interior nodes moved by up to ``jitter`` cells: angles of about
+    30-120 degrees, as a mesh generator's are."""
+    i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+    nodes = np.stack([i.ravel(), j.ravel()], axis=1).astype(float)
+    inner = ((i > 0) & (i < n) & (j > 0) & (j < n)).ravel()
+    nodes[inner] += np.random.default_rng(seed).uniform(-jitter, jitter, (inner.sum(), 2))
+    k = lambda a, b: a * (n + 1) + b  # noqa: E731
+    a, b = (g.ravel() for g in np.meshgrid(np.arange(n), np.arange(n), indexing="ij"))
+    tri = np.concatenate([np.stack([k(a, b), k(a + 1, b), k(a + 1, b + 1)], 1),
+                          np.stack([k(a, b), k(a + 1, b + 1), k(a, b + 1)], 1)])
+    s = np.arange(n)
+    wall = np.concatenate([np.stack([k(s, 0), k(s + 1, 0)], 1), np.stack([k(n, s), k(n, s + 1)], 1),
+                           np.stack([k(s + 1, n), k(s, n)], 1), np.stack([k(0, s + 1), k(0, s)], 1)])
+    return Mesh(nodes / n, tri, {"Wall": wall})
+
+
+@pytest.mark.parametrize("mesh", [random_mesh(80, seed=1), random_mesh(2000, seed=3), jittered_grid()],
+                         ids=["random-80", "random-2000", "grid"])
+def test_histogram_axes_are_marked_and_their_bins_fit_the_data(mesh):
     """Log axes say so in their label, every tick has a label, and the bins cover the data and not much more
-    (angles in 23-117 degrees: not 10 degree bins over 0-180)."""
+    (angles in 30-120 degrees: not 10 degree bins over 0-180)."""
     from airfoilmesh.study.plot import quality_figure
 
-    q = quality(random_mesh(n, seed=seed))
+    q = quality(mesh)
     fig = quality_figure(q, None)
     fig.canvas.draw()
     for ax, values in zip(fig.axes, (q.angles.ravel(), q.aspect, q.area_ratio)):
