@@ -14,7 +14,7 @@ from ..errors import InputError
 from ..formats.textio import atomic_write
 from .png import encode_png
 
-__all__ = ["FORMATS", "DPI", "new_figure", "check_output", "finish", "save_figure"]
+__all__ = ["FORMATS", "DPI", "new_figure", "check_output", "finish", "figure_bytes", "save_figure"]
 
 
 #: File formats a figure can be written in, chosen by the path's suffix.
@@ -56,13 +56,18 @@ def finish(fig: Figure, path: str | os.PathLike | None, dpi: int) -> Path | Figu
     return ``path``."""
     if path is None:
         return fig
-    fmt = _format_of(path)
+    return atomic_write(path, figure_bytes(fig, _format_of(path), dpi))
+
+
+def figure_bytes(fig: Figure, fmt: str, dpi: int | None = None) -> bytes:
+    """The file of ``fig`` in ``fmt`` (one of :data:`FORMATS`) at ``dpi`` (default: the figure's), as bytes."""
+    dpi = int(round(fig.dpi)) if dpi is None else dpi
     if fmt == "png":
         fig.canvas.draw()
-        return atomic_write(path, encode_png(np.asarray(fig.canvas.buffer_rgba())[..., :3], dpi))
+        return encode_png(np.asarray(fig.canvas.buffer_rgba())[..., :3], dpi)
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=dpi)
-    return atomic_write(path, buf.getvalue())
+    return buf.getvalue()
 
 
 def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = DPI) -> Path:

@@ -39,6 +39,7 @@ from .runner import (
     read_back,
     report_end,
     uniform_levels,
+    unnumbered,
     view_window,
     worker_count,
     write_meshes,
@@ -168,7 +169,15 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
     n_steps = 6 + levels + (1 if figures else 0)
     target = cfg.sizing.elements
 
+    figs: list[FigureSpec] = []  # in the figures' order, each started as soon as its meshes exist
+
     with FigurePool(worker_count(workers) if figures else 0) as pool, Progress(n_steps, quiet) as progress:
+        def queue(make, *args) -> None:
+            if figures:
+                specs = make(*args)
+                figs.extend(specs)
+                pool.submit(unnumbered(specs, __name__))
+
         walls = Walls(passage.walls, axial=passage.axial)
         sizing = cfg.sizing.function(walls)
         with progress.step("coarse passage mesh with Gmsh (periodic)") as step:
@@ -176,6 +185,7 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
             coarse = gen.mesh
             curves = dict(gen.curves)
             step.name += f": {coarse.n_elements:,} elements"
+        queue(_coarse_figures, passage, coarse)
         with progress.step("projections and the sizing function on a fine mesh") as step:
             points = sample_points(passage)
             proj = walls.project(points)
@@ -186,6 +196,7 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
             fine = refine_uniform(coarse, curves=curves, levels=2).mesh
             h_fine = sizing.at(fine.nodes, walls)
             step.name += f": {len(points)} points, h on {fine.n_elements:,} elements"
+        queue(_sizing_figures, coarse, fine, h_fine, points, proj)
         with progress.step("refinement to the sizing function") as step:
             kw = dict(walls=walls, omega=cfg.sizing.omega, iterations=cfg.sizing.iterations,
                       max_elements=cfg.sizing.max_elements)
@@ -197,9 +208,13 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
             result.loop_seconds = time.perf_counter() - t0
             result.loop = loop
             step.name += f": {loop.mesh.n_elements:,} elements in {loop.cycles} cycles"
+        queue(_refined_figures, passage, coarse, loop.mesh)
         meshes = {"coarse": coarse, "refined": loop.mesh, **uniform_levels(progress, loop.mesh, curves, levels)}
+        queue(_uniform_figures, passage, [meshes[n] for n in names[2:]])
         with progress.step("verification (closure, periodic) and quality of every mesh"):
             check_meshes(result, meshes)
+        quality_figures = quality_tasks(meshes, result.qualities) if figures else []
+        pool.submit(quality_figures)
         with progress.step("write meshes, sidecars, .geo, tables and projections"):
             folder.mkdir(parents=True, exist_ok=True)
             write_passage(gen, folder / "coarse.gri")
@@ -209,9 +224,8 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
             atomic_write(folder / "projections.txt", projection_table(points, proj, walls.names))
             read_back(result, names)
         if figures:
-            with progress.step("figures"):
-                tasks = _figure_tasks(passage, meshes, fine, h_fine, points, proj, levels, result.qualities)
-                result.figures = pool.draw(tasks, folder, figure_timeout)
+            with progress.step("figures"):  # most were drawn meanwhile: the rest, and the files
+                result.figures = pool.draw(numbered(figs, __name__) + quality_figures, folder, figure_timeout)
         with progress.step("report"):
             result.timings = list(progress.timings)
             result.report = atomic_write(folder / "report.md",
@@ -224,49 +238,71 @@ def run_passage_study(config=None, folder: str | Path = "airfoilmesh-passage", q
 # -------------------------------------------------------------------------------------------------- figures
 def _figure_tasks(passage, meshes: dict[str, Mesh], fine: Mesh, h_fine: np.ndarray, points, proj, levels: int,
                   qualities: dict[str, QualityReport]):
-    t = passage.translation
+    """The study's figures, numbered, then the quality figures; the study makes the same list stage by stage."""
     coarse, refined = meshes["coarse"], meshes["refined"]
-    tiles = {name: tiled(mesh, t) for name, mesh in meshes.items()}
-    le = _window(passage.leading_edge)
-    te = _window(passage.trailing_edge)
-    seam = _window(passage.trailing_edge + 0.5 * passage.axial * passage.outflow, 4.0)
-    figs: list[FigureSpec] = []
-
-    def add(name, caption, kind, cost, **kw):
-        figs.append((name, caption, "passage_figure", dict(kind=kind, **kw), cost))
-
-    add("coarse", f"The coarse mesh ({coarse.n_elements:,} elements, the same size everywhere: no clustering) with the "
-        "neighbouring passages tiled above and below: the periodic lines (coloured) match node for node.",
-        "mesh_figure", 3 * coarse.n_elements, mesh=tiles["coarse"], tiles=3, title="Coarse passage mesh, tiled")
-    add("projections", f"{len(points)} sample points joined to their closest points on the walls (the wall "
-        "distance d and the projected point, whose x is x_b): the suction side of the blade below, the pressure "
-        "side of the blade above, and the corners at the leading and trailing edges.", "projection_figure",
-        coarse.n_elements, mesh=coarse, points=points, closest=proj.closest,
-        title="Projections onto the walls")
-    add("sizing", f"The sizing function h(d, x_b) on a fine mesh ({fine.n_elements:,} elements, the coarse mesh "
-        "refined twice): small at the walls, smallest at the leading and trailing edges, growing with the wall "
-        "distance up to its largest size.", "field_figure", 2 * fine.n_elements, mesh=fine, values=h_fine,
-        label="h (mm)", title="Sizing function h(d, x_b)")
-    add("refined", f"The mesh refined to the sizing function ({refined.n_elements:,} elements), tiled: every edge no "
-        "longer than h at its midpoint; the periodic faces stay matched.", "mesh_figure", 3 * refined.n_elements,
-        mesh=tiles["refined"], tiles=3, title="Refined passage mesh, tiled")
-    add("refined_edges", "Leading edge, trailing edge and the outlet's periodic seam of the coarse and the refined "
-        "mesh, neighbouring passages tiled.", "grid_figure", 6 * (coarse.n_elements + refined.n_elements),
-        meshes=[tiles["coarse"], tiles["refined"]] * 3, labels=["coarse", "refined"] * 3,
-        window=[le, le, te, te, seam, seam], ncols=2, tiles=3,
-        title="Coarse and refined at the edges and a periodic seam")
-    uniform = [f"uniform{k}" for k in range(1, levels + 1)]
-    if uniform:
-        drawn = sum(3 * meshes[n].n_elements for n in uniform)
-        add("uniform", "Each uniform refinement (every triangle into four, new wall nodes on the spline), tiled.",
-            "grid_figure", drawn, meshes=[tiles[n] for n in uniform],
-            labels=[f"level {k}" for k in range(1, levels + 1)], tiles=3,
-            title="Uniform refinement, tiled")
-        add("uniform_edges", "The leading edge and the outlet's periodic seam after each uniform refinement.",
-            "grid_figure", drawn // 20, meshes=[tiles[n] for n in uniform] * 2,
-            labels=[f"level {k}" for k in range(1, levels + 1)] * 2, window=[le] * len(uniform) + [seam] * len(uniform),
-            ncols=len(uniform), tiles=3, title="Uniform refinement at the leading edge and a periodic seam")
+    figs = _coarse_figures(passage, coarse) + _sizing_figures(coarse, fine, h_fine, points, proj)
+    figs += _refined_figures(passage, coarse, refined)
+    figs += _uniform_figures(passage, [meshes[f"uniform{k}"] for k in range(1, levels + 1)])
     return numbered(figs, __name__) + quality_tasks(meshes, qualities)
+
+
+def _figure(name, caption, kind, cost, **kw) -> FigureSpec:
+    return name, caption, "passage_figure", dict(kind=kind, **kw), cost
+
+
+def _edge_windows(passage) -> dict[str, tuple[float, float, float, float]]:
+    """The close-ups: leading edge, trailing edge, the outlet's periodic seam."""
+    return {"le": _window(passage.leading_edge), "te": _window(passage.trailing_edge),
+            "seam": _window(passage.trailing_edge + 0.5 * passage.axial * passage.outflow, 4.0)}
+
+
+def _coarse_figures(passage, coarse: Mesh) -> list[FigureSpec]:
+    return [_figure("coarse", f"The coarse mesh ({coarse.n_elements:,} elements, the same size everywhere: no "
+                    "clustering) with the neighbouring passages tiled above and below: the periodic lines (coloured) "
+                    "match node for node.", "mesh_figure", 3 * coarse.n_elements,
+                    mesh=tiled(coarse, passage.translation), tiles=3, title="Coarse passage mesh, tiled")]
+
+
+def _sizing_figures(coarse: Mesh, fine: Mesh, h_fine: np.ndarray, points, proj) -> list[FigureSpec]:
+    return [_figure("projections", f"{len(points)} sample points joined to their closest points on the walls (the "
+                    "wall distance d and the projected point, whose x is x_b): the suction side of the blade below, "
+                    "the pressure side of the blade above, and the corners at the leading and trailing edges.",
+                    "projection_figure", coarse.n_elements, mesh=coarse, points=points, closest=proj.closest,
+                    title="Projections onto the walls"),
+            _figure("sizing", f"The sizing function h(d, x_b) on a fine mesh ({fine.n_elements:,} elements, the "
+                    "coarse mesh refined twice): small at the walls, smallest at the leading and trailing edges, "
+                    "growing with the wall distance up to its largest size.", "field_figure", 2 * fine.n_elements,
+                    mesh=fine, values=h_fine, label="h (mm)", title="Sizing function h(d, x_b)")]
+
+
+def _refined_figures(passage, coarse: Mesh, refined: Mesh) -> list[FigureSpec]:
+    t = passage.translation
+    w = _edge_windows(passage)
+    tiles = [tiled(coarse, t), tiled(refined, t)]
+    return [_figure("refined", f"The mesh refined to the sizing function ({refined.n_elements:,} elements), tiled: "
+                    "every edge no longer than h at its midpoint; the periodic faces stay matched.", "mesh_figure",
+                    3 * refined.n_elements, mesh=tiles[1], tiles=3, title="Refined passage mesh, tiled"),
+            _figure("refined_edges", "Leading edge, trailing edge and the outlet's periodic seam of the coarse and "
+                    "the refined mesh, neighbouring passages tiled.", "grid_figure",
+                    6 * (coarse.n_elements + refined.n_elements), meshes=tiles * 3, labels=["coarse", "refined"] * 3,
+                    window=[w["le"], w["le"], w["te"], w["te"], w["seam"], w["seam"]], ncols=2, tiles=3,
+                    title="Coarse and refined at the edges and a periodic seam")]
+
+
+def _uniform_figures(passage, uniform: list[Mesh]) -> list[FigureSpec]:
+    if not uniform:
+        return []
+    w = _edge_windows(passage)
+    tiles = [tiled(m, passage.translation) for m in uniform]
+    labels = [f"level {k}" for k in range(1, len(uniform) + 1)]
+    drawn = sum(3 * m.n_elements for m in uniform)
+    return [_figure("uniform", "Each uniform refinement (every triangle into four, new wall nodes on the spline), "
+                    "tiled.", "grid_figure", drawn, meshes=tiles, labels=labels, tiles=3,
+                    title="Uniform refinement, tiled"),
+            _figure("uniform_edges", "The leading edge and the outlet's periodic seam after each uniform refinement.",
+                    "grid_figure", drawn // 20, meshes=tiles * 2, labels=labels * 2,
+                    window=[w["le"]] * len(uniform) + [w["seam"]] * len(uniform), ncols=len(uniform), tiles=3,
+                    title="Uniform refinement at the leading edge and a periodic seam")]
 
 
 # --------------------------------------------------------------------------------------------------- report

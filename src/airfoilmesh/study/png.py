@@ -11,7 +11,7 @@ __all__ = ["encode_png"]
 
 
 def encode_png(rgb: np.ndarray, dpi: int) -> bytes:
-    """PNG bytes of an (h, w, 3) uint8 image at ``dpi``: RGB, rows unfiltered, zlib level 1.
+    """PNG bytes of an (h, w, 3) uint8 image (any strides) at ``dpi``: RGB, rows unfiltered, zlib level 1.
 
     The pixels are those of matplotlib's own PNG; the figures are opaque, so no alpha channel is written.
 
@@ -23,7 +23,7 @@ def encode_png(rgb: np.ndarray, dpi: int) -> bytes:
     h, w, _ = rgb.shape
     raw = np.empty((h, 3 * w + 1), dtype=np.uint8)
     raw[:, 0] = 0  # filter type "None" on every row
-    raw[:, 1:] = rgb.reshape(h, 3 * w)
+    raw[:, 1:].reshape(h, w, 3)[...] = rgb  # one copy, from a strided view (e.g. an RGBA buffer's first three)
 
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
@@ -31,4 +31,4 @@ def encode_png(rgb: np.ndarray, dpi: int) -> bytes:
     per_metre = round(dpi / 0.0254)
     return b"".join([b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)),
                      chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
-                     chunk(b"IDAT", zlib.compress(raw.tobytes(), 1)), chunk(b"IEND", b"")])
+                     chunk(b"IDAT", zlib.compress(raw, 1)), chunk(b"IEND", b"")])

@@ -26,12 +26,14 @@ from typing import Any
 from ..errors import InputError, returning_errors
 from ..formats.gri import read_gri, write_gri
 from ..formats.sidecar import write_sidecar
+from ..formats.textio import atomic_write
 from ..mesh import Mesh
 from ..mesh_quality import QualityReport, quality
 from ..refine import refine_uniform
 from ..verification import VerifyReport, verify
 
 __all__ = ["StudyOutputs", "Progress", "Step", "FigureTask", "FigurePool", "FigureSpec", "worker_count", "numbered",
+           "unnumbered",
            "quality_tasks", "report_end", "uniform_levels", "check_meshes", "warn_failed", "write_meshes",
            "read_back", "listed", "view_window"]
 
@@ -186,6 +188,13 @@ def numbered(figs: list[FigureSpec], module: str = FigureTask.module) -> list[Fi
             for k, (name, caption, function, kwargs, cost) in enumerate(figs, 1)]
 
 
+def unnumbered(figs: list[FigureSpec], module: str = FigureTask.module) -> list[FigureTask]:
+    """The figures as tasks before they are numbered (files ``NAME.png``), to :meth:`FigurePool.submit` early;
+    :func:`numbered` of the same specs gives the same tasks under their final names."""
+    return [FigureTask(f"{name}.png", caption, function, kwargs, cost, module)
+            for name, caption, function, kwargs, cost in figs]
+
+
 def quality_tasks(meshes: dict[str, Mesh], qualities: dict[str, QualityReport]) -> list[FigureTask]:
     """The quality figure of each mesh (angles, aspect ratios, neighbour area ratios), ``quality_NAME.png``."""
     return [FigureTask(f"quality_{name}.png", f"Quality of the {name} mesh: angles, aspect ratios, neighbour "
@@ -194,9 +203,18 @@ def quality_tasks(meshes: dict[str, Mesh], qualities: dict[str, QualityReport]) 
             for name, mesh in meshes.items()]
 
 
-def _draw(task: FigureTask, path: Path) -> Path:
-    """Draw ``task`` into ``path``; runs in a worker process (through :func:`~airfoilmesh.errors.returning_errors`)."""
-    return getattr(importlib.import_module(task.module), task.function)(path=path, **task.kwargs)
+def _render(task: FigureTask) -> bytes:
+    """The file of ``task`` as bytes, drawn unsaved (``path=None``) and encoded in the format its file's suffix
+    names; runs in a worker process (through :func:`~airfoilmesh.errors.returning_errors`)."""
+    from .canvas import figure_bytes
+
+    fig = getattr(importlib.import_module(task.module), task.function)(path=None, **task.kwargs)
+    return figure_bytes(fig, Path(task.file).suffix.lstrip(".").lower())
+
+
+def _key(task: FigureTask) -> tuple[str, str, int]:
+    """What makes a task the one submitted before: its function and its very keyword arguments (the object)."""
+    return task.module, task.function, id(task.kwargs)
 
 
 def _import_plot() -> None:
@@ -237,11 +255,13 @@ class FigurePool:
 
     Forked on Linux when this process runs no other thread (fast, and a script that runs a study needs no
     ``if __name__ == "__main__"`` guard); spawned otherwise, since a fork copies the locks other threads may
-    hold. ``workers=0`` starts nothing.
+    hold. ``workers=0`` starts nothing. :meth:`submit` starts figures as soon as their meshes exist, drawn into
+    memory; :meth:`draw` waits for them and writes the files.
     """
 
     def __init__(self, workers: int):
         self._pool = None
+        self._early: dict[tuple[str, str, int], tuple[FigureTask, Any]] = {}
         if workers:
             method = "fork" if sys.platform.startswith("linux") and threading.active_count() == 1 else "spawn"
             self._pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method),
@@ -265,10 +285,20 @@ class FigurePool:
             with contextlib.suppress(Exception):
                 process.kill()
 
-    def draw(self, tasks: list[FigureTask], folder: Path, timeout: float | None = None) -> list[tuple[Path, str]]:
-        """Draw every task into ``folder``; return ``(path, caption)`` in task order.
+    def submit(self, tasks: Iterable[FigureTask]) -> None:
+        """Start drawing ``tasks`` now (largest first), into memory: nothing is written until :meth:`draw` is
+        given them (the same tasks, or tasks of the same function and keyword-argument object under their final
+        file names). Does nothing without workers."""
+        if self._pool is None:
+            return
+        for task in sorted(tasks, key=lambda t: -t.cost):
+            self._early[_key(task)] = (task, self._pool.submit(returning_errors, _render, (task,)))
 
-        ``timeout`` defaults to 120 s plus 0.1 ms per element drawn (the tasks' cost).
+    def draw(self, tasks: list[FigureTask], folder: Path, timeout: float | None = None) -> list[tuple[Path, str]]:
+        """Draw every task (those :meth:`submit` started are not drawn again) and write it into ``folder``,
+        atomically; return ``(path, caption)`` in task order. Nothing is written unless every figure is drawn.
+
+        ``timeout`` defaults to 120 s plus 0.1 ms per element drawn (the tasks' cost), counted from this call.
 
         Raises
         ------
@@ -281,8 +311,11 @@ class FigurePool:
         """
         if timeout is None:
             timeout = _TIMEOUT_BASE + _TIMEOUT_PER_ELEMENT * sum(t.cost for t in tasks)
-        order = sorted(range(len(tasks)), key=lambda i: -tasks[i].cost)
-        futures = {self._pool.submit(returning_errors, _draw, (tasks[i], folder / tasks[i].file)): i for i in order}
+        early = [self._early.pop(_key(t), (None, None))[1] for t in tasks]
+        late = sorted((i for i, f in enumerate(early) if f is None), key=lambda i: -tasks[i].cost)
+        for i in late:
+            early[i] = self._pool.submit(returning_errors, _render, (tasks[i],))
+        futures = {f: i for i, f in enumerate(early)}
         failed = None
         try:
             for future in as_completed(futures, timeout=timeout):
@@ -301,7 +334,7 @@ class FigurePool:
             if isinstance(error, (InputError, OSError)):
                 raise error
             raise RuntimeError(f"figure {task.file}: {error}") from error
-        return [(folder / t.file, t.caption) for t in tasks]
+        return [(atomic_write(folder / t.file, f.result()[1]), t.caption) for t, f in zip(tasks, early)]
 
 
 # ----------------------------------------------------------------------------------------------- report

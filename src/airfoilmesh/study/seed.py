@@ -44,6 +44,7 @@ from .runner import (
     read_back,
     report_end,
     uniform_levels,
+    unnumbered,
     view_window,
     warn_failed,
     worker_count,
@@ -178,13 +179,22 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
     n_steps = 5 + levels + (1 if figures else 0) + (1 if q > 1 else 0) + (1 if study.adapt_cycles else 0)
     result = StudyResult(folder)
 
+    figs: list[FigureSpec] = []  # in the figures' order, each started as soon as its meshes exist
+
     with FigurePool(worker_count(workers) if figures else 0) as pool, Progress(n_steps, quiet) as progress:
+        def queue(make, *args) -> None:
+            if figures:
+                specs = make(*args)
+                figs.extend(specs)
+                pool.submit(unnumbered(specs))
+
         with progress.step("coarse mesh with Gmsh") as step:
             gen = generate(cfg.elements, cfg.spec)
             coarse = gen.mesh
             curves = dict(gen.curves)
             _check_spots(coarse, spots)
             step.name += f": {coarse.n_elements:,} elements"
+        queue(_coarse_figures, cfg, curves, coarse)
         circles = [(s.x, s.y, s.r) for s in spots]
         with progress.step(f"local refinement at {len(spots)} spots, omega = {study.omega:g}") as step:
             local = refine_local(coarse, circles, omega=study.omega, curves=curves).mesh
@@ -192,7 +202,9 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
             if study.omega_compare is not None:
                 compare = refine_local(coarse, circles, omega=study.omega_compare, curves=curves).mesh
             step.name += f": {local.n_elements:,} elements"
+        queue(_local_figures, coarse, local, compare, spots, study)
         meshes = {"coarse": coarse, "local": local, **uniform_levels(progress, local, curves, levels)}
+        queue(_uniform_figures, cfg, curves, coarse, [meshes[n] for n in names[2:]], spots)
         if q > 1:
             with progress.step(f"coarse and local meshes curved to order {q}") as step:
                 for name in CURVED:
@@ -206,6 +218,7 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
                 step.name += f": {' -> '.join(f'{c.mesh.n_elements:,}' for c in result.adaptation.cycles)} elements"
                 for c in result.adaptation.cycles:
                     warn_failed(c.name, c.check)
+        queue(_late_figures, cfg, coarse, result.curved.get(f"coarse_q{q}"), result.adaptation, spots)
         with progress.step("verification and quality of every mesh"):
             check_meshes(result, meshes)
             for name, curved in result.curved.items():
@@ -213,6 +226,8 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
                 warn_failed(name, result.checks[name])
             if compare is not None:
                 result.smoothing = _smoothing_rows(coarse, local, compare, circles, curves, spots[0], study)
+        quality_figures = quality_tasks(meshes, result.qualities) if figures else []
+        pool.submit(quality_figures)
 
         with progress.step("write meshes, sidecars, .geo and coarse tables"):
             folder.mkdir(parents=True, exist_ok=True)
@@ -226,10 +241,8 @@ def run_study(config: Config | None = None, folder: str | Path = "airfoilmesh-st
             read_back(result, names)  # Table 1 from the files as written
 
         if figures:
-            with progress.step("figures"):
-                tasks = _figure_tasks(cfg, curves, meshes, compare, spots, study, levels, result.qualities,
-                                      curved=result.curved.get(f"coarse_q{q}"), adaptation=result.adaptation)
-                result.figures = pool.draw(tasks, folder, figure_timeout)
+            with progress.step("figures"):  # most were drawn meanwhile: the rest, and the files
+                result.figures = pool.draw(numbered(figs) + quality_figures, folder, figure_timeout)
 
         with progress.step("report"):
             result.timings = list(progress.timings)
@@ -260,53 +273,79 @@ def _figure_tasks(cfg: Config, curves, meshes: dict[str, Mesh], compare: Mesh | 
 
     A geometry with fewer spots, or no omega comparison, gets fewer figures and the later ones move up: the
     numbers never skip. Titles name what is shown; the element and node counts are in the panel titles only.
+    The study makes the same list stage by stage (:func:`_coarse_figures` ...), each drawn as soon as it can be.
     """
-    coarse, local = meshes["coarse"], meshes["local"]
-    airfoil = study.windows.get("airfoil") or _airfoil_window(coarse, curves)
-    elements = listed(e.name for e in cfg.elements)
-    figs: list[FigureSpec] = []
+    coarse = meshes["coarse"]
+    figs = _coarse_figures(cfg, curves, coarse)
+    figs += _local_figures(coarse, meshes["local"], compare, spots, study)
+    figs += _uniform_figures(cfg, curves, coarse, [meshes[f"uniform{k}"] for k in range(1, levels + 1)], spots)
+    figs += _late_figures(cfg, coarse, curved, adaptation, spots)
+    return numbered(figs) + quality_tasks(meshes, qualities)
 
+
+def _views(cfg: Config, curves, coarse: Mesh) -> tuple[tuple[float, float, float, float], str]:
+    """The airfoil close-up's window and the elements' names in a sentence."""
+    return (cfg.study.windows.get("airfoil") or _airfoil_window(coarse, curves)), listed(e.name for e in cfg.elements)
+
+
+def _coarse_figures(cfg: Config, curves, coarse: Mesh) -> list[FigureSpec]:
+    """The sampling, the whole coarse mesh and its close-up of the airfoil."""
+    airfoil, elements = _views(cfg, curves, coarse)
     sampled = {name: coarse.nodes[_ordered_loop(coarse.boundaries[name])] for name in curves}
-    figs.append(("sampling", "Full-resolution airfoil points against the boundary sampled for the mesh "
-                 "(every sampled node lies on the element's spline).", "sampling_figure",
-                 dict(elements=list(cfg.elements), sampled=sampled, window=airfoil,
-                      title="Airfoil points (full resolution) and sampled boundary"), 0))
-    figs.append(("coarse", f"The whole coarse mesh ({coarse.n_elements:,} elements), far field at "
-                 f"±{cfg.spec.farfield_half_width:g} chords.", "mesh_figure",
-                 dict(mesh=coarse, title="Coarse mesh"), coarse.n_elements))
-    figs.append(("coarse_airfoil", f"The coarse mesh near {elements}: the box size field and the finer gaps.",
-                 "mesh_figure", dict(mesh=coarse, window=airfoil, title=f"Coarse mesh near {elements}"),
-                 coarse.n_elements))
-    first = spots[0]
+    return [("sampling", "Full-resolution airfoil points against the boundary sampled for the mesh "
+             "(every sampled node lies on the element's spline).", "sampling_figure",
+             dict(elements=list(cfg.elements), sampled=sampled, window=airfoil,
+                  title="Airfoil points (full resolution) and sampled boundary"), 0),
+            ("coarse", f"The whole coarse mesh ({coarse.n_elements:,} elements), far field at "
+             f"±{cfg.spec.farfield_half_width:g} chords.", "mesh_figure",
+             dict(mesh=coarse, title="Coarse mesh"), coarse.n_elements),
+            ("coarse_airfoil", f"The coarse mesh near {elements}: the box size field and the finer gaps.",
+             "mesh_figure", dict(mesh=coarse, window=airfoil, title=f"Coarse mesh near {elements}"),
+             coarse.n_elements)]
+
+
+def _local_figures(coarse: Mesh, local: Mesh, compare: Mesh | None, spots, study) -> list[FigureSpec]:
+    """The omega comparison (with ``omega_compare``) and each spot before and after local refinement."""
     circles = [(s.x, s.y, s.r) for s in spots]
-    if compare is not None:
-        figs.append(_omega_figure(compare, local, first, circles, study))
+    figs = [] if compare is None else [_omega_figure(compare, local, spots[0], circles, study)]
     for i, spot in enumerate(spots, 1):
         figs.append((f"local_{i}", f"Before and after local refinement (ω = {study.omega:g}) at {spot.name} "
                      f"(r = {spot.r:g}, the circle dashed).", "compare_figure",
                      dict(meshes=[coarse, local], labels=["coarse", "locally refined"], window=_spot_window(spot),
                           title=f"Local refinement at {spot.name}", circles=circles),
                      coarse.n_elements + local.n_elements))
-    uniform = [meshes[f"uniform{k}"] for k in range(1, levels + 1)]
-    labels = [f"level {k}" for k in range(1, levels + 1)]
+    return figs
+
+
+def _uniform_figures(cfg: Config, curves, coarse: Mesh, uniform: list[Mesh], spots) -> list[FigureSpec]:
+    """The uniform levels: whole, near the airfoil, and the first two levels at each spot."""
+    if not uniform:
+        return []
+    airfoil, elements = _views(cfg, curves, coarse)
+    labels = [f"level {k}" for k in range(1, len(uniform) + 1)]
     drawn = sum(m.n_elements for m in uniform)
-    if uniform:
-        figs.append(("uniform_whole", "The whole mesh after each uniform refinement.", "grid_figure",
-                     dict(meshes=uniform, labels=labels, title="Uniform refinement: whole mesh"), drawn))
-        figs.append(("uniform_airfoil", f"Close-up of {elements} after each uniform refinement.", "grid_figure",
-                     dict(meshes=uniform, labels=labels, window=airfoil, title=f"Uniform refinement near {elements}"),
-                     drawn))
-        two = uniform[:2]
-        for i, spot in enumerate(spots, 1):
-            figs.append((f"uniform_spot_{i}", f"{spot.name} after uniform levels "
-                         f"{', '.join(str(k) for k in range(1, len(two) + 1))}.", "grid_figure",
-                         dict(meshes=two, labels=labels[:2], window=_spot_window(spot), circles=circles,
-                              title=f"Uniform refinement at {spot.name}"), sum(m.n_elements for m in two)))
-    if curved is not None:
-        figs.append(_curved_figure(coarse, curved, spots))
+    figs = [("uniform_whole", "The whole mesh after each uniform refinement.", "grid_figure",
+             dict(meshes=uniform, labels=labels, title="Uniform refinement: whole mesh"), drawn),
+            ("uniform_airfoil", f"Close-up of {elements} after each uniform refinement.", "grid_figure",
+             dict(meshes=uniform, labels=labels, window=airfoil, title=f"Uniform refinement near {elements}"),
+             drawn)]
+    two = uniform[:2]
+    circles = [(s.x, s.y, s.r) for s in spots]
+    for i, spot in enumerate(spots, 1):
+        figs.append((f"uniform_spot_{i}", f"{spot.name} after uniform levels "
+                     f"{', '.join(str(k) for k in range(1, len(two) + 1))} (the refinement circle dashed).",
+                     "grid_figure", dict(meshes=two, labels=labels[:2], window=_spot_window(spot), circles=circles,
+                                         title=f"Uniform refinement at {spot.name}"), sum(m.n_elements for m in two)))
+    return figs
+
+
+def _late_figures(cfg: Config, coarse: Mesh, curved: CurveResult | None, adaptation: Adaptation | None,
+                  spots) -> list[FigureSpec]:
+    """The curved copy against the coarse mesh, and the adaptation example (when the study makes them)."""
+    figs = [] if curved is None else [_curved_figure(coarse, curved, spots)]
     if adaptation is not None:
         figs.append(adaptation_figure(adaptation, sites=centre_sites(cfg.elements)))
-    return numbered(figs) + quality_tasks(meshes, qualities)
+    return figs
 
 
 def _omega_figure(compare: Mesh, local: Mesh, spot: Spot, circles, study) -> FigureSpec:
