@@ -21,6 +21,7 @@ from airfoilmesh import InputError, Mesh
 from airfoilmesh.cli import main
 from airfoilmesh.formats.gri import write_gri
 from airfoilmesh.study import draw, edges, plot
+from airfoilmesh.study.layout import fitted_ticks
 from airfoilmesh.topology import mesh_edges
 from conftest import random_mesh
 
@@ -157,6 +158,8 @@ def text_boxes(fig):
         for axis in (ax.xaxis, ax.yaxis):
             lo, hi = sorted(axis.get_view_interval())
             texts += [t.label1 for t in axis.get_major_ticks() if lo <= t.get_loc() <= hi]
+        ticks = fitted_ticks(ax)
+        texts += ticks.texts if ticks is not None else []  # the tick labels drawn without Tick objects
         boxes += [(f"axes {k} {t.get_text()!r}", t.get_window_extent(renderer)) for t in texts
                   if t.get_visible() and t.get_text()]
     legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
@@ -451,7 +454,7 @@ def test_tick_labels_do_not_collide():
         for ax in fig.axes:
             assert ax.get_xlim() in [(w[0], w[1]) for w in (spot, (0.1, 0.5, -0.2, 0.1), (-0.5, 0.5, -0.3, 0.7),
                                                             (0.0123, 0.0125, 0, 0), (-0.4, 0.4, 0, 0))]
-            assert 3 <= len([t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]) <= 12
+            assert 3 <= len(fitted_ticks(ax).locations("x")[0]) <= 12
 
 
 def test_figure_errors_write_nothing(mesh, tmp_path):

@@ -160,6 +160,7 @@ def jittered_grid(n: int = 24, jitter: float = 0.12, seed: int = 0) -> Mesh:
 def test_histogram_axes_are_marked_and_their_bins_fit_the_data(mesh):
     """Log axes say so in their label, every tick has a label, and the bins cover the data and not much more
     (angles in 30-120 degrees: not 10 degree bins over 0-180)."""
+    from airfoilmesh.study.layout import fitted_ticks
     from airfoilmesh.study.plot import quality_figure
 
     q = quality(mesh)
@@ -169,9 +170,11 @@ def test_histogram_axes_are_marked_and_their_bins_fit_the_data(mesh):
         log = ax.get_xscale() == "log"
         assert log == ("(log scale)" in ax.get_xlabel()), ax.get_xlabel()
         lo, hi = ax.get_xlim()
-        ticks = [t for t in ax.xaxis.get_major_ticks() + ax.xaxis.get_minor_ticks()
-                 if lo <= t.get_loc() <= hi and t.tick1line.get_visible()]
-        assert ticks and all(t.label1.get_text() for t in ticks), [t.get_loc() for t in ticks]  # every tick labelled
+        assert not [t for t in ax.xaxis.get_major_ticks() + ax.xaxis.get_minor_ticks() if lo <= t.get_loc() <= hi]
+        ticks = fitted_ticks(ax)  # the ticks drawn: one mark and one label each
+        at, labels = ticks.locations("x")
+        assert len(at) >= 3 and all(labels) and len(labels) == len(at), (at, labels)  # every tick labelled
+        assert sorted(t.get_text() for t in ticks.texts if t.get_va() == "top") == sorted(labels)
         counts, edges = histogram_of(ax)
         assert edges[0] <= values.min() and edges[-1] >= values.max() and counts.sum() == values.size
         f = np.log if log else (lambda v: v)

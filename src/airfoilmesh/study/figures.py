@@ -31,6 +31,8 @@ from .draw import (
 )
 from .edges import Window, check_window
 from .layout import (
+    FittedTicks,
+    fitted_ticks,
     legend_height,
     max_aspect,
     place,
@@ -336,7 +338,7 @@ def _mesh_panels(meshes: Sequence[Mesh], windows: Sequence[Window | None], capti
     if share:
         for ax in axes[1:]:
             ax.set_ylabel("")
-            ax.tick_params(labelleft=False)
+            fitted_ticks(ax).labels_y = False
     for ax in axes[n:]:
         ax.set_visible(False)
     _figure_legend(fig, axes[:n])
@@ -524,6 +526,12 @@ def quality_figure(report: Any, path: str | os.PathLike | None, title: str | Non
     panel_w = (width - band - 0.25 - (n - 1) * (band + 0.1)) / n
     axes = place(fig, 1, n, (panel_w, 4.0 - top - x_band() - 0.1), band, top, band + 0.1, 0.0)
     plot_quality(report, axes)
+    for ax in axes:  # the same ticks, drawn without matplotlib's Tick objects
+        x = "fit"
+        if ax.get_xscale() == "log":
+            values = ax.xaxis.get_major_locator().tick_values(*ax.get_xlim())
+            x = (values, [ax.xaxis.get_major_formatter()(v) for v in values])
+        FittedTicks(ax, x=x, y="fit")
     suptitle(fig, heading)
     return finish(fig, path, dpi)
 

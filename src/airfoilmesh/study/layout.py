@@ -1,4 +1,4 @@
-"""The figures' layout in inches, computed from the texts they hold, and the tick locator it relies on.
+"""The figures' layout in inches, computed from the texts they hold, and the ticks it relies on.
 
 Matplotlib's constrained layout is not used (docs/design/study.md says why); the sizes are matplotlib's
 defaults (font 10 pt, panel titles "small", the suptitle "large").
@@ -10,15 +10,19 @@ from collections.abc import Sequence
 
 import matplotlib as mpl
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
-from matplotlib.ticker import MaxNLocator
+from matplotlib.path import Path as MplPath
+from matplotlib.text import Text
+from matplotlib.ticker import MaxNLocator, NullLocator
+from matplotlib.transforms import IdentityTransform
 
 from .edges import Window
 
-__all__ = ["FittingLocator", "fitting_ticks", "ticks_inside", "label_width", "tick_size", "LINE", "font_points",
-           "text_block", "x_band", "y_band", "x_label_width", "legend_height", "side_legend_width", "max_aspect",
-           "place", "suptitle", "widened", "style_axes"]
+__all__ = ["FittedTicks", "fitted_ticks", "tick_labels", "fitting_ticks", "ticks_inside", "label_width", "tick_size",
+           "LINE", "font_points", "text_block", "x_band", "y_band", "x_label_width", "legend_height", "side_legend_width",
+           "max_aspect", "place", "suptitle", "widened", "style_axes"]
 
 
 # ------------------------------------------------------------------------------------------------ ticks
@@ -70,21 +74,106 @@ def tick_size(axis_name: str) -> float:
     return FontProperties(size=mpl.rcParams[f"{axis_name}tick.labelsize"]).get_size_in_points()
 
 
-class FittingLocator(MaxNLocator):
-    """The ticks of :func:`fitting_ticks` for the axes' drawn length (MaxNLocator elsewhere)."""
+def tick_labels(ticks: np.ndarray, step: float) -> list[str]:
+    """Tick labels as ScalarFormatter writes them without an offset: the decimals the step needs, shared, and
+    the minus sign U+2212."""
+    decimals = next((d for d in range(12) if abs(round(step, d) - step) <= 1e-9 * abs(step)), 12)
+    return [f"{t + 0.0:.{decimals}f}".replace("-", "\u2212") for t in np.round(ticks, decimals).tolist()]
 
-    def __init__(self):
-        super().__init__(nbins="auto", steps=_STEPS)
 
-    def tick_values(self, vmin, vmax):
-        axis = self.axis
-        if axis is None or axis.axes is None or not vmax > vmin:
-            return super().tick_values(vmin, vmax)
-        horizontal = axis.axis_name == "x"
-        box = axis.axes.bbox
-        length = (box.width if horizontal else box.height) * 72.0 / axis.axes.figure.dpi
-        # only the ticks in view: matplotlib builds a tick (five artists) for every location given
-        return ticks_inside(fitting_ticks(vmin, vmax, length, tick_size(axis.axis_name), horizontal), vmin, vmax)
+class FittedTicks(Artist):
+    """The ticks of an axes drawn as one path and a text per label, instead of matplotlib's Tick objects (five
+    artists each, a third of a mesh figure's time), and the axis labels placed beside them.
+
+    ``x`` and ``y``: ``"fit"`` for the ticks of :func:`fitting_ticks` at the axes' drawn length (recomputed at
+    each draw, the window's aspect applied), or ``(values, labels)`` fixed. The axes keep no tick of their own.
+    ``labels_x`` and ``labels_y`` say whether the labels are drawn (a shared axis draws only its marks);
+    ``texts`` holds the labels of the last draw.
+    """
+
+    zorder = 1.4  # before the Axis (1.5), which draws the axis labels this places
+
+    def __init__(self, ax, x: str | tuple = "fit", y: str | tuple = "fit"):
+        super().__init__()
+        self.spec = {"x": x, "y": y}
+        self.labels_x = self.labels_y = True
+        self.texts: list[Text] = []
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(NullLocator())
+            axis.set_minor_locator(NullLocator())
+        ax.xaxis.set_label_coords(0.5, -0.1)
+        ax.yaxis.set_label_coords(-0.1, 0.5)
+        self.set_clip_on(False)
+        ax.add_artist(self)
+
+    def locations(self, name: str) -> tuple[np.ndarray, list[str]]:
+        """The ticks of axis ``name`` (``"x"`` or ``"y"``) in view at the axes' current size, and their labels."""
+        ax = self.axes
+        spec = self.spec[name]
+        lo, hi = sorted(ax.get_xlim() if name == "x" else ax.get_ylim())
+        if spec == "fit":
+            box = ax.get_window_extent()
+            length = (box.width if name == "x" else box.height) * 72.0 / ax.figure.dpi
+            every = fitting_ticks(lo, hi, length, tick_size(name), name == "x")
+            step = float(every[1] - every[0]) if len(every) > 1 else 10.0 ** np.floor(np.log10(hi - lo))
+            ticks = ticks_inside(every, lo, hi)
+            return ticks, tick_labels(ticks, step)
+        values, labels = (np.asarray(spec[0], dtype=np.float64), list(spec[1]))
+        keep = (values >= lo - 1e-9 * (hi - lo)) & (values <= hi + 1e-9 * (hi - lo))
+        return values[keep], [lab for lab, k in zip(labels, keep) if k]
+
+    def draw(self, renderer):
+        if not self.get_visible():
+            return
+        ax, fig = self.axes, self.axes.figure
+        box = ax.get_window_extent()
+        pt = fig.dpi / 72.0
+        size, pad, width = (mpl.rcParams[f"xtick.major.{k}"] for k in ("size", "pad", "width"))
+        vertices, self.texts = [], []
+        extents = {"x": box.y0, "y": box.x0}
+        for name in ("x", "y"):
+            ticks, labels = self.locations(name)
+            if not len(ticks):
+                continue
+            if name == "x":
+                at = ax.transData.transform(np.column_stack([ticks, np.full(len(ticks), ax.get_ylim()[0])]))[:, 0]
+                vertices += [((u, box.y0), (u, box.y0 - size * pt)) for u in at]
+            else:
+                at = ax.transData.transform(np.column_stack([np.full(len(ticks), ax.get_xlim()[0]), ticks]))[:, 1]
+                vertices += [((box.x0, v), (box.x0 - size * pt, v)) for v in at]
+            if not (self.labels_x if name == "x" else self.labels_y):
+                continue
+            for u, label in zip(at, labels):
+                t = (Text(u, box.y0 - (size + pad) * pt, label, ha="center", va="top", fontsize=tick_size("x"))
+                     if name == "x" else
+                     Text(box.x0 - (size + pad) * pt, u, label, ha="right", va="center", fontsize=tick_size("y")))
+                t.set_transform(IdentityTransform())
+                t.set_figure(fig)
+                self.texts.append(t)
+                e = t.get_window_extent(renderer)
+                extents[name] = min(extents[name], e.y0 if name == "x" else e.x0)
+        if vertices:
+            v = np.asarray(vertices, dtype=np.float64).reshape(-1, 2)
+            codes = np.tile([MplPath.MOVETO, MplPath.LINETO], len(vertices))
+            gc = renderer.new_gc()
+            gc.set_linewidth(width)
+            gc.set_foreground(mpl.rcParams["xtick.color"])
+            gc.set_capstyle("butt")
+            renderer.draw_path(gc, MplPath(v, codes), IdentityTransform())
+            gc.restore()
+        for t in self.texts:
+            t.draw(renderer)
+        labelpad = mpl.rcParams["axes.labelpad"] * pt
+        below = min(extents["x"], box.y0 - size * pt) - labelpad
+        left = min(extents["y"], box.x0 - size * pt) - labelpad
+        ax.xaxis.set_label_coords(0.5, (below - box.y0) / box.height)
+        ax.yaxis.set_label_coords((left - box.x0) / box.width, 0.5)
+        self.stale = False
+
+
+def fitted_ticks(ax) -> FittedTicks | None:
+    """The :class:`FittedTicks` of an axes (None when it has matplotlib's own ticks)."""
+    return next((a for a in ax.artists if isinstance(a, FittedTicks)), None)
 
 
 # ----------------------------------------------------------------------------------------------- inches
@@ -185,13 +274,13 @@ def widened(fig: Figure, extra: float) -> tuple[float, float]:
 
 
 def style_axes(ax, window: Window) -> None:
-    """Show exactly ``window`` at equal aspect (the box takes its shape), ticked by :class:`FittingLocator`, the
+    """Show exactly ``window`` at equal aspect (the box takes its shape), ticked by :class:`FittedTicks`, the
     axes labelled x/c and y/c."""
     x0, x1, y0, y1 = window
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal", adjustable="box")  # the window's limits stay exact; the box takes its shape
-    ax.xaxis.set_major_locator(FittingLocator())
-    ax.yaxis.set_major_locator(FittingLocator())
+    if fitted_ticks(ax) is None:
+        FittedTicks(ax)
     ax.set_xlabel("x/c")
     ax.set_ylabel("y/c")
