@@ -21,8 +21,8 @@ from matplotlib.transforms import IdentityTransform
 from .edges import Window
 
 __all__ = ["FittedTicks", "fitted_ticks", "tick_labels", "fitting_ticks", "ticks_inside", "label_width", "tick_size",
-           "LINE", "font_points", "text_block", "x_band", "y_band", "x_label_width", "legend_height", "side_legend_width",
-           "max_aspect", "place", "suptitle", "widened", "style_axes"]
+           "LINE", "font_points", "text_block", "x_band", "y_band", "x_label_width", "legend_height",
+           "side_legend_width", "max_aspect", "place", "suptitle", "widened", "style_axes"]
 
 
 # ------------------------------------------------------------------------------------------------ ticks
@@ -58,15 +58,16 @@ def ticks_inside(ticks: np.ndarray, vmin: float, vmax: float) -> np.ndarray:
     return ticks[(ticks >= vmin - slack) & (ticks <= vmax + slack)]
 
 
+def _ems(text: str) -> float:
+    """A tick label's width in em (DejaVu Sans advances, as :func:`label_width` counts them)."""
+    return 0.636 * sum(c.isdigit() for c in text) + 0.838 * text.count("\u2212") + 0.318 * text.count(".")
+
+
 def label_width(ticks: np.ndarray, step: float, size: float) -> float:
-    """Width in points of the widest of these tick labels as ScalarFormatter writes them (shared decimals)."""
+    """Width in points of the widest of these tick labels as they are written (:func:`tick_labels`)."""
     if len(ticks) == 0:
         return size
-    decimals = next((d for d in range(12) if abs(round(step, d) - step) <= 1e-9 * abs(step)), 12)
-    # DejaVu Sans advances, in em: digits 0.636, the minus sign 0.838, the point 0.318.
-    widths = [0.636 * sum(c.isdigit() for c in s) + 0.838 * s.startswith("-") + 0.318 * ("." in s)
-              for s in (f"{t:.{decimals}f}" for t in ticks.tolist())]
-    return size * max(widths)
+    return size * max(_ems(s) for s in tick_labels(ticks, step))
 
 
 def tick_size(axis_name: str) -> float:
@@ -143,15 +144,20 @@ class FittedTicks(Artist):
                 vertices += [((box.x0, v), (box.x0 - size * pt, v)) for v in at]
             if not (self.labels_x if name == "x" else self.labels_y):
                 continue
+            texts = []
             for u, label in zip(at, labels):
                 t = (Text(u, box.y0 - (size + pad) * pt, label, ha="center", va="top", fontsize=tick_size("x"))
                      if name == "x" else
                      Text(box.x0 - (size + pad) * pt, u, label, ha="right", va="center", fontsize=tick_size("y")))
                 t.set_transform(IdentityTransform())
                 t.set_figure(fig)
-                self.texts.append(t)
-                e = t.get_window_extent(renderer)
-                extents[name] = min(extents[name], e.y0 if name == "x" else e.x0)
+                texts.append(t)
+            # One label measured: x labels are one line of one height; the widest y label by its characters
+            # (measuring each would lay out every label twice, once more than drawing needs).
+            widest = max(texts, key=lambda t: _ems(t.get_text()))
+            e = widest.get_window_extent(renderer)
+            extents[name] = min(extents[name], e.y0 if name == "x" else e.x0)
+            self.texts += texts
         if vertices:
             v = np.asarray(vertices, dtype=np.float64).reshape(-1, 2)
             codes = np.tile([MplPath.MOVETO, MplPath.LINETO], len(vertices))
