@@ -20,7 +20,7 @@ from matplotlib.path import Path as MplPath
 from airfoilmesh import InputError, Mesh
 from airfoilmesh.cli import main
 from airfoilmesh.formats.gri import write_gri
-from airfoilmesh.study import draw, edges, plot
+from airfoilmesh.study import canvas, draw, edges, plot
 from airfoilmesh.study.layout import fitted_ticks
 from airfoilmesh.topology import mesh_edges
 from conftest import random_mesh
@@ -434,8 +434,7 @@ def test_mesh_figure(mesh, tmp_path):
 def test_png_holds_the_pixels_drawn(mesh, tmp_path):
     out = plot.mesh_figure(mesh, tmp_path / "m.png", window=(0.2, 0.6, 0.2, 0.6), dpi=60)
     fig = plot.mesh_figure(mesh, None, window=(0.2, 0.6, 0.2, 0.6), dpi=60)
-    fig.canvas.draw()
-    drawn = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+    drawn = canvas.render(fig)
     stored = np.round(imread(out)[..., :3] * 255).astype(np.uint8)
     np.testing.assert_array_equal(stored, drawn)
 

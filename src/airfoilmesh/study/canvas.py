@@ -6,6 +6,7 @@ import io
 import os
 from pathlib import Path
 
+import matplotlib as mpl
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -14,7 +15,7 @@ from ..errors import InputError
 from ..formats.textio import atomic_write
 from .png import encode_png
 
-__all__ = ["FORMATS", "DPI", "new_figure", "check_output", "finish", "figure_bytes", "save_figure"]
+__all__ = ["FORMATS", "DPI", "new_figure", "check_output", "finish", "figure_bytes", "render", "save_figure"]
 
 
 #: File formats a figure can be written in, chosen by the path's suffix.
@@ -63,11 +64,18 @@ def figure_bytes(fig: Figure, fmt: str, dpi: int | None = None) -> bytes:
     """The file of ``fig`` in ``fmt`` (one of :data:`FORMATS`) at ``dpi`` (default: the figure's), as bytes."""
     dpi = int(round(fig.dpi)) if dpi is None else dpi
     if fmt == "png":
-        fig.canvas.draw()
-        return encode_png(np.asarray(fig.canvas.buffer_rgba())[..., :3], dpi)
+        return encode_png(render(fig), dpi)
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=dpi)
     return buf.getvalue()
+
+
+def render(fig: Figure) -> np.ndarray:
+    """Draw ``fig`` on its Agg canvas as its PNG is drawn; its (h, w, 3) uint8 pixels (a view of the canvas)."""
+    # Unhinted glyphs: at 150 dpi they look the same, and FreeType's autohinter was a tenth of a figure's CPU.
+    with mpl.rc_context({"text.hinting": "no_hinting"}):
+        fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[..., :3]
 
 
 def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = DPI) -> Path:
