@@ -112,18 +112,22 @@ def test_text_histogram_counts_every_value():
     assert "inf" in text_histogram(np.array([1.5, 1e9]), inf_bins)
 
 
+def histogram_of(ax):
+    """(counts, bin edges) of the one histogram (a StepPatch) an axes of :func:`plot_quality` draws."""
+    (patch,) = ax.patches
+    counts, edges, _ = patch.get_data()
+    return counts, edges
+
+
 def test_plot_quality_draws_three_histograms(tmp_path):
     m = random_mesh(80, seed=1)
     q = quality(m)
     axes = plot_quality(q)
     assert len(axes) == 3 and axes[0].figure is axes[2].figure
     # what is drawn: every corner in the angle bars, every element in each ratio's bars, at the right place
-    bars = [ax.patches for ax in axes]
-    assert sum(b.get_height() for b in bars[0]) == 3 * m.n_elements
-    assert [sum(b.get_height() for b in bars[k]) for k in (1, 2)] == [m.n_elements, m.n_elements]
-    counts, _ = np.histogram(q.angles.ravel(), ANGLE_BINS)
-    assert [b.get_height() for b in bars[0]] == counts.tolist()
-    assert [b.get_x() for b in bars[0]] == pytest.approx(ANGLE_BINS[:-1].tolist())
+    (angles, edges), aspect, area = (histogram_of(ax) for ax in axes)
+    assert angles.sum() == 3 * m.n_elements and aspect[0].sum() == area[0].sum() == m.n_elements
+    np.testing.assert_array_equal(angles, np.histogram(q.angles.ravel(), edges)[0])
     ref = reference_quality(m)
     assert axes[0].get_title() == f"angles: min {ref['min_angle']:.1f}, max {ref['max_angle']:.1f}"
     assert axes[1].get_title() == f"aspect ratio: max {ref['max_aspect_ratio']:.3g}"
@@ -132,6 +136,51 @@ def test_plot_quality_draws_three_histograms(tmp_path):
     path = tmp_path / "q.png"
     axes[0].figure.savefig(path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def jittered_grid(n: int = 24, jitter: float = 0.12, seed: int = 0) -> Mesh:
+    """An n x n grid of squares cut in two, interior nodes moved by up to ``jitter`` cells: angles of about
+    30-120 degrees, as a mesh generator's are."""
+    i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+    nodes = np.stack([i.ravel(), j.ravel()], axis=1).astype(float)
+    inner = ((i > 0) & (i < n) & (j > 0) & (j < n)).ravel()
+    nodes[inner] += np.random.default_rng(seed).uniform(-jitter, jitter, (inner.sum(), 2))
+    k = lambda a, b: a * (n + 1) + b  # noqa: E731
+    a, b = (g.ravel() for g in np.meshgrid(np.arange(n), np.arange(n), indexing="ij"))
+    tri = np.concatenate([np.stack([k(a, b), k(a + 1, b), k(a + 1, b + 1)], 1),
+                          np.stack([k(a, b), k(a + 1, b + 1), k(a, b + 1)], 1)])
+    s = np.arange(n)
+    wall = np.concatenate([np.stack([k(s, 0), k(s + 1, 0)], 1), np.stack([k(n, s), k(n, s + 1)], 1),
+                           np.stack([k(s + 1, n), k(s, n)], 1), np.stack([k(0, s + 1), k(0, s)], 1)])
+    return Mesh(nodes / n, tri, {"Wall": wall})
+
+
+@pytest.mark.parametrize("mesh", [random_mesh(80, seed=1), random_mesh(2000, seed=3), jittered_grid()],
+                         ids=["random-80", "random-2000", "grid"])
+def test_histogram_axes_are_marked_and_their_bins_fit_the_data(mesh):
+    """Log axes say so in their label, every tick has a label, and the bins cover the data and not much more
+    (angles in 30-120 degrees: not 10 degree bins over 0-180)."""
+    from airfoilmesh.study.layout import fitted_ticks
+    from airfoilmesh.study.plot import quality_figure
+
+    q = quality(mesh)
+    fig = quality_figure(q, None)
+    fig.canvas.draw()
+    for ax, values in zip(fig.axes, (q.angles.ravel(), q.aspect, q.area_ratio)):
+        log = ax.get_xscale() == "log"
+        assert log == ("(log scale)" in ax.get_xlabel()), ax.get_xlabel()
+        lo, hi = ax.get_xlim()
+        assert not [t for t in ax.xaxis.get_major_ticks() + ax.xaxis.get_minor_ticks() if lo <= t.get_loc() <= hi]
+        ticks = fitted_ticks(ax)  # the ticks drawn: one mark and one label each
+        at, labels = ticks.locations("x")
+        assert len(at) >= 3 and all(labels) and len(labels) == len(at), (at, labels)  # every tick labelled
+        assert sorted(t.get_text() for t in ticks.texts if t.get_va() == "top") == sorted(labels)
+        counts, edges = histogram_of(ax)
+        assert edges[0] <= values.min() and edges[-1] >= values.max() and counts.sum() == values.size
+        f = np.log if log else (lambda v: v)
+        span = f(values.max()) - f(values.min())
+        assert f(edges[-1]) - f(edges[0]) <= max(1.5 * span, f(1.0 + 1e-6) if log else 1.0), ax.get_xlabel()
+        assert 15 <= len(counts) <= 40
 
 
 def test_matplotlib_is_not_imported_by_quality():
