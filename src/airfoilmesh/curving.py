@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from . import highorder as ho
-from .curvebase import check_curves, straight_base
+from .curvebase import check_curves, layer_columns, straight_base
 from .curving_engine import (
     FIX_LAYERS,
     MIN_SCALED_JACOBIAN,
@@ -26,13 +26,14 @@ from .curving_engine import (
     Wall,
     assemble,
     fix_elements,
+    layer_placement,
     periodic_pairs,
     wall_edges,
 )
 from .deprecation import warn_deprecated
 from .errors import InputError
 from .geometry.curve import BoundaryCurve
-from .mesh import Mesh, MeshResult, as_mesh
+from .mesh import Mesh, MeshResult, as_mesh, frozen
 from .topology import EdgeTopology, element_areas, mesh_edges
 
 __all__ = [
@@ -76,6 +77,8 @@ class CurveResult(MeshResult):
         Certified det J bounds of the output elements with a moved node (``curved_elements``).
     curved_elements : (K,) int64
         0-based output elements with a moved high-order node (the others are straight).
+    layers : (K,) int64
+        The layer of each curved element in its column of layer quads (0 on the wall; -1: not in a column).
     """
 
     mesh: Mesh
@@ -86,11 +89,26 @@ class CurveResult(MeshResult):
     relaxed: int
     bounds: ho.JacobianBounds
     curved_elements: np.ndarray
+    layers: np.ndarray | None = None
 
     @property
     def min_scaled_jacobian(self) -> float:
         """The smallest certified scaled Jacobian over the curved elements (1.0 when none is curved)."""
         return float(self.bounds.scaled.min()) if self.curved_elements.size else 1.0
+
+    @property
+    def layer_min_scaled_jacobian(self) -> np.ndarray:
+        """(L,) float64: the smallest certified scaled Jacobian of the curved elements of each layer (index 0 the
+        wall's), over the layers of a layer mesh's columns; NaN for a layer none of whose elements is curved, empty
+        without layers."""
+        lay = self.layers if self.layers is not None else np.zeros(0, dtype=np.int64)
+        on = lay >= 0
+        if not on.any():
+            return np.zeros(0)
+        out = np.full(int(lay[on].max()) + 1, np.inf)
+        np.minimum.at(out, lay[on], self.bounds.scaled[on])
+        out[np.isinf(out)] = np.nan
+        return out
 
 
 # ------------------------------------------------------------------------------------------------ checks
@@ -258,6 +276,12 @@ def _curve(mesh: Mesh, curves: Mapping[str, Any] | None, order: int, scope: str,
         in_q = np.zeros(m, dtype=bool)
         in_q[topo.first[wall.edges] // 3] = True
     over = Overrides.empty(q)
+    level = np.full(m, -1, dtype=np.int64)
+    if base.quads.size and wall.edges.size:  # a layer mesh: the wall's curvature carried up its columns
+        lp = layer_placement(base, topo, lat, wall, layer_columns(base, topo, wall.edges))
+        in_q[lp.elems] = True
+        over = lp.over
+        level[lp.elems] = lp.level
     asm = assemble(base, topo, lat, in_q, wall, over)
     rows = np.flatnonzero(asm.moved)
     bounds = ho.jacobian_bounds(asm.nodes[asm.conn[rows]])
@@ -287,10 +311,16 @@ def _curve(mesh: Mesh, curves: Mapping[str, Any] | None, order: int, scope: str,
 
     rest = np.flatnonzero(~in_q)
     groups = [g for g in (asm.conn, base.corners[rest]) if len(g)]
-    out = Mesh(asm.nodes, groups[0] if len(groups) == 1 else groups, dict(base.boundaries),
-               periodic_pairs(base, topo, asm.slot, q))
     element_map = np.concatenate([asm.elems, rest])
-    return CurveResult(out, element_map, node_map, q, fixed, relaxed, bounds, rows)
+    quads = None
+    if base.quads.size:
+        new = np.empty(m, dtype=np.int64)
+        new[element_map] = np.arange(m)
+        quads = new[base.quads]
+    out = Mesh(asm.nodes, groups[0] if len(groups) == 1 else groups, dict(base.boundaries),
+               periodic_pairs(base, topo, asm.slot, q), quads=quads)
+    return CurveResult(out, element_map, node_map, q, fixed, relaxed, bounds, rows,
+                       layers=frozen(level[asm.elems[rows]]))
 
 
 def _old_form(fn):

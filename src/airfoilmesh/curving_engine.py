@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import highorder as ho
-from .curvebase import rough_parameters
+from .curvebase import LayerColumns, quad_edges, rough_parameters, stack_weights
 from .errors import InputError
 from .geometry.curve import BoundaryCurve
 from .mesh import Mesh, corner_columns
@@ -25,6 +25,7 @@ __all__ = [
     "STEPS",
     "STIFFENING",
     "Assembled",
+    "LayerPlacement",
     "Lattice",
     "Overrides",
     "Wall",
@@ -33,6 +34,7 @@ __all__ = [
     "face_forward",
     "fix_elements",
     "inner_order",
+    "layer_placement",
     "periodic_pairs",
     "straight_points",
     "wall_edges",
@@ -276,6 +278,135 @@ def assemble(base: Mesh, topo: EdgeTopology, lat: Lattice, in_q: np.ndarray, wal
     conn[:, lat.inner_cols] = base_int + np.arange(C.size)[:, None] * ni + np.arange(ni)
     nodes = np.concatenate([x, edge_pos.reshape(-1, 2), interior.reshape(-1, 2)])
     return Assembled(nodes, C, conn, moved, used_ids, slot)
+
+
+# -------------------------------------------------------------------------------------------- layer columns
+@dataclass(frozen=True)
+class LayerPlacement:
+    """The high-order nodes of the elements of layer columns, the wall's curvature carried up each column.
+
+    Attributes
+    ----------
+    over : Overrides
+        Their placements: the inner nodes of the column's edges across it and of its quads' diagonals, and every
+        element's interior nodes.
+    elems : (K,) int64
+        The elements of the columns, sorted (``over.elems``).
+    level : (K,) int64
+        The layer of each: its quad's level in its column (0 on the wall).
+    lattice : (K, n, 2) float64 or None
+        With ``full=True``: the displacement of every lattice node of each element.
+    """
+
+    over: Overrides
+    elems: np.ndarray
+    level: np.ndarray
+    lattice: np.ndarray | None = None
+
+
+def _face_ends(base: Mesh, topo: EdgeTopology, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The nodes (a, b) of one-sided edges, in the direction their element runs along them (the domain on the left)."""
+    h = topo.first[edges]
+    c = base.corners.ravel()
+    return c[h], c[3 * (h // 3) + (h % 3 + 1) % 3]
+
+
+def _side_weights(base: Mesh, cols: LayerColumns, qn: np.ndarray, a: np.ndarray, b: np.ndarray, move: np.ndarray):
+    """(C, K, 2) the weights (:func:`~airfoilmesh.curvebase.stack_weights`) at the bottom and top corners of each
+    level's quad on the column's left side (n0, n3) and right side (n1, n2), by the heights along each side."""
+    x = base.nodes[:, 0] + 1j * base.nodes[:, 1]
+    ok = cols.quad >= 0
+    out = []
+    for lo, bottom, top, first in ((3, 0, 3, a), (2, 1, 2, b)):
+        below = np.concatenate([first[:, None], qn[:, :-1, lo]], axis=1)  # the side's node under each quad
+        steps = np.stack([np.abs(x[qn[..., bottom]] - x[below]), np.abs(x[qn[..., top]] - x[qn[..., bottom]])], 2)
+        z = np.cumsum((steps * ok[..., None]).reshape(ok.shape[0], -1), axis=1)
+        out.append(stack_weights(z, z[:, -1], move).reshape(ok.shape + (2,)))
+    return out
+
+
+def layer_placement(base: Mesh, topo: EdgeTopology, lat: Lattice, wall: Wall, cols: LayerColumns,
+                    full: bool = False) -> LayerPlacement:
+    """The wall's displacement from each column's face, delta(s) at s = i/q across the column (s = 0 on its left
+    side, 1 on its right), carried up as ``D = delta(s) w``, w the weight of
+    :func:`~airfoilmesh.curvebase.stack_weights` at the element's corners (by their height along the column's
+    side), linear in the element: 1 on the wall, 0 at the column's top. So each edge across the column is the
+    wall's curve scaled by the weights at its ends, the same from both elements on it; the side edges (s = 0,
+    1) and the column's top stay straight; lattice nodes have s in {i/q}, where delta is known
+    (``docs/design/curving.md``, "Layer meshes"). ``base`` straight, ``cols`` on ``wall``'s edges; ``full``: also
+    the displacement of every lattice node of each element."""
+    q = lat.q
+    hit, row = wall.lookup(cols.wall)
+    keep = np.flatnonzero(hit & (cols.quad[:, 0] >= 0))
+    if not keep.size:
+        n = lat.bary.shape[0]
+        return LayerPlacement(Overrides.empty(q), np.zeros(0, np.int64), np.zeros(0, np.int64),
+                              np.zeros((0, n, 2)) if full else None)
+    cols = LayerColumns(cols.quad[keep], cols.link[keep], cols.wall[keep])
+    qe = quad_edges(base, topo)
+    qn = qe.nodes[np.maximum(cols.quad, 0)]                            # (C, K, 4)
+    a, b = _face_ends(base, topo, cols.wall)
+    delta = np.zeros((keep.size, q + 1, 2))                            # the wall's displacement from a to b
+    disp = wall.disp[row[keep]]
+    delta[:, 1:q] = np.where((a < b)[:, None, None], disp, disp[:, ::-1])
+    wl, wr = _side_weights(base, cols, qn, a, b, np.hypot(delta[..., 0], delta[..., 1]).max(axis=1))
+    ci, ki = np.nonzero(cols.quad >= 0)
+    quad, link = cols.quad[ci, ki], cols.link[ci, ki]
+    # the (s, w) of the six nodes of each level: n0..n3, then the left and right nodes under the quad
+    w_below_l = np.where(ki > 0, wl[ci, np.maximum(ki - 1, 0), 1], 1.0)
+    w_below_r = np.where(ki > 0, wr[ci, np.maximum(ki - 1, 0), 1], 1.0)
+    under_l = np.where(ki > 0, qn[ci, np.maximum(ki - 1, 0), 3], a[ci])
+    under_r = np.where(ki > 0, qn[ci, np.maximum(ki - 1, 0), 2], b[ci])
+    six = np.concatenate([qn[ci, ki], under_l[:, None], under_r[:, None]], axis=1)
+    s6 = np.array([0.0, 1.0, 1.0, 0.0, 0.0, 1.0])
+    w6 = np.stack([wl[ci, ki, 0], wr[ci, ki, 0], wr[ci, ki, 1], wl[ci, ki, 1], w_below_l, w_below_r], axis=1)
+    li = np.flatnonzero(link >= 0)
+    elem = np.concatenate([base.quads[quad, 0], base.quads[quad, 1], link[li]])
+    src = np.concatenate([np.arange(ci.size), np.arange(ci.size), li])
+    ec = base.corners[elem]
+    slot = np.argmax(ec[:, :, None] == six[src][:, None, :], axis=2)       # (R, 3) each corner among the six
+    sig = s6[slot]
+    wts = np.take_along_axis(w6[src], slot, axis=1)
+    dc = delta[ci[src]]                                                    # (R, q+1, 2)
+
+    def disp_at(r: np.ndarray, bary: np.ndarray) -> np.ndarray:
+        """(K, P, 2) D at barycentrics bary (K, P, 3) of elements rows r."""
+        i = np.rint(np.einsum("kpj,kj->kp", bary, sig[r]) * q).astype(np.int64)
+        w = np.einsum("kpj,kj->kp", bary, wts[r])
+        return np.take_along_axis(dc[r], i[..., None].repeat(2, axis=2), axis=1) * w[..., None]
+
+    rows = np.arange(elem.size)
+    ni = lat.inner_cols.size
+    interior = disp_at(rows, np.broadcast_to(lat.bary[lat.inner_cols], (rows.size, ni, 3))) if ni else \
+        np.zeros((rows.size, 0, 2))
+    # the edges that move, each once: every quad's bottom (but the wall face) and diagonal (its first triangle),
+    # its top where the next quad stands on it through a triangle (its second), a link's edge under the quad
+    n = ci.size
+    i_e, j_f = qe.corner[quad, 0], qe.corner[quad, 1]
+    nxt = np.zeros(n, dtype=bool)
+    inner = ki + 1 < cols.quad.shape[1]
+    nxt[inner] = cols.link[ci[inner], ki[inner] + 1] >= 0
+    lr = 2 * n + np.arange(li.size)
+    on_quad = (ec[lr] == six[li, 0:1]) | (ec[lr] == six[li, 1:2])
+    low = (ki > 0) & (link < 0)
+    faces = [(rows[:n][low], ((i_e + 2) % 3)[low]), (rows[:n], i_e), (n + rows[:n][nxt], ((j_f + 2) % 3)[nxt]),
+             (lr, np.argmin(on_quad, axis=1))]
+    fwd = face_forward(ec)
+    ee = topo.elem_edges[elem]
+    ids, moved = [], []
+    for r, f in faces:
+        if not r.size:
+            continue
+        d = disp_at(r, lat.bary[lat.face_cols[f]])                         # (K, q-1, 2) in face order
+        ordered = np.empty_like(d)
+        np.put_along_axis(ordered, inner_order(fwd[r, f], q)[..., None].repeat(2, axis=2), d, axis=1)
+        ids.append(ee[r, f])
+        moved.append(ordered)
+    ids, moved = np.concatenate(ids), np.concatenate(moved)
+    oe, oi = np.argsort(ids), np.argsort(elem)
+    level = np.concatenate([ki, ki, ki[li]])
+    lattice = disp_at(oi, np.broadcast_to(lat.bary, (oi.size,) + lat.bary.shape)) if full else None
+    return LayerPlacement(Overrides(ids[oe], moved[oe], elem[oi], interior[oi]), elem[oi], level[oi], lattice)
 
 
 # --------------------------------------------------------------------------------------------------- fixes

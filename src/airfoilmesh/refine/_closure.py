@@ -119,13 +119,15 @@ def _longest_faces(x: np.ndarray, corners: np.ndarray) -> np.ndarray:
 
 
 def closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.ndarray, green: np.ndarray,
-             fam: Families, partner: np.ndarray | None):
+             fam: Families, partner: np.ndarray | None, exempt: np.ndarray | None = None):
     """The edges to split and the green families to remove (``docs/design/refinement.md``, "The closure").
 
     Every edge of a marked element is split (a marked green element removes its family instead); a green
     element with a split edge removes its family, whose parent's unsplit faces are then split; every element
     or red child of a removed family with a split edge has its longest edge split; a split periodic edge splits
-    its partner. Iterated over the front of newly split edges until nothing changes.
+    its partner. Iterated over the front of newly split edges until nothing changes. ``exempt`` (M,) bool: elements
+    whose longest edge a split edge does not split (the triangles of a layer mesh's quads, bisected across their
+    split stack edge instead: ``docs/design/refinement.md``, "Layer meshes").
 
     Returns
     -------
@@ -155,6 +157,8 @@ def closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.n
         around = _elements_on(topo, new_e[new_e < e], scratch)
         is_member = member[around]
         rows = around[~is_member]
+        if exempt is not None:
+            rows = rows[~exempt[rows]]
         hit = green[around[is_member]]
         inner = new_e[(new_e >= e) & (new_e < fam.dummy)]
         check = np.concatenate([hit[dissolved[hit]], (inner - e) // 3, new_f])

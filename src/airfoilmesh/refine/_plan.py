@@ -22,6 +22,7 @@ from ._patterns import (
     pattern_rows,
     reference_coordinates,
 )
+from .layers import LayerRefinement
 from .smooth import complex_view
 
 __all__ = ["NO_RECORD", "Plan", "make_plan", "split_boundaries", "uniform_parts", "uniform_plan"]
@@ -58,6 +59,7 @@ class Plan:
     # (R, 3) the members (input elements) of the family of each child of a removed family, repeated to 3: row r
     # for the child of ``ref_code`` N_PATTERN_REFS + r (the curved path maps its nodes through them).
     family_members: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
+    layers: LayerRefinement | None = None      # a layer mesh's quads, centres and stacks (set by the caller)
 
     def corners_of_touched(self) -> np.ndarray:
         """(K, 3) corners of the ``touched`` elements."""

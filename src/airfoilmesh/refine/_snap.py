@@ -15,9 +15,10 @@ from ..geometry.curve import BoundaryCurve
 from ..topology import element_areas
 from ._patterns import RED
 from ._plan import NO_RECORD, Plan
-from .smooth import MIN_AREA_FRACTION, guarded_move, relax_guarded
+from .layers import LayerRefinement
+from .smooth import MIN_AREA_FRACTION, guarded_move, guarded_move_above, relax_guarded
 
-__all__ = ["place", "report", "snap", "snap_targets"]
+__all__ = ["place", "report", "snap", "snap_targets", "snap_uniform"]
 
 log = logging.getLogger(__name__)
 
@@ -75,17 +76,22 @@ def _around(corners: np.ndarray, nodes: np.ndarray, among: np.ndarray, n_nodes: 
 
 def snap(x: np.ndarray, corners: np.ndarray, faces: Mapping[str, np.ndarray], face_mid: dict,
          curves: Mapping[str, Any], elements: np.ndarray, element_corners: np.ndarray | None = None,
-         families: tuple[np.ndarray, np.ndarray] | None = None):
-    """Project the new boundary nodes of curved groups onto their curves (guarded).
+         families: tuple[np.ndarray, np.ndarray] | None = None, layers: LayerRefinement | None = None):
+    """Project the new boundary nodes of curved groups onto their curves (guarded), with their stacks (``layers``).
 
     ``elements`` must hold every element with a new node (``element_corners``: their corners, if known).
     ``families``: the parents and midpoints of the new green families, whose red refinements (to come when a
     family is removed) the move must keep valid too, as smoothing does (:func:`_smooth_new`): a snapped midpoint
     of a thin parent's wall face can invert the red child between the midpoints while both green members stay
     valid (the midpoint moves by the sagitta: the members invert past their full height, that child past half).
+    ``layers``: a layer mesh's refinement: its quads' centres and the stacks above the new wall nodes move too.
     Returns the new coordinates, the snapped nodes and the number whose snap was reduced.
     """
     moving, targets = snap_targets(x, faces, face_mid, curves)
+    snapped = moving
+    if layers is not None:
+        up, up_targets = layers.moves(x, moving, targets)
+        moving, targets = np.concatenate([moving, up]), np.concatenate([targets, up_targets])
     if not moving.size:
         return x, moving, 0
     near = _around(corners, moving, elements, x.shape[0], element_corners)
@@ -95,7 +101,7 @@ def snap(x: np.ndarray, corners: np.ndarray, faces: Mapping[str, np.ndarray], fa
     hit = at[parents].any(axis=1) | (at[np.maximum(pmids, 0)] & (pmids >= 0)).any(axis=1)  # families it can move
     if not hit.any():
         g = guarded_move(x, corners, moving, targets, elements=near)
-        return g.nodes, moving, g.n_reduced
+        return g.nodes, snapped, int(np.count_nonzero(g.reduced[:snapped.size]))
     # Guarded with the middles of the parents' unsplit faces where they are now; where a parent's corner moves,
     # its middles move with it, which _families_kept_valid checks (sending such moves back).
     n = x.shape[0]
@@ -103,7 +109,21 @@ def snap(x: np.ndarray, corners: np.ndarray, faces: Mapping[str, np.ndarray], fa
     sub = corners[near]
     g = guarded_move(xv, np.concatenate([sub, virtual]), moving, targets)
     x1, back = _families_kept_valid(x, g.nodes[:n], sub, virtual, middles, moving)
-    return x1, moving, int(np.count_nonzero(g.reduced | back))
+    return x1, snapped, int(np.count_nonzero((g.reduced | back)[:snapped.size]))
+
+
+def snap_uniform(x: np.ndarray, elements: np.ndarray, faces: Mapping[str, np.ndarray], face_mid: dict,
+                 curves: Mapping[str, Any], layers: LayerRefinement, parent_area: np.ndarray):
+    """:func:`snap` for the uniform refinement of a layer mesh (every element red, child k of element e at
+    ``4 e + k``, ``elements`` all of them): the wall nodes with their stacks and the quads' centres, guarded on
+    every child, whose area before the move is a quarter of its parent's (``parent_area``, unscaled).
+    Returns the new coordinates and the number of new wall nodes whose snap was reduced."""
+    moving, targets = snap_targets(x, faces, face_mid, curves)
+    up, up_targets = layers.moves(x, moving, targets)
+    threshold = np.repeat((0.25 * MIN_AREA_FRACTION) * parent_area, 4)
+    g = guarded_move_above(x, elements, np.concatenate([moving, up]), np.concatenate([targets, up_targets]),
+                           threshold)
+    return g.nodes, int(np.count_nonzero(g.reduced[:moving.size]))
 
 
 def _virtual_red_children(x: np.ndarray, parents: np.ndarray, pmids: np.ndarray):
@@ -211,13 +231,17 @@ def place(plan: Plan, x: np.ndarray, curves: dict, w: float, iterations: int):
     reduced (counts).
     """
     off_curve = 0
-    if curves:
+    layers = plan.layers
+    if curves or layers is not None:
         x, _, off_curve = snap(x, plan.corners, plan.base.boundaries, plan.face_mid, curves, plan.touched,
-                               plan.touched_corners, plan.new_family_records())
+                               plan.touched_corners, plan.new_family_records(), layers)
     snapped = x
     smoothed = 0
-    if w > 0 and iterations and plan.inner.size:
-        x, reduced = _smooth_new(x, plan.corners_of_touched(), plan.inner, w, iterations, *plan.new_family_records())
+    inner = plan.inner
+    if layers is not None:  # the layers' new nodes keep their structure: not smoothed
+        inner = inner[~np.isin(inner, layers.nodes(plan.mid_of_edge))]
+    if w > 0 and iterations and inner.size:
+        x, reduced = _smooth_new(x, plan.corners_of_touched(), inner, w, iterations, *plan.new_family_records())
         smoothed = int(reduced.sum())
     return snapped, x, off_curve, smoothed
 

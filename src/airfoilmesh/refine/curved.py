@@ -10,6 +10,7 @@ from functools import cache
 import numpy as np
 
 from .. import highorder as ho
+from ..curvebase import layer_columns
 from ..curving_engine import (
     Lattice,
     Overrides,
@@ -19,6 +20,7 @@ from ..curving_engine import (
     face_forward,
     fix_elements,
     inner_order,
+    layer_placement,
     periodic_pairs,
     straight_points,
     wall_edges,
@@ -214,6 +216,36 @@ def _put_walls(X: np.ndarray, lat: Lattice, x: np.ndarray, corners: np.ndarray, 
         if lat.inner_cols.size:
             X[r[:, None], lat.inner_cols[None, :]] += np.einsum("im,rmc->ric", lat.blend[f], change)
     return np.unique(rows)
+
+
+def _put_layer_walls(X: np.ndarray, lat: Lattice, cbase: Mesh, ctopo, kid_of: np.ndarray, wall: Wall):
+    """Put the inner nodes of the wall faces under layer columns (of ``cbase``, the children's corner mesh with
+    its quads) onto the curve as ``wall`` places them, the change carried up each column as curving carries the
+    wall's curvature (:func:`airfoilmesh.curving_engine.layer_placement`), in place in X. Returns the other wall
+    faces (for :func:`_put_walls`) and the rows of X moved."""
+    q = lat.q
+    cols = layer_columns(cbase, ctopo, wall.edges)
+    on = np.isin(wall.edges, cols.wall)
+    if not on.any():
+        return wall, np.zeros(0, dtype=np.int64)
+    edges = wall.edges[on]
+    h = ctopo.first[edges]
+    rows = kid_of[h // 3]
+    ok = rows >= 0
+    edges, h, rows = edges[ok], h[ok], rows[ok]
+    face = FACE_OF_HALF_EDGE[h % 3]
+    c = cbase.corners[h // 3]
+    fwd = face_forward(c)[np.arange(h.size), face]
+    now = _face_values(X, rows, face, lat, fwd)                     # (K, q-1, 2) smaller to larger node
+    hit, at = wall.lookup(edges)
+    ab = ctopo.nodes_of(edges)
+    change = chord_points(cbase.nodes, ab[:, 0], ab[:, 1], q) + wall.disp[at] - now
+    lp = layer_placement(cbase, ctopo, lat, Wall(edges, change, wall.group[at], wall.names), cols, full=True)
+    moved = kid_of[lp.elems]
+    keep = moved >= 0
+    X[moved[keep]] += lp.lattice[keep]
+    rest = ~np.isin(wall.edges, edges)
+    return Wall(wall.edges[rest], wall.disp[rest], wall.group[rest], wall.names), moved[keep]
 
 
 def _face_values(X: np.ndarray, rows: np.ndarray, faces: np.ndarray, lat: Lattice, forward: np.ndarray) -> np.ndarray:
@@ -424,8 +456,10 @@ def finish_curved(source: Mesh, plan: Plan, curves: dict, w: float, iterations: 
     group_of, members = _group_order(source, plan)
     if q == 1:  # several order-1 groups: the order-1 placement, the groups kept
         _, x, off_curve, smoothed = place(plan, plan.x, curves, w, iterations)
-        mesh = Mesh(frozen(x), [plan.corners[g] for g in members], plan.boundaries, plan.periodic)
-        return CurvedRefinement(mesh, np.concatenate(members), off_curve, smoothed)
+        order = np.concatenate(members)
+        mesh = Mesh(frozen(x), [plan.corners[g] for g in members], plan.boundaries, plan.periodic,
+                    quads=_quads_in(plan, order))
+        return CurvedRefinement(mesh, order, off_curve, smoothed)
 
     lat = Lattice.of(q)
     cc = list(corner_columns(q))
@@ -459,12 +493,15 @@ def finish_curved(source: Mesh, plan: Plan, curves: dict, w: float, iterations: 
 
     snapped, smoothed_x, off_curve, smoothed = place(plan, x, curves, w, iterations)
     direct[_move_with_corners(X, lat.bary, corners, x, snapped)] = True
-    cbase = Mesh(snapped, plan.corners, plan.boundaries, plan.periodic)
+    cbase = Mesh(snapped, plan.corners, plan.boundaries, plan.periodic, quads=_quads_in(plan, None))
     ctopo = mesh_edges(cbase)
     ee = ctopo.elem_edges[kids]
     kid_of = np.full(plan.corners.shape[0], -1, dtype=np.int64)
     kid_of[kids] = np.arange(kids.size)
     wall = wall_edges(cbase, ctopo, curves, q) if curves else Wall.empty(q)
+    if cbase.quads.size and wall.edges.size:  # a layer mesh: the walls' change carried up the columns
+        wall, moved = _put_layer_walls(X, lat, cbase, ctopo, kid_of, wall)
+        direct[moved] = True
     direct[_put_walls(X, lat, snapped, corners, ctopo, kid_of, wall)] = True
     at = (smoothed_x != snapped).any(axis=1)
     touched = np.flatnonzero(at[corners[:, 0]] | at[corners[:, 1]] | at[corners[:, 2]])
@@ -530,7 +567,21 @@ def finish_curved(source: Mesh, plan: Plan, curves: dict, w: float, iterations: 
             groups.append(frozen(plan.corners[elems]))
         order.append(elems)
     periodic = periodic_pairs(cmesh, ctopo, slot, q) if plan.periodic else []
-    mesh = Mesh(frozen(nodes), groups if len(groups) > 1 else groups[0], plan.boundaries, periodic)
+    order = np.concatenate(order)
+    mesh = Mesh(frozen(nodes), groups if len(groups) > 1 else groups[0], plan.boundaries, periodic,
+                quads=_quads_in(plan, order))
     q_rows = np.concatenate(q_rows)
     mesh.cached("refine_bounds", lambda: _Bounds(bounds.lower[q_rows], bounds.size[q_rows], bounds.amax[q_rows]))
-    return CurvedRefinement(mesh, np.concatenate(order), off_curve, smoothed, fixed)
+    return CurvedRefinement(mesh, order, off_curve, smoothed, fixed)
+
+
+def _quads_in(plan: Plan, order: np.ndarray | None) -> np.ndarray | None:
+    """The plan's quads (its layers') renumbered as the output's elements (output i is plan element order[i];
+    None: the plan's numbering)."""
+    if plan.layers is None:
+        return None
+    if order is None:
+        return plan.layers.quads
+    new = np.empty(order.size, dtype=np.int64)
+    new[order] = np.arange(order.size)
+    return new[plan.layers.quads]

@@ -15,12 +15,13 @@ from ..curvebase import check_curves, straight_base
 from ..deprecation import deprecated, positional_options, warn_deprecated
 from ..errors import InputError, MeshError
 from ..mesh import Mesh, MeshResult, frozen
-from ..topology import EdgeTopology, match_faces, mesh_edges
+from ..topology import EdgeTopology, element_areas, match_faces, mesh_edges
 from ._closure import closure, families, periodic_partners
 from ._patterns import RED_CODES, REF6, REF_TABLE
 from ._plan import NO_RECORD, Plan, make_plan, split_boundaries, uniform_parts, uniform_plan
-from ._snap import place, report, snap
+from ._snap import place, report, snap, snap_uniform
 from .curved import finish_curved
+from .layers import column_marks, layer_refinement, red_children
 from .smooth import check_iterations, check_omega
 
 __all__ = ["refine_uniform", "refine_uniform_result", "refine_local", "refine_marked", "refine_edges",
@@ -276,7 +277,18 @@ def _finish(source: Mesh, plan: Plan, curves: dict, w: float, iterations: int, w
         return _result(plan, out.mesh, out.off_curve, out.smoothed, out.order)
     _, x, off_curve, smoothed = place(plan, plan.x, curves, w, iterations)
     report(what, off_curve, smoothed)
-    return _result(plan, Mesh(frozen(x), frozen(plan.corners), plan.boundaries, plan.periodic), off_curve, smoothed)
+    quads = None if plan.layers is None else plan.layers.quads
+    return _result(plan, Mesh(frozen(x), frozen(plan.corners), plan.boundaries, plan.periodic, quads=quads),
+                   off_curve, smoothed)
+
+
+def _with_layers(plan: Plan, curves: dict) -> Plan:
+    """``plan`` with what it does to the quads of a layer mesh (:mod:`.layers`), when its input has quads."""
+    base = plan.base
+    if base.quads.size:
+        kid = None if plan.uniform else red_children(plan.ref_code, plan.parent, base.n_elements)
+        plan.layers = layer_refinement(base, plan.topo, plan.mid_of_edge, list(curves), kid, plan.corners)
+    return plan
 
 
 # ------------------------------------------------------------------------------------------ uniform
@@ -286,13 +298,17 @@ def _uniform_level(source: Mesh, curves: Mapping[str, Any] | None) -> RefineResu
     curves = check_curves(base, curves)
     topo = mesh_edges(base)
     if source.orders != (1,):
-        return _finish(source, uniform_plan(base, topo), curves, 0.0, 0, "uniform refinement")
+        return _finish(source, _with_layers(uniform_plan(base, topo), curves), curves, 0.0, 0, "uniform refinement")
     n, m = base.n_nodes, base.n_elements
     new_x, elements = uniform_parts(base, topo)
     mid_of_edge = n + np.arange(topo.n_edges, dtype=np.int64)
     boundaries, face_mid, periodic = split_boundaries(base, topo, mid_of_edge)
     off_curve = 0
-    if curves:
+    if base.quads.size:  # a layer mesh: its quads' centres, and the stacks moved with their wall nodes
+        layers = layer_refinement(base, topo, mid_of_edge, list(curves))
+        new_x, off_curve = snap_uniform(new_x, elements, base.boundaries, face_mid, curves, layers,
+                                        element_areas(base.nodes, base.corners, scale=1.0))
+    elif curves:
         snap_elems = []
         for name in curves:
             ids = match_faces(topo, base.boundaries[name], n)
@@ -301,7 +317,7 @@ def _uniform_level(source: Mesh, curves: Mapping[str, Any] | None) -> RefineResu
             snap_elems.append((4 * owner[:, None] + np.arange(4)).ravel())
         new_x, _, off_curve = snap(new_x, elements, base.boundaries, face_mid, curves, np.concatenate(snap_elems))
     report("uniform refinement", off_curve, 0)
-    out = Mesh(frozen(new_x), frozen(elements), boundaries, periodic)
+    out = Mesh(frozen(new_x), frozen(elements), boundaries, periodic, quads=layers.quads if base.quads.size else None)
     return RefineResult(out, np.full(4 * m, -1, dtype=np.int64), *NO_RECORD[1:],
                         new_nodes=np.arange(n, n + topo.n_edges, dtype=np.int64), marked=m,
                         split_edges=topo.n_edges, guarded_nodes=off_curve, off_curve_nodes=off_curve,
@@ -408,9 +424,19 @@ def refine_marked(mesh: Mesh, marked: Any, *, omega: float = 0.1, iterations: in
     green, parents, pmids = _check_record(base, record)
     topo = mesh_edges(base)
     fam = families(topo, base.nodes, parents, pmids, base.n_nodes)
-    split, dissolved = closure(topo, base.nodes, base.corners, marks, green, fam, periodic_partners(base, topo))
+    partners = periodic_partners(base, topo)
+    exempt = None
+    if base.quads.size:  # a layer mesh: its quads' triangles bisected across a split stack edge, not the longest
+        exempt = np.zeros(base.n_elements, dtype=bool)
+        exempt[base.quads.ravel()] = True
+    split, dissolved = closure(topo, base.nodes, base.corners, marks, green, fam, partners, exempt)
+    # ... and a column with an edge split across it refined whole (its stack can then move with its wall node)
+    closed = marks
+    while (extra := column_marks(base, topo, split[:topo.n_edges])) is not None and (extra & ~closed).any():
+        closed = closed | extra
+        split, dissolved = closure(topo, base.nodes, base.corners, closed, green, fam, partners, exempt)
     plan = make_plan(base, topo, split, dissolved, green, fam, int(marks.sum()))
-    return _finish(source, plan, curves, w, iterations, "local refinement")
+    return _finish(source, _with_layers(plan, curves), curves, w, iterations, "local refinement")
 
 
 @positional_options("omega", "curves")
@@ -502,4 +528,4 @@ def refine_edges(mesh: Mesh, edges: Any, *, omega: float = 0.0, iterations: int 
     forget = np.zeros(fam.n, dtype=bool)
     forget[green[member][hit]] = True
     plan = make_plan(base, topo, split, np.zeros(fam.n, dtype=bool), green, fam, int(chosen.sum()), forget=forget)
-    return _finish(source, plan, curves, w, iterations, "edge refinement")
+    return _finish(source, _with_layers(plan, curves), curves, w, iterations, "edge refinement")

@@ -15,8 +15,8 @@ from ..errors import InputError, MeshError
 from ..mesh import Mesh, MeshResult, as_mesh
 from ..topology import blocks, element_areas, mesh_edges
 
-__all__ = ["smooth", "SmoothResult", "guarded_move", "GuardedMove", "neighbour_mean", "relax_guarded",
-           "check_omega", "check_iterations", "complex_view", "MIN_AREA_FRACTION"]
+__all__ = ["smooth", "SmoothResult", "guarded_move", "guarded_move_above", "GuardedMove", "neighbour_mean",
+           "relax_guarded", "check_omega", "check_iterations", "complex_view", "MIN_AREA_FRACTION"]
 
 log = logging.getLogger(__name__)
 
@@ -107,7 +107,16 @@ def guarded_move(nodes: np.ndarray, corners: np.ndarray, moving: np.ndarray, tar
     tri = corners if elements is None else corners[np.asarray(elements, dtype=np.int64)]
     # Unscaled areas (scale=1.0): the guard compares exactly these, before and after.
     threshold = min_area_fraction * element_areas(nodes, tri, scale=1.0)
-    # Elements invalid before the move (none in a valid mesh) are not held against it.
+    return guarded_move_above(nodes, tri, moving, target, threshold)
+
+
+def guarded_move_above(nodes: np.ndarray, tri: np.ndarray, moving: np.ndarray, target: np.ndarray,
+                       threshold: np.ndarray) -> GuardedMove:
+    """:func:`guarded_move` of the elements ``tri`` (L, 3) with their thresholds given: an element is valid after
+    the move when its unscaled area (``element_areas(..., scale=1.0)``) is above ``threshold`` (L,), which this
+    may change (where it is <= 0: -inf, an element invalid before the move is not held against it)."""
+    moving = np.asarray(moving, dtype=np.int64)
+    target = np.asarray(target, dtype=np.float64).reshape(-1, 2)
     threshold[threshold <= 0] = -np.inf
     moved = nodes.copy()
     moved[moving] = target
@@ -121,10 +130,10 @@ def _halved(nodes: np.ndarray, moved: np.ndarray, tri: np.ndarray, moving: np.nd
     ``threshold`` (min_area_fraction times the areas of ``tri`` before the move, -inf where that is <= 0) and
     the elements ``bad`` at or below it."""
     fraction = np.ones(moving.size)
-    start = nodes[moving]
-    step = target - start
     rounds = 0
     if bad.size:
+        start = nodes[moving]
+        step = target - start
         slot = np.full(nodes.shape[0], -1, dtype=np.int64)
         slot[moving] = np.arange(moving.size)
         st = slot[tri]
