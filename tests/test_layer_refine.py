@@ -162,3 +162,27 @@ def test_edge_refinement_drops_the_pairs_it_splits(circle):
     r = refine_edges(m, [shared])  # the diagonal of one quad: both triangles bisected
     assert len(r.mesh.quads) == len(m.quads) - 1
     assert verify(r.mesh).hanging_nodes == 0
+
+
+@pytest.mark.parametrize("case", ["circle", "naca"])
+def test_adaptive_cycles_then_uniform_then_curved(case, request, caplog):
+    """Marks scattered over the mesh, refined with their history cycle after cycle (adaptation's way), then one
+    uniform level and curving: every new wall node on the curve, no sliver, every curved element certified."""
+    from airfoilmesh import curve
+
+    lm = request.getfixturevalue(case)
+    mesh, curve_w = lm.mesh, lm.curves["Wall"]
+    rng = np.random.default_rng(1)
+    r = None
+    with caplog.at_level(logging.WARNING):
+        for _ in range(2):
+            r = refine_marked(mesh, rng.random(mesh.n_elements) < 0.01, curves=lm.curves, history=r)
+            mesh = r.mesh
+            assert r.off_curve_nodes == 0 and wall_distance(mesh, curve_w) <= 1e-12
+            assert triangle_angles(mesh.nodes, mesh.corners).max() < 125.0
+            assert verify(mesh).hanging_nodes == 0
+        u = refine_uniform(mesh, curves=lm.curves)
+    assert u.off_curve_nodes == 0 and not caplog.records
+    assert (element_areas(u.mesh.nodes, u.mesh.corners) > 0).all()
+    c = curve(u.mesh, 3, curves=lm.curves)
+    assert c.bounds.certified.all() and c.fixed == 0

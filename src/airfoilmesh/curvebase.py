@@ -14,8 +14,9 @@ from .errors import InputError
 from .mesh import Mesh
 from .topology import EdgeTopology, match_faces
 
-__all__ = ["STACK_DECAY", "LayerColumns", "QuadEdges", "QuadLinks", "check_curves", "layer_columns", "quad_edges",
-           "quad_links", "rough_parameters", "stack_weights", "straight_base", "wall_edge_ids"]
+__all__ = ["STACK_DECAY", "LayerColumns", "LinkPaths", "QuadEdges", "QuadLinks", "check_curves", "layer_columns",
+           "quad_edges", "quad_links", "rough_parameters", "stack_weights", "straight_base", "wall_edge_ids",
+           "wall_face_ends"]
 
 STACK_DECAY = 0.5
 """A wall node's move is carried whole up its stack to (1 - STACK_DECAY) of the stack's height, then decays
@@ -128,37 +129,38 @@ def quad_edges(mesh: Mesh, topo: EdgeTopology) -> QuadEdges:
 
 
 @dataclass(frozen=True)
-class LayerColumns:
-    """Columns of quads standing on wall faces: each the quad whose bottom edge is the face, then the quad whose
-    bottom edge is that one's top edge, and so on; a column also passes through an unpaired triangle between
-    two of its quads (or between the face and its first quad) that has the lower one's top edge and the upper
-    one's bottom edge as edges (what a refinement's transition leaves beside a refined column).
+class LinkPaths:
+    """The unpaired triangles a column of quads passes through between two of its quads (or between its wall face
+    and its first quad): each row one triangle, rows of the same quad above them in order from below.
 
     Attributes
     ----------
-    quad : (C, K) int64
-        0-based quads (rows of ``Mesh.quads``) of each column from the wall up, -1 past its top.
-    link : (C, K) int64
-        The unpaired triangle below each quad (0-based element) through which the column reaches it, or -1.
-    wall : (C,) int64
-        Edge id of the wall face under each column.
+    quad, tri : (P,) int64
+        The quad above the triangle, and the triangle (0-based element).
+    entry, exit : (P,) int64
+        The edge the column enters the triangle through (the first's: the lower quad's top edge or the wall face)
+        and leaves it through (the last one's: the quad's bottom edge); each runs across the column.
+    left, right, third : (P,) int64
+        The entry edge's node on the column's left side (s = 0) and right side (s = 1), the triangle's third node.
+    third_right : (P,) bool
+        Whether the third node is on the right side.
+    start : (Q + 1,) int64
+        The rows of quad q are ``start[q]:start[q + 1]``.
     """
 
     quad: np.ndarray
-    link: np.ndarray
-    wall: np.ndarray
+    tri: np.ndarray
+    entry: np.ndarray
+    exit: np.ndarray
+    left: np.ndarray
+    right: np.ndarray
+    third: np.ndarray
+    third_right: np.ndarray
+    start: np.ndarray
 
-    @property
-    def count(self) -> np.ndarray:
-        """(C,) int64: the quads in each column."""
-        return np.count_nonzero(self.quad >= 0, axis=1)
-
-
-def wall_edge_ids(mesh: Mesh, topo: EdgeTopology, groups) -> np.ndarray:
-    """(K,) int64 sorted edge ids of the faces of the boundary groups ``groups`` that are edges of the mesh."""
-    ids = [match_faces(topo, mesh.boundaries[g], mesh.n_nodes) for g in groups]
-    ids = np.concatenate(ids) if ids else np.zeros(0, dtype=np.int64)
-    return np.unique(ids[ids >= 0])
+    def count(self, quads: np.ndarray) -> np.ndarray:
+        """The number of triangles under each of ``quads``."""
+        return self.start[quads + 1] - self.start[quads]
 
 
 @dataclass(frozen=True)
@@ -168,9 +170,9 @@ class QuadLinks:
     Attributes
     ----------
     above : (Q,) int64
-        The quad standing on each quad's top edge (directly or through an unpaired triangle), -1: none.
-    link : (Q,) int64
-        The unpaired triangle through which each quad stands on the quad (or wall face) below it, -1: none.
+        The quad standing on each quad's top edge (directly or through unpaired triangles), -1: none.
+    paths : LinkPaths
+        The triangles in between, and those between wall faces and the quads standing on them.
     pair_of : (M,) int64
         The quad of each element, -1: none.
     by_bottom : (E,) int64
@@ -178,26 +180,69 @@ class QuadLinks:
     """
 
     above: np.ndarray
-    link: np.ndarray
+    paths: LinkPaths
     pair_of: np.ndarray
     by_bottom: np.ndarray
 
-    def stand_on(self, topo: EdgeTopology, edges: np.ndarray, below: np.ndarray):
-        """The quad standing on each of ``edges`` and the unpaired triangle it does so through (-1: none, or the
-        edge is the quad's bottom edge); ``below``: the element under each edge (-1: a wall face)."""
-        by_bottom = self.by_bottom
-        q = by_bottom[edges]
-        two = topo.elems_of(edges)
-        t = np.where(two[:, 0] == below, two[:, 1], two[:, 0])
-        via = (q < 0) & (t >= 0)
-        via[via] = self.pair_of[t[via]] < 0
-        link = np.full(edges.size, -1, dtype=np.int64)
-        r = np.flatnonzero(via)
-        if r.size:
-            up = np.max(by_bottom[topo.elem_edges[t[r]]], axis=1)  # a triangle is under one quad at most
-            q[r] = up
-            link[r[up >= 0]] = t[r[up >= 0]]
-        return q, link
+
+_MAX_LINK = 64  # triangles a column passes through between two quads, at most
+
+
+def _stand_on(mesh: Mesh, topo: EdgeTopology, by_bottom: np.ndarray, pair_of: np.ndarray, edges: np.ndarray,
+              below: np.ndarray, left: np.ndarray, right: np.ndarray):
+    """The quad standing on each of ``edges`` (across a column: ``left`` -> ``right``; ``below`` the element under
+    it, -1 for a wall face), directly (its bottom edge) or through unpaired triangles, each left through its edge
+    across the column: a quad's bottom edge if it has one, else the more nearly parallel to the edge entered.
+    Returns (K,) the quads (-1: none) and the triangles passed: (the start's row, then the other columns of
+    :class:`LinkPaths` but ``quad`` and ``start``)."""
+    q = by_bottom[edges].copy()
+    act = np.flatnonzero(q < 0)
+    e, frm, lf, rt = edges[act], below[act], left[act], right[act]
+    x = mesh.nodes[:, 0] + 1j * mesh.nodes[:, 1]
+    qn = mesh.quad_nodes
+    rec = []
+    for _ in range(_MAX_LINK):
+        if not act.size:
+            break
+        two = topo.elems_of(e)
+        t = np.where(two[:, 0] == frm, two[:, 1], two[:, 0])
+        ok = t >= 0
+        ok[ok] = pair_of[t[ok]] < 0
+        act, e, lf, rt, t = act[ok], e[ok], lf[ok], rt[ok], t[ok]
+        c = mesh.corners[t]
+        third = np.where((c[:, 0] != lf) & (c[:, 0] != rt), c[:, 0],
+                         np.where((c[:, 1] != lf) & (c[:, 1] != rt), c[:, 1], c[:, 2]))
+        at_r = np.argmax(c == rt[:, None], axis=1)  # the face opposite a corner is the edge of the other two
+        at_l = np.argmax(c == lf[:, None], axis=1)
+        ea = topo.elem_edges[t, at_r]                # (left, third): the third node on the right
+        eb = topo.elem_edges[t, at_l]                # (third, right): on the left
+        qa, qb = by_bottom[ea], by_bottom[eb]
+        u, va, vb = x[rt] - x[lf], x[third] - x[lf], x[rt] - x[third]
+        cos_a = np.abs((u.conj() * va).real) / np.abs(va)
+        cos_b = np.abs((u.conj() * vb).real) / np.abs(vb)
+        take_a = (qa >= 0) | ((qb < 0) & (cos_a >= cos_b))
+        out = np.where(take_a, ea, eb)
+        rec.append((act, t, e, out, lf, rt, third, take_a))
+        lf, rt = np.where(take_a, lf, third), np.where(take_a, third, rt)
+        found = np.where(take_a, qa, qb)
+        done = found >= 0
+        good = done.copy()
+        good[done] = (qn[found[done], 0] == lf[done]) & (qn[found[done], 1] == rt[done])  # wall side first
+        q[act[good]] = found[good]
+        act, e, frm, lf, rt = act[~done], out[~done], t[~done], lf[~done], rt[~done]
+    if not rec:
+        return q, tuple(np.zeros(0, dtype=dt) for dt in (np.int64,) * 7 + (bool,))
+    cols = [np.concatenate(a) for a in zip(*rec)]
+    keep = q[cols[0]] >= 0                           # the paths that reached a quad
+    return q, tuple(a[keep] for a in cols)
+
+
+def wall_face_ends(mesh: Mesh, topo: EdgeTopology, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The nodes (a, b) of one-sided edges, in the direction their element runs along them (the domain on the
+    left: a quad standing on the face has n0 = a, n1 = b)."""
+    h = topo.first[edges]
+    c = mesh.corners.ravel()
+    return c[h], c[3 * (h // 3) + (h % 3 + 1) % 3]
 
 
 def quad_links(mesh: Mesh, topo: EdgeTopology) -> QuadLinks:
@@ -210,38 +255,77 @@ def quad_links(mesh: Mesh, topo: EdgeTopology) -> QuadLinks:
         pair_of[mesh.quads.ravel()] = np.repeat(np.arange(nq), 2)
         by_bottom = np.full(topo.n_edges, -1, dtype=np.int64)
         by_bottom[qe.edges[:, 0]] = np.arange(nq)
-        none = np.zeros(0, dtype=np.int64)
-        links = QuadLinks(none, none, pair_of, by_bottom)  # what stand_on needs
-        above, via = links.stand_on(topo, qe.edges[:, 2], mesh.quads[:, 1])
-        link = np.full(nq, -1, dtype=np.int64)
-        link[above[via >= 0]] = via[via >= 0]
-        walls = np.flatnonzero(topo.second < 0)  # a quad on a wall face through a triangle
-        q, t = links.stand_on(topo, walls, np.full(walls.size, -1))
-        link[q[t >= 0]] = t[t >= 0]
-        return QuadLinks(above, link, pair_of, by_bottom)
+        above, up = _stand_on(mesh, topo, by_bottom, pair_of, qe.edges[:, 2], mesh.quads[:, 1], qe.nodes[:, 3],
+                              qe.nodes[:, 2])
+        walls = np.flatnonzero(topo.second < 0)      # wall faces with a quad on them through triangles
+        a, b = wall_face_ends(mesh, topo, walls)
+        first, on_wall = _stand_on(mesh, topo, by_bottom, pair_of, walls, np.full(walls.size, -1), a, b)
+        quad = np.concatenate([above[up[0]], first[on_wall[0]]])  # the quad above each triangle
+        order = np.argsort(quad, kind="stable")      # by quad; each quad's triangles stay in order from below
+        cols = [np.concatenate([u, w])[order] for u, w in zip(up[1:], on_wall[1:])]
+        quad = quad[order]
+        paths = LinkPaths(quad, *cols, np.searchsorted(quad, np.arange(nq + 1)))
+        return QuadLinks(above, paths, pair_of, by_bottom)
 
     return mesh.cached("quad_links", build)
+
+
+@dataclass(frozen=True)
+class LayerColumns:
+    """Columns of quads standing on wall faces: each the quad whose bottom edge is the face, then the quad whose
+    bottom edge is that one's top edge, and so on; a column also passes through unpaired triangles between two
+    of its quads, or between the face and its first quad (what a refinement's transition leaves beside a
+    refined column: :class:`LinkPaths`).
+
+    Attributes
+    ----------
+    quad : (C, K) int64
+        0-based quads (rows of ``Mesh.quads``) of each column from the wall up, -1 past its top.
+    wall : (C,) int64
+        Edge id of the wall face under each column.
+    paths : LinkPaths
+        The mesh's triangles between quads (``paths.count(quad)`` of them under each quad).
+    """
+
+    quad: np.ndarray
+    wall: np.ndarray
+    paths: LinkPaths
+
+    @property
+    def count(self) -> np.ndarray:
+        """(C,) int64: the quads in each column."""
+        return np.count_nonzero(self.quad >= 0, axis=1)
+
+    def linked(self) -> np.ndarray:
+        """(C, K) int64: the triangles under each quad of each column (0 past its top)."""
+        return np.where(self.quad >= 0, self.paths.count(np.maximum(self.quad, 0)), 0)
+
+
+def wall_edge_ids(mesh: Mesh, topo: EdgeTopology, groups) -> np.ndarray:
+    """(K,) int64 sorted edge ids of the faces of the boundary groups ``groups`` that are edges of the mesh."""
+    ids = [match_faces(topo, mesh.boundaries[g], mesh.n_nodes) for g in groups]
+    ids = np.concatenate(ids) if ids else np.zeros(0, dtype=np.int64)
+    return np.unique(ids[ids >= 0])
 
 
 def layer_columns(mesh: Mesh, topo: EdgeTopology, walls: np.ndarray) -> LayerColumns:
     """The columns standing on the wall faces ``walls`` (edge ids), found with the quads' wall-side-first order
     (scatters over the quads, then one gather per level over the columns); a face that is no quad's bottom edge,
-    nor an edge of an unpaired triangle that is under a quad, has no column."""
-    qe = quad_edges(mesh, topo)
+    nor the way through unpaired triangles to one, has no column."""
     links = quad_links(mesh, topo)
     walls = np.asarray(walls, dtype=np.int64)
-    cur, _ = links.stand_on(topo, walls, np.full(walls.size, -1))
+    a, b = wall_face_ends(mesh, topo, walls)
+    cur, _ = _stand_on(mesh, topo, links.by_bottom, links.pair_of, walls, np.full(walls.size, -1), a, b)
     keep = cur >= 0
     cur, walls = cur[keep], walls[keep]
     levels = []
-    for _ in range(qe.edges.shape[0] + 1):  # a column is at most every quad (no quad stands on two)
+    for _ in range(links.above.size + 1):  # a column is at most every quad (no quad stands on two)
         if not (cur >= 0).any():
             break
         levels.append(cur)
         cur = np.where(cur >= 0, links.above[np.maximum(cur, 0)], -1)
     quad = np.stack(levels, axis=1) if levels else np.zeros((walls.size, 0), dtype=np.int64)
-    link = np.where(quad >= 0, links.link[np.maximum(quad, 0)], -1)
-    return LayerColumns(quad, link, walls)
+    return LayerColumns(quad, walls, links.paths)
 
 
 def stack_weights(z: np.ndarray, top: np.ndarray, move: np.ndarray, decay: float = STACK_DECAY) -> np.ndarray:

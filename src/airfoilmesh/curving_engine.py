@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import highorder as ho
-from .curvebase import LayerColumns, quad_edges, rough_parameters, stack_weights
+from .curvebase import LayerColumns, quad_edges, rough_parameters, stack_weights, wall_face_ends
 from .errors import InputError
 from .geometry.curve import BoundaryCurve
 from .mesh import Mesh, corner_columns
@@ -304,24 +304,17 @@ class LayerPlacement:
     lattice: np.ndarray | None = None
 
 
-def _face_ends(base: Mesh, topo: EdgeTopology, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The nodes (a, b) of one-sided edges, in the direction their element runs along them (the domain on the left)."""
-    h = topo.first[edges]
-    c = base.corners.ravel()
-    return c[h], c[3 * (h // 3) + (h % 3 + 1) % 3]
-
-
-def _side_weights(base: Mesh, cols: LayerColumns, qn: np.ndarray, a: np.ndarray, b: np.ndarray, move: np.ndarray):
-    """(C, K, 2) the weights (:func:`~airfoilmesh.curvebase.stack_weights`) at the bottom and top corners of each
-    level's quad on the column's left side (n0, n3) and right side (n1, n2), by the heights along each side."""
+def _side_heights(base: Mesh, qn: np.ndarray, ok: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """Heights along a column's left side (n0, n3 of each level's quad) and right side (n1, n2): (C, K, 2) each
+    (bottom and top corner), and the nodes under each level on each side with their heights, (C, K) each."""
     x = base.nodes[:, 0] + 1j * base.nodes[:, 1]
-    ok = cols.quad >= 0
     out = []
     for lo, bottom, top, first in ((3, 0, 3, a), (2, 1, 2, b)):
-        below = np.concatenate([first[:, None], qn[:, :-1, lo]], axis=1)  # the side's node under each quad
-        steps = np.stack([np.abs(x[qn[..., bottom]] - x[below]), np.abs(x[qn[..., top]] - x[qn[..., bottom]])], 2)
-        z = np.cumsum((steps * ok[..., None]).reshape(ok.shape[0], -1), axis=1)
-        out.append(stack_weights(z, z[:, -1], move).reshape(ok.shape + (2,)))
+        under = np.concatenate([first[:, None], qn[:, :-1, lo]], axis=1)  # the side's node under each quad
+        steps = np.stack([np.abs(x[qn[..., bottom]] - x[under]), np.abs(x[qn[..., top]] - x[qn[..., bottom]])], 2)
+        z = np.cumsum((steps * ok[..., None]).reshape(ok.shape[0], -1), axis=1).reshape(ok.shape + (2,))
+        z_under = np.concatenate([np.zeros((ok.shape[0], 1)), z[:, :-1, 1]], axis=1)
+        out.append((z, under, z_under))
     return out
 
 
@@ -342,32 +335,70 @@ def layer_placement(base: Mesh, topo: EdgeTopology, lat: Lattice, wall: Wall, co
         n = lat.bary.shape[0]
         return LayerPlacement(Overrides.empty(q), np.zeros(0, np.int64), np.zeros(0, np.int64),
                               np.zeros((0, n, 2)) if full else None)
-    cols = LayerColumns(cols.quad[keep], cols.link[keep], cols.wall[keep])
+    cols = LayerColumns(cols.quad[keep], cols.wall[keep], cols.paths)
+    paths = cols.paths
     qe = quad_edges(base, topo)
+    ok = cols.quad >= 0
     qn = qe.nodes[np.maximum(cols.quad, 0)]                            # (C, K, 4)
-    a, b = _face_ends(base, topo, cols.wall)
+    a, b = wall_face_ends(base, topo, cols.wall)
     delta = np.zeros((keep.size, q + 1, 2))                            # the wall's displacement from a to b
     disp = wall.disp[row[keep]]
     delta[:, 1:q] = np.where((a < b)[:, None, None], disp, disp[:, ::-1])
-    wl, wr = _side_weights(base, cols, qn, a, b, np.hypot(delta[..., 0], delta[..., 1]).max(axis=1))
-    ci, ki = np.nonzero(cols.quad >= 0)
-    quad, link = cols.quad[ci, ki], cols.link[ci, ki]
-    # the (s, w) of the six nodes of each level: n0..n3, then the left and right nodes under the quad
-    w_below_l = np.where(ki > 0, wl[ci, np.maximum(ki - 1, 0), 1], 1.0)
-    w_below_r = np.where(ki > 0, wr[ci, np.maximum(ki - 1, 0), 1], 1.0)
-    under_l = np.where(ki > 0, qn[ci, np.maximum(ki - 1, 0), 3], a[ci])
-    under_r = np.where(ki > 0, qn[ci, np.maximum(ki - 1, 0), 2], b[ci])
-    six = np.concatenate([qn[ci, ki], under_l[:, None], under_r[:, None]], axis=1)
-    s6 = np.array([0.0, 1.0, 1.0, 0.0, 0.0, 1.0])
-    w6 = np.stack([wl[ci, ki, 0], wr[ci, ki, 0], wr[ci, ki, 1], wl[ci, ki, 1], w_below_l, w_below_r], axis=1)
-    li = np.flatnonzero(link >= 0)
-    elem = np.concatenate([base.quads[quad, 0], base.quads[quad, 1], link[li]])
-    src = np.concatenate([np.arange(ci.size), np.arange(ci.size), li])
+    move = np.hypot(delta[..., 0], delta[..., 1]).max(axis=1)
+    (zl, ul, zul), (zr, ur, zur) = _side_heights(base, qn, ok, a, b)
+    top_l, top_r = zl.reshape(zl.shape[0], -1)[:, -1], zr.reshape(zr.shape[0], -1)[:, -1]
+
+    def weight(z, c, side_top):  # the stack weights at heights z (K,) of columns c (K,)
+        return stack_weights(z[:, None], side_top[c], move[c])[:, 0]
+
+    ci, ki = np.nonzero(ok)
+    quad = cols.quad[ci, ki]
+    # each element of the columns: its corners' s and w. A quad's: n0..n3 at s = 0, 1, 1, 0; the triangles under
+    # it: their nodes on the left (s = 0) and right (s = 1) sides between its quad and the one below
+    nodes4 = qn[ci, ki]
+    s4 = np.array([0.0, 1.0, 1.0, 0.0])
+    w4 = np.stack([weight(zl[ci, ki, 0], ci, top_l), weight(zr[ci, ki, 0], ci, top_r),
+                   weight(zr[ci, ki, 1], ci, top_r), weight(zl[ci, ki, 1], ci, top_l)], axis=1)
+    elems = [base.quads[quad, 0], base.quads[quad, 1]]
+    corner_s = [s4, s4]
+    corner_nodes = [nodes4, nodes4]
+    corner_w = [w4, w4]
+    level = [ki, ki]
+    owner = [np.arange(ci.size)] * 2
+    m = paths.count(quad)
+    if m.any():  # the triangles under the quads
+        lvl = np.repeat(np.arange(ci.size), m)
+        rows = np.repeat(paths.start[quad], m) + np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m)
+        right = paths.third_right[rows]
+        c3 = np.stack([paths.left[rows], paths.right[rows], paths.third[rows]], axis=1)
+        s3 = np.stack([np.zeros(rows.size), np.ones(rows.size), right.astype(float)], axis=1)
+        x = base.nodes[:, 0] + 1j * base.nodes[:, 1]
+        cl, kl = ci[lvl], ki[lvl]
+
+        def side_w(node, on_right):  # a node's weight by its height along its side, above the node under the level
+            z = np.where(on_right, zur[cl, kl] + np.abs(x[node] - x[ur[cl, kl]]),
+                         zul[cl, kl] + np.abs(x[node] - x[ul[cl, kl]]))
+            return np.where(on_right, weight(z, cl, top_r), weight(z, cl, top_l))
+
+        w3 = np.stack([side_w(c3[:, 0], False), side_w(c3[:, 1], True), side_w(c3[:, 2], right)], axis=1)
+        elems.append(paths.tri[rows])
+        corner_s.append(s3)
+        corner_nodes.append(c3)
+        corner_w.append(w3)
+        level.append(kl)
+        owner.append(lvl)
+    elem = np.concatenate(elems)
     ec = base.corners[elem]
-    slot = np.argmax(ec[:, :, None] == six[src][:, None, :], axis=2)       # (R, 3) each corner among the six
-    sig = s6[slot]
-    wts = np.take_along_axis(w6[src], slot, axis=1)
-    dc = delta[ci[src]]                                                    # (R, q+1, 2)
+    sig = np.empty(ec.shape)
+    wts = np.empty(ec.shape)
+    start = 0
+    for nodes, s_, w_ in zip(corner_nodes, corner_s, corner_w):  # each element's corners among its nodes
+        r = slice(start, start + nodes.shape[0])
+        slot = np.argmax(ec[r][:, :, None] == nodes[:, None, :], axis=2)
+        sig[r] = (np.broadcast_to(s_, nodes.shape) if s_.ndim == 1 else s_)[np.arange(nodes.shape[0])[:, None], slot]
+        wts[r] = np.take_along_axis(w_, slot, axis=1)
+        start += nodes.shape[0]
+    dc = delta[ci[np.concatenate(owner)]]                              # (R, q+1, 2)
 
     def disp_at(r: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """(K, P, 2) D at barycentrics bary (K, P, 3) of elements rows r."""
@@ -375,22 +406,24 @@ def layer_placement(base: Mesh, topo: EdgeTopology, lat: Lattice, wall: Wall, co
         w = np.einsum("kpj,kj->kp", bary, wts[r])
         return np.take_along_axis(dc[r], i[..., None].repeat(2, axis=2), axis=1) * w[..., None]
 
-    rows = np.arange(elem.size)
+    every = np.arange(elem.size)
     ni = lat.inner_cols.size
-    interior = disp_at(rows, np.broadcast_to(lat.bary[lat.inner_cols], (rows.size, ni, 3))) if ni else \
-        np.zeros((rows.size, 0, 2))
-    # the edges that move, each once: every quad's bottom (but the wall face) and diagonal (its first triangle),
-    # its top where the next quad stands on it through a triangle (its second), a link's edge under the quad
+    interior = disp_at(every, np.broadcast_to(lat.bary[lat.inner_cols], (every.size, ni, 3))) if ni else \
+        np.zeros((every.size, 0, 2))
+    # the edges that move, each once: a quad's bottom from its first triangle (but the wall face, and where the
+    # triangles under it have it), its diagonal; its top from its second where triangles stand on it; each
+    # triangle's way out
     n = ci.size
     i_e, j_f = qe.corner[quad, 0], qe.corner[quad, 1]
     nxt = np.zeros(n, dtype=bool)
-    inner = ki + 1 < cols.quad.shape[1]
-    nxt[inner] = cols.link[ci[inner], ki[inner] + 1] >= 0
-    lr = 2 * n + np.arange(li.size)
-    on_quad = (ec[lr] == six[li, 0:1]) | (ec[lr] == six[li, 1:2])
-    low = (ki > 0) & (link < 0)
-    faces = [(rows[:n][low], ((i_e + 2) % 3)[low]), (rows[:n], i_e), (n + rows[:n][nxt], ((j_f + 2) % 3)[nxt]),
-             (lr, np.argmin(on_quad, axis=1))]
+    inner = ki + 1 < ok.shape[1]
+    nxt[inner] = paths.count(np.maximum(cols.quad[ci[inner], ki[inner] + 1], 0)) * ok[ci[inner], ki[inner] + 1] > 0
+    low = (ki > 0) & (m == 0)
+    faces = [(every[:n][low], ((i_e + 2) % 3)[low]), (every[:n], i_e), (n + every[:n][nxt], ((j_f + 2) % 3)[nxt])]
+    if m.any():
+        tr = 2 * n + np.arange(rows.size)
+        gone = np.where(paths.third_right[rows], paths.right[rows], paths.left[rows])  # the way out: opposite it
+        faces.append((tr, np.argmax(ec[tr] == gone[:, None], axis=1)))
     fwd = face_forward(ec)
     ee = topo.elem_edges[elem]
     ids, moved = [], []
@@ -404,7 +437,7 @@ def layer_placement(base: Mesh, topo: EdgeTopology, lat: Lattice, wall: Wall, co
         moved.append(ordered)
     ids, moved = np.concatenate(ids), np.concatenate(moved)
     oe, oi = np.argsort(ids), np.argsort(elem)
-    level = np.concatenate([ki, ki, ki[li]])
+    level = np.concatenate(level)
     lattice = disp_at(oi, np.broadcast_to(lat.bary, (oi.size,) + lat.bary.shape)) if full else None
     return LayerPlacement(Overrides(ids[oe], moved[oe], elem[oi], interior[oi]), elem[oi], level[oi], lattice)
 

@@ -119,15 +119,15 @@ def _longest_faces(x: np.ndarray, corners: np.ndarray) -> np.ndarray:
 
 
 def closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.ndarray, green: np.ndarray,
-             fam: Families, partner: np.ndarray | None, exempt: np.ndarray | None = None):
+             fam: Families, partner: np.ndarray | None, short: np.ndarray | None = None):
     """The edges to split and the green families to remove (``docs/design/refinement.md``, "The closure").
 
     Every edge of a marked element is split (a marked green element removes its family instead); a green
     element with a split edge removes its family, whose parent's unsplit faces are then split; every element
     or red child of a removed family with a split edge has its longest edge split; a split periodic edge splits
-    its partner. Iterated over the front of newly split edges until nothing changes. ``exempt`` (M,) bool: elements
-    whose longest edge a split edge does not split (the triangles of a layer mesh's quads, bisected across their
-    split stack edge instead: ``docs/design/refinement.md``, "Layer meshes").
+    its partner. Iterated over the front of newly split edges until nothing changes. ``short`` (M,) int64: the
+    shortest edge of each thin element of a layer mesh (-1: not thin), which is bisected across it alone, and
+    refined red when another of its edges is split (``docs/design/refinement.md``, "Layer meshes").
 
     Returns
     -------
@@ -157,8 +157,14 @@ def closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.n
         around = _elements_on(topo, new_e[new_e < e], scratch)
         is_member = member[around]
         rows = around[~is_member]
-        if exempt is not None:
-            rows = rows[~exempt[rows]]
+        thin_red = np.zeros(0, dtype=np.int64)
+        if short is not None:
+            s_row = short[rows]
+            thin = s_row >= 0
+            t_rows, t_short = rows[thin], s_row[thin]
+            t_edges = ee[t_rows]
+            thin_red = t_edges[(split[t_edges] & (t_edges != t_short[:, None])).any(axis=1)].ravel()
+            rows = rows[~thin]
         hit = green[around[is_member]]
         inner = new_e[(new_e >= e) & (new_e < fam.dummy)]
         check = np.concatenate([hit[dissolved[hit]], (inner - e) // 3, new_f])
@@ -169,7 +175,7 @@ def closure(topo: EdgeTopology, x: np.ndarray, corners: np.ndarray, marked: np.n
         if unknown.size:
             longest[unknown] = np.take(ee.ravel(), 3 * unknown + _longest_faces(x, corners[unknown]))
         lo = longest[rows]
-        need = [lo[~split[lo]]]
+        need = [lo[~split[lo]], thin_red[~split[thin_red]]]
         # Red children of removed families with a split edge: the same (a half face not yet an edge excepted).
         if check.size:
             fams = np.unique(check)

@@ -22,7 +22,7 @@ from ._patterns import (
     pattern_rows,
     reference_coordinates,
 )
-from .layers import LayerRefinement
+from .layers import LayerRefinement, thin_edges
 from .smooth import complex_view
 
 __all__ = ["NO_RECORD", "Plan", "make_plan", "split_boundaries", "uniform_parts", "uniform_plan"]
@@ -154,7 +154,9 @@ def _family_refs(six_p: np.ndarray, owner_corners: np.ndarray, red_row: np.ndarr
 def make_plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.ndarray, green: np.ndarray,
           fam: Families, marked: int, forget: np.ndarray | None = None) -> Plan:
     """Build the refined corner mesh from the closure's split edges and removed families (``dissolved``: their
-    parents refined red); families in ``forget`` are dropped from the record, their members refined alone."""
+    parents refined red); families in ``forget`` are dropped from the record, their members refined alone. The
+    bisected triangles of a layer mesh's quads and its thin triangles make no family (their children are split
+    again as triangles: ``docs/design/refinement.md``, "Layer meshes")."""
     n, m, e = base.n_nodes, base.n_elements, topo.n_edges
     corners, ee, x = base.corners, topo.elem_edges, base.nodes
     split_ids = np.flatnonzero(split[:e])
@@ -248,6 +250,10 @@ def make_plan(base: Mesh, topo: EdgeTopology, split: np.ndarray, dissolved: np.n
     out_green = np.empty(total, dtype=np.int64)
     out_green[:m] = renum[green]
     gw = np.flatnonzero((counts_w == 2) | (counts_w == 3))
+    if base.quads.size:  # a layer mesh: its quads' triangles and thin triangles make no family
+        layer = thin_edges(base, topo) >= 0
+        layer[base.quads.ravel()] = True
+        gw = gw[~layer[rows[gw]]]
     fam_w = np.full(rows.size, -1, dtype=np.int64)
     fam_w[gw] = kept.size + np.arange(gw.size)
     gr = np.flatnonzero((counts_r == 2) | (counts_r == 3))

@@ -239,7 +239,7 @@ def place(plan: Plan, x: np.ndarray, curves: dict, w: float, iterations: int):
     smoothed = 0
     inner = plan.inner
     if layers is not None:  # the layers' new nodes keep their structure: not smoothed
-        inner = inner[~np.isin(inner, layers.nodes(plan.mid_of_edge))]
+        inner = inner[~np.isin(inner, layers.still)]
     if w > 0 and iterations and inner.size:
         x, reduced = _smooth_new(x, plan.corners_of_touched(), inner, w, iterations, *plan.new_family_records())
         smoothed = int(reduced.sum())

@@ -14,7 +14,6 @@ from ..curvebase import (
     QuadEdges,
     layer_columns,
     quad_edges,
-    quad_links,
     stack_weights,
     wall_edge_ids,
 )
@@ -23,7 +22,7 @@ from ..topology import EdgeTopology
 from ._patterns import N_PATTERN_REFS, RED_CODES
 from .smooth import complex_view
 
-__all__ = ["LayerRefinement", "column_marks", "distinct", "layer_refinement", "red_children"]
+__all__ = ["THIN", "LayerRefinement", "distinct", "layer_refinement", "red_children", "thin_edges"]
 
 
 @dataclass(frozen=True)
@@ -40,21 +39,19 @@ class LayerRefinement:
         The new node at the middle of each refined quad's diagonal; ``corners`` (R, 4) its quad's nodes.
     chains : (C, L) int64
         Per column of refined quads on a wall face of a curved group: its new wall node, then the new nodes up
-        the middle of the column (the diagonal's middle, the top edge's, ...), -1 past the column's top.
-    edges : (R, 5) int64
-        The edges of the refined quads (bottom, right, top, left, diagonal; see
-        :class:`~airfoilmesh.curvebase.QuadEdges`).
+        the middle of the column (the diagonal's middle, the top edge's, ...), -1 past the column's top;
+        ``chain_centre`` (C, L) the row of ``centres`` of each entry that is a centre, -1 for the others.
+    still : (J,) int64
+        The new nodes in the layers (on an edge of a quad's triangle or of a thin triangle, :data:`THIN`), sorted:
+        not smoothed, which would tear thin cells (none listed for a uniform refinement, which smooths nothing).
     """
 
     quads: np.ndarray
     centres: np.ndarray
     corners: np.ndarray
     chains: np.ndarray
-    edges: np.ndarray
-
-    def nodes(self, mid_of_edge: np.ndarray) -> np.ndarray:
-        """(J,) sorted new nodes on the refined quads' edges (``mid_of_edge``: the new node of each input edge)."""
-        return distinct(mid_of_edge[self.edges])
+    chain_centre: np.ndarray
+    still: np.ndarray
 
     def moves(self, x: np.ndarray, moving: np.ndarray, targets: np.ndarray, decay: float = STACK_DECAY):
         """The moves that go with the new wall nodes ``moving`` (sorted, none of them a centre) going to ``targets``:
@@ -66,33 +63,29 @@ class LayerRefinement:
         """
         cv = complex_view(x)
         c = self.corners
-        centre = cv[self.centres] + 0.25 * ((cv[c[:, 0]] + cv[c[:, 2]]) - (cv[c[:, 1]] + cv[c[:, 3]]))
-        ch = self.chains
+        shift = 0.25 * ((cv[c[:, 0]] + cv[c[:, 2]]) - (cv[c[:, 1]] + cv[c[:, 3]]))
+        ch, cc = self.chains, self.chain_centre
         if ch.size and moving.size:
             pos = np.minimum(np.searchsorted(moving, ch[:, 0]), moving.size - 1)
             hit = moving[pos] == ch[:, 0]
-            ch, pos = ch[hit], pos[hit]
+            ch, cc, pos = ch[hit], cc[hit], pos[hit]
         else:
-            ch, pos = ch[:0], np.zeros(0, dtype=np.int64)
-        if not ch.size:
-            return self.centres, centre.view(np.float64).reshape(-1, 2)
-        xc = cv.copy()
-        xc[self.centres] = centre
-        d = complex_view(targets)[pos] - xc[ch[:, 0]]
+            ch, cc, pos = ch[:0], cc[:0], np.zeros(0, dtype=np.int64)
         ok = ch >= 0
-        p = xc[np.maximum(ch, 0)]
+        p = cv[np.maximum(ch, 0)]
+        at = cc >= 0
+        p[at] += shift[cc[at]]                                  # the chain's centres where they go
+        d = complex_view(targets)[pos] - p[:, 0] if ch.size else np.zeros(0, dtype=np.complex128)
         z = np.zeros(ch.shape)
         np.cumsum(np.abs(np.diff(p, axis=1)) * ok[:, 1:], axis=1, out=z[:, 1:])
         w = stack_weights(z, z[:, -1], np.abs(d), decay)
         take = ok & (w > 0)
         take[:, 0] = False  # the wall node's own move is its snap
+        alone = np.ones(self.centres.size, dtype=bool)
+        alone[cc[take & at]] = False
         rows, cols = np.nonzero(take)
-        up = ch[rows, cols]
-        on_chain = np.zeros(x.shape[0], dtype=bool)
-        on_chain[up] = True
-        alone = self.centres[~on_chain[self.centres]]
-        nodes = np.concatenate([alone, up])
-        out = np.concatenate([xc[alone], xc[up] + w[rows, cols] * d[rows]])
+        nodes = np.concatenate([self.centres[alone], ch[rows, cols]])
+        out = np.concatenate([cv[self.centres[alone]] + shift[alone], p[rows, cols] + w[rows, cols] * d[rows]])
         return nodes, out.view(np.float64).reshape(-1, 2)
 
 
@@ -139,6 +132,7 @@ def layer_refinement(mesh: Mesh, topo: EdgeTopology, mid_of_edge: np.ndarray, cu
         red = None
         quads = _children(qe, pairs, None, None)
         nodes, edges = qe.nodes, qe.edges
+        still = np.zeros(0, dtype=np.int64)
     else:
         red = (kid[pairs] >= 0).all(axis=(1, 2))
         rq = np.flatnonzero(red)
@@ -146,9 +140,16 @@ def layer_refinement(mesh: Mesh, topo: EdgeTopology, mid_of_edge: np.ndarray, cu
         quads = np.concatenate([rest[_share_edge(corners[rest[:, 0]], corners[rest[:, 1]])],
                                 _children(qe, pairs, kid, rq)])
         nodes, edges = qe.nodes[rq], qe.edges[rq]
+        layer = thin_edges(mesh, topo) >= 0
+        layer[pairs.ravel()] = True
+        still = distinct(mid_of_edge[topo.elem_edges[layer]])
     centres = mid_of_edge[edges[:, 4]]
     cols = layer_columns(mesh, topo, wall_edge_ids(mesh, topo, curved)) if curved else None
-    return LayerRefinement(quads, centres, nodes, _chains(cols, qe, red, mid_of_edge), edges)
+    centre_of = None
+    if red is not None:  # the row of each refined quad among them
+        centre_of = np.full(red.size, -1, dtype=np.int64)
+        centre_of[rq] = np.arange(rq.size)
+    return LayerRefinement(quads, centres, nodes, *_chains(cols, qe, red, mid_of_edge, centre_of), still)
 
 
 def _share_edge(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -169,67 +170,59 @@ def distinct(ids: np.ndarray) -> np.ndarray:
     return np.flatnonzero(at)
 
 
-def _chains(cols: LayerColumns | None, qe: QuadEdges, red: np.ndarray | None, mid_of_edge: np.ndarray) -> np.ndarray:
+def _chains(cols: LayerColumns | None, qe: QuadEdges, red: np.ndarray | None, mid_of_edge: np.ndarray,
+            centre_of: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """(C, L) per column whose wall face is split: its new wall node, then for each refined quad up from the
-    wall the new nodes at its bottom edge's middle (when the column reaches it through a triangle), its
-    diagonal's and its top edge's, -1 past the first quad not refined (``red``: (Q,) bool; None: all)."""
+    wall the new nodes on the edges across the column through the triangles under it (the last: its bottom
+    edge; none when it stands on the quad below), on its diagonal and on its top edge, -1 past the first quad not
+    refined (``red``: (Q,) bool; None: all) or missing node; and (C, L) the centre row of each diagonal's middle
+    (``centre_of`` each quad's, None: the quad itself), else -1."""
     if cols is None or cols.quad.size == 0:
-        return np.zeros((0, 1), dtype=np.int64)
+        return np.zeros((0, 1), dtype=np.int64), np.zeros((0, 1), dtype=np.int64)
     base = mid_of_edge[cols.wall]
-    cq, cl = cols.quad[base >= 0], cols.link[base >= 0]
+    has = base >= 0
+    cq, base = cols.quad[has], base[has]
     ok = cq >= 0
     if red is not None:
         ok &= red[np.maximum(cq, 0)]
         ok = np.cumprod(ok, axis=1, dtype=bool)  # up to the first quad not refined
-    c, k = cq.shape
-    out = np.full((c, 3 * k + 1), -1, dtype=np.int64)
-    out[:, 0] = base[base >= 0]
-    linked = ok & (cl >= 0)
-    for j, col, at in ((1, 0, linked), (2, 4, ok), (3, 2, ok)):  # bottom (through a triangle only), diagonal, top
-        part = out[:, j::3]
-        part[at] = mid_of_edge[qe.edges[cq[at], col]]
-    return _packed(out)
+    n = np.where(ok, cols.paths.count(np.maximum(cq, 0)), 0)
+    size = np.where(ok, n + 2, 0)               # per level: the edges through its triangles, diagonal, top
+    pos = 1 + np.cumsum(size, axis=1) - size
+    out = np.full((cq.shape[0], 1 + int(size.sum(axis=1).max(initial=0))), -1, dtype=np.int64)
+    cen = np.full(out.shape, -1, dtype=np.int64)
+    out[:, 0] = base
+    r, k = np.nonzero(ok)
+    q, p = cq[r, k], pos[r, k]
+    m = n[r, k]
+    out[r, p + m] = mid_of_edge[qe.edges[q, 4]]
+    cen[r, p + m] = q if centre_of is None else centre_of[q]
+    out[r, p + m + 1] = mid_of_edge[qe.edges[q, 2]]
+    if m.any():
+        j = np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m)  # each triangle's place under its quad
+        rows = np.repeat(cols.paths.start[q], m) + j
+        out[np.repeat(r, m), np.repeat(p, m) + j] = mid_of_edge[cols.paths.exit[rows]]
+        ok_run = np.cumprod(out >= 0, axis=1, dtype=bool)  # a triangle's edge not split ends the chain
+        out[~ok_run] = -1
+        cen[~ok_run] = -1
+    return out, cen
 
 
-def _packed(rows: np.ndarray) -> np.ndarray:
-    """``rows`` with the entries >= 0 of each row moved to its front, in order (the rest -1)."""
-    keep = rows >= 0
-    order = np.argsort(~keep, axis=1, kind="stable")
-    out = np.take_along_axis(rows, order, axis=1)
-    width = int(keep.sum(axis=1).max()) if rows.size else 0
-    return out[:, :max(width, 1)]
+THIN = 0.5
+"""A triangle of a layer mesh whose shortest edge is below this fraction of its longest is thin: bisected only
+across its shortest edge, refined red when another of its edges is split (``docs/design/refinement.md``)."""
 
 
-def column_marks(mesh: Mesh, topo: EdgeTopology, split: np.ndarray) -> np.ndarray | None:
-    """(M,) bool: the elements of every column of quads (both triangles of each quad, and the triangles the column
-    passes through) in which an edge across the column is split (a quad's bottom or top edge, or the wall face
-    under it), so that the closure refines whole columns red and splits nothing else of a layer but the stack
-    edges beside them; None when there is none. ``split``: (E,) bool the edges the closure splits."""
-    if not mesh.quads.size:
-        return None
-    qe = quad_edges(mesh, topo)
-    links = quad_links(mesh, topo)
-    seed = split[qe.edges[:, 0]] | split[qe.edges[:, 2]]
-    lq = np.flatnonzero(links.link >= 0)
-    if lq.size:  # a column standing on a wall face through a triangle: that face
-        te = topo.elem_edges[links.link[lq]]
-        seed[lq] |= (split[te] & (topo.second[te] < 0)).any(axis=1)
-    if not seed.any():
-        return None
-    nq = seed.size
-    below = np.full(nq, -1, dtype=np.int64)
-    has = links.above >= 0
-    below[links.above[has]] = np.flatnonzero(has)
-    inc = seed.copy()
-    for step in (links.above, below):  # the whole column of each seed, up and down
-        front = np.flatnonzero(seed)
-        while front.size:
-            front = step[front]
-            front = front[front >= 0]
-            front = front[~inc[front]]
-            inc[front] = True
-    out = np.zeros(mesh.n_elements, dtype=bool)
-    out[mesh.quads[inc].ravel()] = True
-    lk = links.link[inc]
-    out[lk[lk >= 0]] = True
-    return out
+def thin_edges(mesh: Mesh, topo: EdgeTopology) -> np.ndarray:
+    """(M,) int64: the shortest edge of each thin element (:data:`THIN`), -1 for the others; cached on the mesh."""
+
+    def build():
+        x = mesh.nodes[:, 0] + 1j * mesh.nodes[:, 1]
+        c = mesh.corners
+        length = np.stack([np.abs(x[c[:, (f + 2) % 3]] - x[c[:, (f + 1) % 3]]) for f in range(3)], axis=1)
+        f = np.argmin(length, axis=1)  # face f: opposite corner f
+        r = np.arange(c.shape[0])
+        thin = length[r, f] < THIN * length.max(axis=1)
+        return np.where(thin, topo.elem_edges[r, f], -1)
+
+    return mesh.cached("thin_edges", build)

@@ -21,7 +21,7 @@ from ._patterns import RED_CODES, REF6, REF_TABLE
 from ._plan import NO_RECORD, Plan, make_plan, split_boundaries, uniform_parts, uniform_plan
 from ._snap import place, report, snap, snap_uniform
 from .curved import finish_curved
-from .layers import column_marks, layer_refinement, red_children
+from .layers import layer_refinement, red_children, thin_edges
 from .smooth import check_iterations, check_omega
 
 __all__ = ["refine_uniform", "refine_uniform_result", "refine_local", "refine_marked", "refine_edges",
@@ -424,17 +424,9 @@ def refine_marked(mesh: Mesh, marked: Any, *, omega: float = 0.1, iterations: in
     green, parents, pmids = _check_record(base, record)
     topo = mesh_edges(base)
     fam = families(topo, base.nodes, parents, pmids, base.n_nodes)
-    partners = periodic_partners(base, topo)
-    exempt = None
-    if base.quads.size:  # a layer mesh: its quads' triangles bisected across a split stack edge, not the longest
-        exempt = np.zeros(base.n_elements, dtype=bool)
-        exempt[base.quads.ravel()] = True
-    split, dissolved = closure(topo, base.nodes, base.corners, marks, green, fam, partners, exempt)
-    # ... and a column with an edge split across it refined whole (its stack can then move with its wall node)
-    closed = marks
-    while (extra := column_marks(base, topo, split[:topo.n_edges])) is not None and (extra & ~closed).any():
-        closed = closed | extra
-        split, dissolved = closure(topo, base.nodes, base.corners, closed, green, fam, partners, exempt)
+    short = thin_edges(base, topo) if base.quads.size else None  # a layer mesh: its thin triangles split apart
+    split, dissolved = closure(topo, base.nodes, base.corners, marks, green, fam, periodic_partners(base, topo),
+                               short)
     plan = make_plan(base, topo, split, dissolved, green, fam, int(marks.sum()))
     return _finish(source, _with_layers(plan, curves), curves, w, iterations, "local refinement")
 
