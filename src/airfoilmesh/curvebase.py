@@ -114,7 +114,7 @@ def quad_edges(mesh: Mesh, topo: EdgeTopology) -> QuadEdges:
         corner = np.empty((e.size, 2), dtype=np.int64)
         for k, (t, at) in enumerate(((e, qn[:, 0]), (f, qn[:, 2]))):  # the first triangle from n0, the second n2
             ct = np.take(c, t, axis=0)
-            corner[:, k] = np.where(ct[:, 0] == at, 0, np.where(ct[:, 1] == at, 1, 2))
+            np.add(ct[:, 1] == at, 2 * (ct[:, 2] == at), out=corner[:, k])
         ee = topo.elem_edges.ravel()
         i3, j3 = 3 * e, 3 * f
         i, j = corner[:, 0], corner[:, 1]
