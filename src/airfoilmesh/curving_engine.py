@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import highorder as ho
-from .curvebase import rough_parameters
+from .curvebase import LayerColumns, quad_edges, rough_parameters, stack_weights, wall_face_ends
 from .errors import InputError
 from .geometry.curve import BoundaryCurve
 from .mesh import Mesh, corner_columns
@@ -25,6 +25,7 @@ __all__ = [
     "STEPS",
     "STIFFENING",
     "Assembled",
+    "LayerPlacement",
     "Lattice",
     "Overrides",
     "Wall",
@@ -33,6 +34,7 @@ __all__ = [
     "face_forward",
     "fix_elements",
     "inner_order",
+    "layer_placement",
     "periodic_pairs",
     "straight_points",
     "wall_edges",
@@ -276,6 +278,168 @@ def assemble(base: Mesh, topo: EdgeTopology, lat: Lattice, in_q: np.ndarray, wal
     conn[:, lat.inner_cols] = base_int + np.arange(C.size)[:, None] * ni + np.arange(ni)
     nodes = np.concatenate([x, edge_pos.reshape(-1, 2), interior.reshape(-1, 2)])
     return Assembled(nodes, C, conn, moved, used_ids, slot)
+
+
+# -------------------------------------------------------------------------------------------- layer columns
+@dataclass(frozen=True)
+class LayerPlacement:
+    """The high-order nodes of the elements of layer columns, the wall's curvature carried up each column.
+
+    Attributes
+    ----------
+    over : Overrides
+        Their placements: the inner nodes of the column's edges across it and of its quads' diagonals, and every
+        element's interior nodes.
+    elems : (K,) int64
+        The elements of the columns, sorted (``over.elems``).
+    level : (K,) int64
+        The layer of each: its quad's level in its column (0 on the wall).
+    lattice : (K, n, 2) float64 or None
+        With ``full=True``: the displacement of every lattice node of each element.
+    """
+
+    over: Overrides
+    elems: np.ndarray
+    level: np.ndarray
+    lattice: np.ndarray | None = None
+
+
+def _side_heights(base: Mesh, qn: np.ndarray, ok: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """Heights along a column's left side (n0, n3 of each level's quad) and right side (n1, n2): (C, K, 2) each
+    (bottom and top corner), and the nodes under each level on each side with their heights, (C, K) each."""
+    x = base.nodes[:, 0] + 1j * base.nodes[:, 1]
+    out = []
+    for lo, bottom, top, first in ((3, 0, 3, a), (2, 1, 2, b)):
+        under = np.concatenate([first[:, None], qn[:, :-1, lo]], axis=1)  # the side's node under each quad
+        steps = np.stack([np.abs(x[qn[..., bottom]] - x[under]), np.abs(x[qn[..., top]] - x[qn[..., bottom]])], 2)
+        z = np.cumsum((steps * ok[..., None]).reshape(ok.shape[0], -1), axis=1).reshape(ok.shape + (2,))
+        z_under = np.concatenate([np.zeros((ok.shape[0], 1)), z[:, :-1, 1]], axis=1)
+        out.append((z, under, z_under))
+    return out
+
+
+def layer_placement(base: Mesh, topo: EdgeTopology, lat: Lattice, wall: Wall, cols: LayerColumns,
+                    full: bool = False) -> LayerPlacement:
+    """The wall's displacement from each column's face, delta(s) at s = i/q across the column (s = 0 on its left
+    side, 1 on its right), carried up as ``D = delta(s) w``, w the weight of
+    :func:`~airfoilmesh.curvebase.stack_weights` at the element's corners (by their height along the column's
+    side), linear in the element: 1 on the wall, 0 at the column's top. So each edge across the column is the
+    wall's curve scaled by the weights at its ends, the same from both elements on it; the side edges (s = 0,
+    1) and the column's top stay straight; lattice nodes have s in {i/q}, where delta is known
+    (``docs/design/curving.md``, "Layer meshes"). ``base`` straight, ``cols`` on ``wall``'s edges; ``full``: also
+    the displacement of every lattice node of each element."""
+    q = lat.q
+    hit, row = wall.lookup(cols.wall)
+    keep = np.flatnonzero(hit & (cols.quad[:, 0] >= 0))
+    if not keep.size:
+        n = lat.bary.shape[0]
+        return LayerPlacement(Overrides.empty(q), np.zeros(0, np.int64), np.zeros(0, np.int64),
+                              np.zeros((0, n, 2)) if full else None)
+    cols = LayerColumns(cols.quad[keep], cols.wall[keep], cols.paths)
+    paths = cols.paths
+    qe = quad_edges(base, topo)
+    ok = cols.quad >= 0
+    qn = qe.nodes[np.maximum(cols.quad, 0)]                            # (C, K, 4)
+    a, b = wall_face_ends(base, topo, cols.wall)
+    delta = np.zeros((keep.size, q + 1, 2))                            # the wall's displacement from a to b
+    disp = wall.disp[row[keep]]
+    delta[:, 1:q] = np.where((a < b)[:, None, None], disp, disp[:, ::-1])
+    move = np.hypot(delta[..., 0], delta[..., 1]).max(axis=1)
+    (zl, ul, zul), (zr, ur, zur) = _side_heights(base, qn, ok, a, b)
+    top_l, top_r = zl.reshape(zl.shape[0], -1)[:, -1], zr.reshape(zr.shape[0], -1)[:, -1]
+
+    def weight(z, c, side_top):  # the stack weights at heights z (K,) of columns c (K,)
+        return stack_weights(z[:, None], side_top[c], move[c])[:, 0]
+
+    ci, ki = np.nonzero(ok)
+    quad = cols.quad[ci, ki]
+    # each element of the columns: its corners' s and w. A quad's: n0..n3 at s = 0, 1, 1, 0; the triangles under
+    # it: their nodes on the left (s = 0) and right (s = 1) sides between its quad and the one below
+    nodes4 = qn[ci, ki]
+    s4 = np.array([0.0, 1.0, 1.0, 0.0])
+    w4 = np.stack([weight(zl[ci, ki, 0], ci, top_l), weight(zr[ci, ki, 0], ci, top_r),
+                   weight(zr[ci, ki, 1], ci, top_r), weight(zl[ci, ki, 1], ci, top_l)], axis=1)
+    elems = [base.quads[quad, 0], base.quads[quad, 1]]
+    corner_s = [s4, s4]
+    corner_nodes = [nodes4, nodes4]
+    corner_w = [w4, w4]
+    level = [ki, ki]
+    owner = [np.arange(ci.size)] * 2
+    m = paths.count(quad)
+    if m.any():  # the triangles under the quads
+        lvl = np.repeat(np.arange(ci.size), m)
+        rows = np.repeat(paths.start[quad], m) + np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m)
+        right = paths.third_right[rows]
+        c3 = np.stack([paths.left[rows], paths.right[rows], paths.third[rows]], axis=1)
+        s3 = np.stack([np.zeros(rows.size), np.ones(rows.size), right.astype(float)], axis=1)
+        x = base.nodes[:, 0] + 1j * base.nodes[:, 1]
+        cl, kl = ci[lvl], ki[lvl]
+
+        def side_w(node, on_right):  # a node's weight by its height along its side, above the node under the level
+            z = np.where(on_right, zur[cl, kl] + np.abs(x[node] - x[ur[cl, kl]]),
+                         zul[cl, kl] + np.abs(x[node] - x[ul[cl, kl]]))
+            return np.where(on_right, weight(z, cl, top_r), weight(z, cl, top_l))
+
+        w3 = np.stack([side_w(c3[:, 0], False), side_w(c3[:, 1], True), side_w(c3[:, 2], right)], axis=1)
+        elems.append(paths.tri[rows])
+        corner_s.append(s3)
+        corner_nodes.append(c3)
+        corner_w.append(w3)
+        level.append(kl)
+        owner.append(lvl)
+    elem = np.concatenate(elems)
+    ec = base.corners[elem]
+    sig = np.empty(ec.shape)
+    wts = np.empty(ec.shape)
+    start = 0
+    for nodes, s_, w_ in zip(corner_nodes, corner_s, corner_w):  # each element's corners among its nodes
+        r = slice(start, start + nodes.shape[0])
+        slot = np.argmax(ec[r][:, :, None] == nodes[:, None, :], axis=2)
+        sig[r] = (np.broadcast_to(s_, nodes.shape) if s_.ndim == 1 else s_)[np.arange(nodes.shape[0])[:, None], slot]
+        wts[r] = np.take_along_axis(w_, slot, axis=1)
+        start += nodes.shape[0]
+    dc = delta[ci[np.concatenate(owner)]]                              # (R, q+1, 2)
+
+    def disp_at(r: np.ndarray, bary: np.ndarray) -> np.ndarray:
+        """(K, P, 2) D at barycentrics bary (K, P, 3) of elements rows r."""
+        i = np.rint(np.einsum("kpj,kj->kp", bary, sig[r]) * q).astype(np.int64)
+        w = np.einsum("kpj,kj->kp", bary, wts[r])
+        return np.take_along_axis(dc[r], i[..., None].repeat(2, axis=2), axis=1) * w[..., None]
+
+    every = np.arange(elem.size)
+    ni = lat.inner_cols.size
+    interior = disp_at(every, np.broadcast_to(lat.bary[lat.inner_cols], (every.size, ni, 3))) if ni else \
+        np.zeros((every.size, 0, 2))
+    # the edges that move, each once: a quad's bottom from its first triangle (but the wall face, and where the
+    # triangles under it have it), its diagonal; its top from its second where triangles stand on it; each
+    # triangle's way out
+    n = ci.size
+    i_e, j_f = qe.corner[quad, 0], qe.corner[quad, 1]
+    nxt = np.zeros(n, dtype=bool)
+    inner = ki + 1 < ok.shape[1]
+    nxt[inner] = paths.count(np.maximum(cols.quad[ci[inner], ki[inner] + 1], 0)) * ok[ci[inner], ki[inner] + 1] > 0
+    low = (ki > 0) & (m == 0)
+    faces = [(every[:n][low], ((i_e + 2) % 3)[low]), (every[:n], i_e), (n + every[:n][nxt], ((j_f + 2) % 3)[nxt])]
+    if m.any():
+        tr = 2 * n + np.arange(rows.size)
+        gone = np.where(paths.third_right[rows], paths.right[rows], paths.left[rows])  # the way out: opposite it
+        faces.append((tr, np.argmax(ec[tr] == gone[:, None], axis=1)))
+    fwd = face_forward(ec)
+    ee = topo.elem_edges[elem]
+    ids, moved = [], []
+    for r, f in faces:
+        if not r.size:
+            continue
+        d = disp_at(r, lat.bary[lat.face_cols[f]])                         # (K, q-1, 2) in face order
+        ordered = np.empty_like(d)
+        np.put_along_axis(ordered, inner_order(fwd[r, f], q)[..., None].repeat(2, axis=2), d, axis=1)
+        ids.append(ee[r, f])
+        moved.append(ordered)
+    ids, moved = np.concatenate(ids), np.concatenate(moved)
+    oe, oi = np.argsort(ids), np.argsort(elem)
+    level = np.concatenate(level)
+    lattice = disp_at(oi, np.broadcast_to(lat.bary, (oi.size,) + lat.bary.shape)) if full else None
+    return LayerPlacement(Overrides(ids[oe], moved[oe], elem[oi], interior[oi]), elem[oi], level[oi], lattice)
 
 
 # --------------------------------------------------------------------------------------------------- fixes
