@@ -10,7 +10,7 @@ import pytest
 from airfoilmesh import BoundaryCurve, CircleCurve, Mesh
 from airfoilmesh import highorder as ho
 from airfoilmesh.bench import bench_mesh
-from airfoilmesh.curving import curve, curved_groups, fit_curves
+from airfoilmesh.curving import MIN_SCALED_JACOBIAN, curve, curved_groups, fit_curves
 from airfoilmesh.errors import InputError
 from airfoilmesh.topology import match_faces, mesh_edges
 from conftest import circle_annulus
@@ -201,6 +201,19 @@ def test_a_skinny_wall_element_is_fixed_by_relaxing_its_neighbours():
         assert 12 < len(r.mesh.element_groups[0]) <= 12 + r.relaxed
         xy = r.mesh.nodes[wall_face_nodes(r.mesh, "Wall")].reshape(-1, 2)
         assert np.abs(np.hypot(*xy.T) - 1.0).max() <= 1e-12
+
+
+def test_a_valid_but_badly_distorted_element_is_fixed_too():
+    # ring-1 node 0 pulled near the arc of wall face (0, 1): the curved element stays valid (det J > 0) but its
+    # scaled Jacobian falls below MIN_SCALED_JACOBIAN, which the fix-up must treat as it treats an invalid one
+    a = 2 * pi / 24
+    mesh, circle = circle_annulus(move=(12, 1.12 * np.array([np.cos(a / 4), np.sin(a / 4)])))
+    for q in (2, 3, 4):
+        kept = curve(mesh, q, curves={"Wall": circle}, fix=False)
+        assert ho.jacobian_bounds(kept.mesh).valid and 0 < kept.min_scaled_jacobian < MIN_SCALED_JACOBIAN
+        r = curve(mesh, q, curves={"Wall": circle})
+        assert r.fixed == 1 and r.relaxed >= 1
+        assert ho.jacobian_bounds(r.mesh).valid and r.min_scaled_jacobian > 5 * MIN_SCALED_JACOBIAN
 
 
 def test_an_element_that_cannot_be_made_valid_is_named():

@@ -145,6 +145,19 @@ def test_default_sizing_function_shape(passage, walls):
     np.testing.assert_array_equal(h.at(pts, walls), h(proj.distance, proj.x_b))
 
 
+@pytest.mark.parametrize("chord", [1.0, 7.3, 45.0])
+def test_the_edge_refinement_reaches_edge_width_chords_along_the_wall(chord):
+    # h between the edges, in units of c, is a function of (x_b - x_k) / c alone: the edge width scales with c
+    h = SizingFunction(chord=chord, edges=(2.0 * chord, 3.0 * chord), edge_width=0.05)
+    s = np.linspace(-0.3, 0.3, 61)  # chords from the leading edge
+    mid = 2.5 * chord
+    rel = h(np.zeros_like(s), 2.0 * chord + s * chord) / h(0.0, mid)
+    want = 1.0 - (1.0 - h.edge) * np.exp(-(np.minimum(np.abs(s), np.abs(s - 1.0)) / 0.05) ** 2)
+    np.testing.assert_allclose(rel, want, rtol=1e-12)
+    one_width = h(0.0, 2.0 * chord + 0.05 * chord) / h(0.0, mid)
+    assert one_width == pytest.approx(1.0 - (1.0 - h.edge) / np.e, rel=1e-12)  # e^-1 of the dip, at any chord
+
+
 @pytest.mark.parametrize("key,value,match", [("wall", 0.0, "wall = 0"), ("wall", -1.0, "wall = -1"),
                                              ("factor", 0.0, "factor = 0"), ("edge", 1.5, "edge = 1.5"),
                                              ("far", 0.001, "far = 0.001 is below"), ("growth", -0.1, "growth"),
