@@ -18,13 +18,14 @@ import pytest
 from airfoilmesh import Mesh
 from airfoilmesh.cases import Flow, assign_roles, is_case, write_case
 from airfoilmesh.cases.foamdicts import fields
-from airfoilmesh.cases.roles import reference, skin_friction, wall_treatment, wall_yplus
+from airfoilmesh.cases.roles import reference, wall_treatment, wall_yplus
 from airfoilmesh.cli import main
 from airfoilmesh.config import StudySpec, load_flow, parse_config, parse_flow, preset_config
 from airfoilmesh.errors import ConfigError, InputError
 from airfoilmesh.formats.gri import write_gri
 from airfoilmesh.formats.openfoam import load_polymesh, write_openfoam
 from airfoilmesh.formats.sidecar import write_sidecar
+from airfoilmesh.geometry.wall_units import skin_friction
 from cases_support import one_error_line, passage_mesh, preset_mesh
 from conftest import course_file, random_mesh
 

@@ -5,9 +5,10 @@ and reading what the solver wrote (forces, residuals, y+, fluxes) with the grid-
 docs/design/cases.md.
 """
 
+from ..geometry.wall_units import skin_friction
 from .flow import MODELS, Flow
 from .gridconv import GridConvergence, grid_convergence
-from .roles import Roles, assign_roles, reference, skin_friction, wall_yplus
+from .roles import Roles, assign_roles, reference, wall_yplus
 from .writer import SOLVERS, CaseResult, check_case_folder, is_case, read_case_info, write_case, write_cases
 
 __all__ = ["write_case", "write_cases", "CaseResult", "is_case", "check_case_folder", "read_case_info", "SOLVERS",

@@ -15,11 +15,12 @@ import numpy as np
 
 from ..errors import InputError, quote
 from ..geometry.placement import leading_edge_index, trailing_edge
+from ..geometry.wall_units import skin_friction
 from ..mesh import Mesh
 from ..topology import element_areas, match_faces, mesh_edges
 from .flow import Flow
 
-__all__ = ["Roles", "assign_roles", "Reference", "reference", "skin_friction", "wall_yplus", "wall_treatment",
+__all__ = ["Roles", "assign_roles", "Reference", "reference", "wall_yplus", "wall_treatment",
            "LOW_RE_YPLUS", "FARFIELD_NAMES", "INFLOW_NAMES", "OUTFLOW_NAMES"]
 
 #: Group names (lower case, ``_`` and ``-`` dropped) taken for the far field, the inflow and the outflow.
@@ -186,19 +187,6 @@ def reference(mesh: Mesh, walls: Iterable[str], curves: Mapping | None = None) -
 
 
 # ---------------------------------------------------------------------------------------------- y+
-def skin_friction(reynolds: float) -> float:
-    """Schlichting's turbulent flat-plate skin friction ``Cf = (2 log10 Re - 0.65) ** -2.3``.
-
-    Examples
-    --------
-    >>> round(skin_friction(6e6), 5)
-    0.00279
-    """
-    if not math.isfinite(reynolds) or reynolds <= 1:
-        raise InputError(f"reynolds = {reynolds!r}; expected a finite Reynolds number > 1")
-    return (2.0 * math.log10(reynolds) - 0.65) ** -2.3
-
-
 def _cell_centres(mesh: Mesh) -> np.ndarray:
     """(M, 2) centroid of each element's cell: its triangle, or the quad it is half of (area-weighted)."""
     corners = np.asarray(mesh.corners)
