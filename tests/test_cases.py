@@ -112,6 +112,22 @@ def test_roles_of_the_preset_from_its_sidecar(preset):
     assert assign_roles(mesh, walls=["Main"]).farfield == ("Bottom", "Right", "Left", "Top", "Slat", "Flap")
 
 
+def test_a_circular_far_field_with_its_curve_is_no_wall():
+    from airfoilmesh.config import preset_config
+    from airfoilmesh.generate import generate
+
+    cfg = preset_config("naca0012")
+    gen = generate(cfg.elements, cfg.spec)
+    assert set(gen.curves) == {"Airfoil", "Farfield"}  # the circle is a curve, to be snapped onto
+    roles = assign_roles(gen.mesh, curves=gen.curves)
+    assert roles.walls == ("Airfoil",) and roles.farfield == ("Farfield",)
+    renamed = gen.mesh.replace(boundaries={"Wing": gen.mesh.boundaries["Airfoil"],
+                                           "Outside": gen.mesh.boundaries["Farfield"]})
+    curves = {"Wing": gen.curves["Airfoil"], "Outside": gen.curves["Farfield"]}
+    assert assign_roles(renamed, curves=curves).walls == ("Wing",)  # by its extent: it spans the whole mesh
+    assert reference(gen.mesh, roles.walls, gen.curves).chord == pytest.approx(1.0, abs=1e-6)
+
+
 def test_roles_of_the_passage(passage):
     mesh, curves = passage
     roles = assign_roles(mesh, curves=curves, alpha=50.0)

@@ -71,12 +71,24 @@ def _periodic_groups(mesh: Mesh) -> set[str]:
     return out
 
 
+def _outer(mesh: Mesh, group: str) -> bool:
+    """Whether ``group`` is the domain's outer boundary (named like a far field, inflow or outflow, or spanning the
+    mesh's bounding box, as a circular far field's curve does): never a wall, even with a curve."""
+    if _word(group) in FARFIELD_NAMES + INFLOW_NAMES + OUTFLOW_NAMES:
+        return True
+    pts = mesh.nodes[np.unique(mesh.boundaries[group])]
+    lo, hi = mesh.nodes.min(axis=0), mesh.nodes.max(axis=0)
+    tol = 1e-9 * float(np.max(hi - lo))
+    return bool(np.all(np.abs(pts.min(axis=0) - lo) <= tol) and np.all(np.abs(pts.max(axis=0) - hi) <= tol))
+
+
 def assign_roles(mesh: Mesh, walls: Iterable[str] | None = None, curves: Mapping | None = None,
                  alpha: float = 0.0, where: str = "") -> Roles:
     """The role of every boundary group of ``mesh``.
 
-    The walls are ``walls`` when given, else the groups of ``curves`` (the geometry sidecar's), else the groups that
-    are neither periodic nor named like a far field, an inflow or an outflow (:data:`FARFIELD_NAMES`, ...). Of the
+    The walls are ``walls`` when given, else the groups of ``curves`` (the geometry sidecar's) but the outer
+    boundary (a circular far field has a curve too), else the groups that are neither periodic nor named like a
+    far field, an inflow or an outflow (:data:`FARFIELD_NAMES`, ...). Of the
     rest, a group named like an inflow or outflow is one; in a mesh with periodic groups the others are the inflow
     when upstream of the walls (along ``alpha``, degrees) and the outflow otherwise; else they are far field.
 
@@ -98,7 +110,7 @@ def assign_roles(mesh: Mesh, walls: Iterable[str] | None = None, curves: Mapping
         if unknown:
             raise InputError(f"{where}the geometry names group {quote(unknown[0])}, which the mesh does not have "
                              f"(its groups: {', '.join(groups)}); expected the sidecar of this mesh")
-        chosen = list(curves)
+        chosen = [g for g in curves if not _outer(mesh, g)]
     else:
         outer = FARFIELD_NAMES + INFLOW_NAMES + OUTFLOW_NAMES
         chosen = [g for g in groups if g not in periodic and _word(g) not in outer]

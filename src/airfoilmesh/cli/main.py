@@ -26,6 +26,7 @@ from .partition import COMMANDS as PARTITION_COMMANDS
 from .passage import COMMANDS as PASSAGE_COMMANDS
 from .plot import COMMANDS as PLOT_COMMANDS
 from .refine import COMMANDS as REFINE_COMMANDS
+from .validate import COMMANDS as VALIDATE_COMMANDS
 
 log = logging.getLogger("airfoilmesh")
 
@@ -368,6 +369,7 @@ COMMANDS = {
     **PARTITION_COMMANDS,
     **PASSAGE_COMMANDS,
     **CASE_COMMANDS,
+    **VALIDATE_COMMANDS,
 }
 
 
