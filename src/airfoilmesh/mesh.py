@@ -263,17 +263,24 @@ class Mesh:
 
         def build():
             c = self.corners
-            a, b = c[self._quads[:, 0]], c[self._quads[:, 1]]
-            in_b = (a[:, :, None] == b[:, None, :]).any(axis=2)  # (Q, 3): a's corners that b has too
-            in_a = (b[:, :, None] == a[:, None, :]).any(axis=2)
-            bad = (in_b.sum(axis=1) != 2) | (in_a.sum(axis=1) != 2)
+            a = [np.ascontiguousarray(col) for col in c[self._quads[:, 0]].T]  # the three corner columns
+            b = [np.ascontiguousarray(col) for col in c[self._quads[:, 1]].T]
+            in_b = [(x == b[0]) | (x == b[1]) | (x == b[2]) for x in a]  # a's corners that b has too
+            in_a = [(x == a[0]) | (x == a[1]) | (x == a[2]) for x in b]
+            shared_a = in_b[0].astype(np.int8) + in_b[1] + in_b[2]
+            shared_b = in_a[0].astype(np.int8) + in_a[1] + in_a[2]
+            bad = (shared_a != 2) | (shared_b != 2)
             if bad.any():
                 q = int(np.flatnonzero(bad)[0])
                 raise MeshError(f"quad {q} (0-based): elements {self._quads[q].tolist()} do not share one edge")
-            rows = np.arange(len(a))
-            i = np.argmin(in_b, axis=1)  # a's corner opposite the shared edge
-            far = b[rows, np.argmin(in_a, axis=1)]
-            out = np.stack([a[rows, i], a[rows, (i + 1) % 3], far, a[rows, (i + 2) % 3]], axis=1)
+            # a's corner opposite the shared edge, then a's next two corners and b's corner that a lacks
+            i = np.where(~in_b[0], 0, np.where(~in_b[1], 1, 2))
+            far = np.where(~in_a[0], b[0], np.where(~in_a[1], b[1], b[2]))
+            out = np.empty((len(i), 4), dtype=np.int64)
+            out[:, 0] = np.choose(i, a)
+            out[:, 1] = np.choose((i + 1) % 3, a)
+            out[:, 2] = far
+            out[:, 3] = np.choose((i + 2) % 3, a)
             return frozen(out)
 
         return self.cached("quad_nodes", build)
