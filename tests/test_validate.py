@@ -63,3 +63,19 @@ def test_a_short_real_run_through_the_command(tmp_path, capsys):
     cells = int(row.split("|")[2].replace(",", ""))
     assert 1000 < cells < 3000 and "| 8 |" in row and "20 (iteration limit)" in row
     assert (out / "L0_a8" / "log.simpleFoam").is_file()
+
+
+def test_the_figure_draws_each_level_the_limit_and_the_reference():
+    from airfoilmesh.study.convergence import convergence_figure
+
+    cells = (1000, 4000, 16000)
+    runs = runs_of([1.09 + 0.5 / n for n in cells], cells)
+    runs.append(ValidationRun(3, 64000, 10.0, math.nan, math.nan, math.nan, math.nan, 5, "failed", 1.0))
+    fig = convergence_figure(runs, family_convergence(runs[:3], [10.0], 3), {10.0: (1.0909, 0.01231)}, None, "t")
+    cl_ax, cd_ax = fig.axes
+    levels, limit, reference = cl_ax.get_lines()
+    assert list(levels.get_xdata()) == pytest.approx([n ** -0.5 for n in cells])  # the failed run left out
+    assert list(levels.get_ydata()) == pytest.approx([r.cl for r in runs[:3]])
+    assert limit.get_xdata()[0] == 0 and limit.get_ydata()[0] == pytest.approx(1.09, abs=1e-9)
+    assert reference.get_ydata()[0] == pytest.approx(1.0909) and cd_ax.get_lines()[-1].get_ydata()[0] == 0.01231
+    assert "order 2.00" in [t.get_text() for t in cl_ax.get_legend().get_texts()][1]

@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .cases import Flow, grid_convergence, write_case
+from .cases import Flow, grid_convergence, read_case_info, write_case
 from .cases.foamresults import force_coeffs, solver_log, yplus
 from .cases.foamrun import run_openfoam
 from .cases.gridconv import TMR_NACA0012_SA, TMR_PAGES, GridConvergence, cell_size
@@ -88,8 +88,10 @@ def validate(case: str, folder: str | os.PathLike, *, levels: int = 3, alphas: S
              iterations: int = 4000, log: Callable[[str], None] = print) -> Validation:
     """Run the family of validation ``case`` (a key of :data:`VALIDATIONS`) with simpleFoam and SA in ``folder``.
 
-    Each level and angle is a case folder ``L<level>_a<alpha>`` (kept, with its logs); ``iterations`` bounds each
-    run (it stops earlier when every residual is below 1e-6). Needs OpenFOAM (FileNotFoundError otherwise).
+    Each level and angle is a case folder ``L<level>_a<alpha>`` (kept, with its logs; a finished run of the same
+    mesh and flow found there is read, not run again); ``iterations`` bounds each run (it stops earlier when
+    every residual is below 1e-6). Writes ``validation.md`` (:func:`validation_table`) and ``validation.png`` (Cl
+    and Cd against the cell size). Needs OpenFOAM (FileNotFoundError otherwise).
 
     Raises
     ------
@@ -110,16 +112,41 @@ def validate(case: str, folder: str | os.PathLike, *, levels: int = 3, alphas: S
         for alpha in alphas:
             flow = Flow(mach=mach, reynolds=reynolds, alpha=alpha, model="spalart-allmaras", iterations=iterations,
                         wall="auto")
-            where = write_case(mesh, folder / f"L{level}_a{alpha:g}", flow=flow, curves=curves, force=True).folder
-            start = time.perf_counter()
-            done = run_openfoam(where, ["simpleFoam"], log="log.simpleFoam", timeout=None)
-            r = _result(where, level, _cells(mesh), alpha, time.perf_counter() - start, done.returncode == 0)
+            where = folder / f"L{level}_a{alpha:g}"
+            source = f"{case} level {level}: {_cells(mesh)} cells"
+            if _done(where, source, flow):
+                r = _result(where, level, _cells(mesh), alpha, math.nan, True)
+            else:
+                write_case(mesh, where, flow=flow, curves=curves, force=True, source=source)
+                start = time.perf_counter()
+                done = run_openfoam(where, ["simpleFoam"], log="log.simpleFoam", timeout=None)
+                r = _result(where, level, _cells(mesh), alpha, time.perf_counter() - start, done.returncode == 0)
             runs.append(r)
+            took = "read from an earlier run" if math.isnan(r.seconds) else f"{r.seconds:.0f} s"
             log(f"level {level}, alpha {alpha:g}: Cl {r.cl:.4f}, Cd {r.cd:.5f}, y+ {r.yplus_average:.2f} "
-                f"(max {r.yplus_max:.2f}), {r.iterations} iterations ({r.status}), {r.seconds:.0f} s")
+                f"(max {r.yplus_max:.2f}), {r.iterations} iterations ({r.status}), {took}")
     out = Validation(case, reynolds, mach, tuple(runs), family_convergence(runs, alphas, levels))
     atomic_write(folder / "validation.md", validation_table(out))
+    from .study.convergence import convergence_figure
+
+    reference = {float(a): v["CFL3D"] for a, v in TMR_NACA0012_SA.items()} if case == "naca0012" else {}
+    convergence_figure(out.runs, out.convergence, reference, folder / "validation.png",
+                       f"{case}: Spalart-Allmaras, Re = {reynolds:.3g}" + (" (dashed: the TMR's CFL3D)" if reference
+                                                                           else ""))
     return out
+
+
+def _done(case: Path, source: str, flow: Flow) -> bool:
+    """Whether ``case`` holds a finished simpleFoam run of this mesh and flow (then it is read, not run again)."""
+    try:
+        info = read_case_info(case)
+        log = (case / "log.simpleFoam").read_text()
+    except (InputError, OSError, UnicodeDecodeError):
+        return False
+    same = {k: info["flow"].get(k) for k in ("alpha", "mach", "model", "iterations")} == {
+        "alpha": flow.alpha, "mach": flow.mach, "model": flow.model, "iterations": flow.iterations}
+    return info.get("mesh") == source and same and info["flow"].get("reynolds") == flow.re and \
+        log.rstrip().endswith("End")
 
 
 def _result(case: Path, level: int, cells: int, alpha: float, seconds: float, ran: bool) -> ValidationRun:
