@@ -318,8 +318,8 @@ class WallLayers:
 
     Attributes
     ----------
-    target : float
-        The first-cell height asked for.
+    target : float or None
+        The first-cell height asked for (None: not known, the heights are only measured).
     first_height : (F,) float64
         The measured first-cell height on each face of the group (NaN where no quad stands on it).
     layers : (F,) int64
@@ -328,24 +328,32 @@ class WallLayers:
         The ratio of the heights of every two consecutive cells of the group's columns.
     max_angle, max_aspect : float
         The largest angle of the columns' triangles (degrees), the largest width / height of their quads.
+    midpoints : (F, 2) float64 or None
+        The faces' midpoints, where the first heights are plotted along the wall.
+    upper : (F,) bool or None
+        Whether the domain lies above the face (its left normal points up: an airfoil's upper side).
     """
 
-    target: float
+    target: float | None
     first_height: np.ndarray
     layers: np.ndarray
     growth: np.ndarray
     max_angle: float
     max_aspect: float
+    midpoints: np.ndarray | None = None
+    upper: np.ndarray | None = None
 
     @property
     def relative_error(self) -> np.ndarray:
-        """(F,) first height / target - 1."""
+        """(F,) first height / target - 1 (NaN without a target)."""
+        if self.target is None:
+            return np.full(self.first_height.shape, np.nan)
         return self.first_height / self.target - 1
 
     def within(self, tolerance: float) -> float:
         """The fraction of the group's faces whose first height is within ``tolerance`` of the target."""
         err = self.relative_error
-        return float(np.mean(np.abs(err) <= tolerance)) if err.size else float("nan")
+        return float(np.mean(np.abs(err) <= tolerance)) if err.size and self.target is not None else float("nan")
 
     def stats(self) -> dict:
         """min / median / max first height, the shares within 5 and 10 %, layers, growth, as a dict."""
@@ -399,24 +407,37 @@ class LayerReport:
                  f"{self.max_angle_quads:.1f}); {self.inverted} inverted"]
         for name, w in self.walls.items():
             s = w.stats()
-            lines.append(f"  {name}: first height min {s['first_min']:.4g} median {s['first_median']:.4g} max "
-                         f"{s['first_max']:.4g} (target {w.target:.4g}; {s['within_10']:.0%} of {s['faces']} faces "
-                         f"within 10 %); layers {s['layers_min']}-{s['layers_max']}; growth {s['growth_min']:.4g}-"
-                         f"{s['growth_max']:.4g}; largest angle {w.max_angle:.1f}; aspect ratio <= {w.max_aspect:.4g}")
+            target = ("no target given" if w.target is None else
+                      f"target {w.target:.4g}, median {s['first_median'] / w.target - 1:+.2%}; {s['within_5']:.0%} "
+                      f"of {s['faces']} faces within 5 %, {s['within_10']:.0%} within 10 %")
+            lines += [f"  {name}",
+                      f"    first height    min {s['first_min']:.4g}  median {s['first_median']:.4g}  max "
+                      f"{s['first_max']:.4g}   ({target})",
+                      f"    growth ratio    min {s['growth_min']:.4g}  median {s['growth_median']:.4g}  max "
+                      f"{s['growth_max']:.4g}   (layers per column {s['layers_min']}-{s['layers_max']})",
+                      f"    largest angle   {w.max_angle:.1f} degrees; aspect ratio (width / height) max "
+                      f"{w.max_aspect:.4g}"]
         if self.growth is not None:
             lines.append(f"  growth within 5 % of {self.growth:g}: {self.growth_within(0.05):.1%} of the layer pairs")
         return "\n".join(lines)
 
+    def summary(self) -> dict:
+        """The numbers of :meth:`format` as a dict (JSON-friendly): per wall group :meth:`WallLayers.stats`."""
+        return {"quads": self.quads, "max_angle": self.max_angle, "max_angle_quads": self.max_angle_quads,
+                "inverted": self.inverted, "growth": self.growth,
+                "growth_within_5": self.growth_within(0.05) if self.growth is not None else None,
+                "walls": {name: w.stats() for name, w in self.walls.items()}}
 
-def layer_report(mesh: Mesh, target, groups=None, growth: float | None = None) -> LayerReport:
+
+def layer_report(mesh: Mesh, target=None, groups=None, growth: float | None = None) -> LayerReport:
     """First-cell heights and growth of a mesh's boundary layers, measured on its quads; angles and aspect ratios.
 
     Parameters
     ----------
     mesh : Mesh
         A mesh with quads (:attr:`Mesh.quads`), e.g. from ``generate`` with ``boundary_layer``.
-    target : float or mapping of str to float
-        The first-cell height asked for, or one per group.
+    target : float or mapping of str to float, optional
+        The first-cell height asked for, or one per group (a group not in the mapping, or None: only measured).
     groups : sequence of str, optional
         The wall groups to measure; default: every boundary group a quad stands on.
     growth : float, optional
@@ -443,12 +464,16 @@ def layer_report(mesh: Mesh, target, groups=None, growth: float | None = None) -
         h, width = _cell_heights(mesh.nodes, mesh.quad_nodes, quad, bottom)
         ratio = h[:, 1:] / h[:, :-1]
         cells = quad[quad >= 0]
-        t = float(target[g] if isinstance(target, dict) or hasattr(target, "keys") else target)
+        t = target.get(g) if isinstance(target, dict) or hasattr(target, "keys") else target
+        faces = mesh.boundaries[g]
+        a, b = mesh.nodes[faces[:, 0]], mesh.nodes[faces[:, 1]]
         walls[g] = WallLayers(
-            target=t, first_height=h[:, 0] if h.shape[1] else np.full(len(quad), np.nan),
+            target=None if t is None else float(t),
+            first_height=h[:, 0] if h.shape[1] else np.full(len(quad), np.nan),
             layers=(quad >= 0).sum(axis=1), growth=ratio[np.isfinite(ratio)],
             max_angle=float(angles[mesh.quads[cells].ravel()].max()) if cells.size else float("nan"),
-            max_aspect=float(np.nanmax(width / h)) if cells.size else float("nan"))
+            max_aspect=float(np.nanmax(width / h)) if cells.size else float("nan"),
+            midpoints=0.5 * (a + b), upper=b[:, 0] > a[:, 0])
     area = element_areas(mesh.nodes, mesh.corners)
     return LayerReport(walls, None if growth is None else float(growth),
                        float(angles.max()) if angles.size else float("nan"),

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 from pathlib import Path
 
 from ..errors import InputError, quote
@@ -174,28 +175,106 @@ def _args_quality(p: argparse.ArgumentParser) -> None:
     add_input(p)
     p.add_argument("--plot", type=Path, metavar="FIG.png", help="also draw the histograms into FIG.png")
     p.add_argument("--json", action="store_true", help="print the numbers as JSON instead of the text report")
+    p.add_argument("--layer-plot", type=Path, metavar="FIG.png",
+                   help="a mesh with boundary layers (quads, from the sidecar beside a .gri): draw the first-cell "
+                        "height along each wall against its target into FIG.png")
+    target = p.add_mutually_exclusive_group()
+    target.add_argument("--config", type=Path, metavar="FILE.toml",
+                        help="the generate config the layer mesh was made with: each wall's target first height "
+                             "and the growth ratio (default: the heights are only measured)")
+    target.add_argument("--first-height", type=float, metavar="H", help="the target first-cell height of every wall")
+    p.add_argument("--levels", type=int, default=0, metavar="K",
+                   help="the mesh is the config's refined uniformly K times: the targets are halved K times (0)")
+
+
+def _figure_path(option: str, path: Path | None) -> None:
+    from ..formats.textio import check_output_path
+
+    if path is None:
+        return
+    if path.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise InputError(f"{option} {path}: expected a .png, .pdf or .svg file name")
+    check_output_path(path)
+
+
+def _layer_targets(args, mesh) -> tuple[dict | float | None, float | None]:
+    """The target first height (per wall group, or one for all) and growth ratio of ``quality``'s layer report:
+    from ``--config`` or ``--first-height``, halved ``--levels`` times; (None, None) when neither is given."""
+    if args.levels < 0:
+        raise InputError(f"--levels {args.levels}: expected a whole number >= 0")
+    scale = 0.5 ** args.levels
+    if args.first_height is not None:
+        if not args.first_height > 0 or args.first_height == float("inf"):
+            raise InputError(f"--first-height {args.first_height:g}: expected a finite height > 0")
+        return args.first_height * scale, None
+    if args.config is None:
+        return None, None
+    from ..config import load_config
+    from ..generate.viscous import first_heights
+
+    cfg = load_config(args.config)
+    if not hasattr(cfg, "elements") or cfg.spec.boundary_layer is None:
+        raise InputError(f"{args.config}: no [boundary_layer] table; expected the config the layer mesh was made "
+                         "with")
+    heights = {e.name: h * scale for e, h in zip(cfg.elements, first_heights(cfg.elements, cfg.spec))
+               if h is not None and e.name in mesh.boundaries}
+    if not heights:
+        raise InputError(f"{args.config}: none of its layered elements is a boundary group of {args.mesh} "
+                         f"({', '.join(mesh.boundaries)})")
+    growths = {cfg.spec.layers_of(name).growth for name in heights}
+    return heights, (growths.pop() if len(growths) == 1 else None)
+
+
+def _finite(value):
+    """``value`` with every NaN or infinite float replaced by None (strict JSON)."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def _cmd_quality(args) -> int:
-    from ..formats.textio import check_output_path
-    from ..mesh_quality import quality
+    from ..mesh_quality import layer_report, quality
 
-    if args.plot is not None and args.plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise InputError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
-    if args.plot is not None:
-        check_output_path(args.plot)
-    report = quality(read_mesh(args.mesh, args.input_format))
+    _figure_path("--plot", args.plot)
+    _figure_path("--layer-plot", args.layer_plot)
+    mesh = read_mesh(args.mesh, args.input_format)
+    layered = len(mesh.quads) > 0
+    if not layered and (args.layer_plot is not None or args.config is not None or args.first_height is not None):
+        raise InputError(f"{args.mesh}: no boundary layers (no quads in the mesh or its sidecar); --layer-plot, "
+                         "--config and --first-height apply to layer meshes")
+    report = quality(mesh)
+    layers = None
+    if layered:
+        target, growth = _layer_targets(args, mesh)
+        layers = layer_report(mesh, target, growth=growth)
     if args.json:
-        print(json.dumps(report.summary(), indent=2))
+        summary = report.summary()
+        if layers is not None:
+            summary["layers"] = layers.summary()
+        print(json.dumps(_finite(summary), indent=2))
     else:
         print(f"mesh              {args.mesh}")
         print(report.format())
+        if layers is not None:
+            print("")
+            print(layers.format())
     if args.plot is not None:
         from ..study.plot import quality_figure
 
         quality_figure(report, args.plot, title=f"{args.mesh.name}: {report.n_elements:,} elements")
         if not args.json:
             print(f"wrote {args.plot}")
+    if args.layer_plot is not None:
+        from ..study.plot import first_height_figure
+
+        first_height_figure([(args.mesh.name, layers)], args.layer_plot,
+                            title=f"{args.mesh.name}: first-cell height along the walls")
+        if not args.json:
+            print(f"wrote {args.layer_plot}")
     return 0
 
 
@@ -203,5 +282,6 @@ COMMANDS = {
     "refine": (_args_refine, _cmd_refine, "uniform, local (red-green) or sizing-function refinement, snapped to the "
                                           "curves"),
     "smooth": (_args_smooth, _cmd_smooth, "relaxation smoothing of the interior nodes, guarded against inversion"),
-    "quality": (_args_quality, _cmd_quality, "angles, aspect ratios, neighbour area ratios and their histograms"),
+    "quality": (_args_quality, _cmd_quality, "angles, aspect ratios, neighbour area ratios and their histograms; "
+                                             "on a layer mesh the first-cell heights and growth per wall"),
 }

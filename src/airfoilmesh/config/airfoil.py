@@ -34,7 +34,8 @@ from .flow import parse_flow
 from .passage import PassageConfig, parse_passage_config, passage_config_toml
 
 __all__ = ["Config", "Spot", "StudySpec", "parse_config", "load_config", "preset_config", "config_toml",
-           "default_spots", "preset_toml", "PRESETS", "MESH_KEYS", "naca0012_config_toml", "layers_toml_comment"]
+           "default_spots", "preset_toml", "PRESETS", "MESH_KEYS", "naca0012_config_toml", "layers_toml_comment",
+           "first_height_comment"]
 
 #: The MeshSpec fields as a config writes them (the far field's half width in [farfield], the rest in [mesh]).
 _FARFIELD_FIELDS = {"farfield_half_width": "half_width", "farfield_shape": "shape", "farfield_radius": "radius",
@@ -417,8 +418,6 @@ def config_toml(spec: MeshSpec | None = None) -> str:
 def layers_toml_comment(reynolds: float = 9e6) -> list[str]:
     """Comment lines: a ``[boundary_layer]`` table to start from, and the first heights of y+ = 1 by Reynolds
     number (Schlichting's flat plate, :func:`~airfoilmesh.geometry.first_height`)."""
-    from ..geometry.wall_units import first_height_table
-
     re = f"{reynolds:.3g}".replace("e+0", "e")
     return ["# [boundary_layer]          # quad layers on every element's wall (docs/guide/generate.md); a",
             "#                           # [boundary_layer.NAME] table changes these keys for element NAME",
@@ -426,28 +425,39 @@ def layers_toml_comment(reynolds: float = 9e6) -> list[str]:
             f"# reynolds = {re}".ljust(28) + "# of reference_length (default: the largest element's chord)",
             "# growth = 1.15             # ratio of consecutive layer heights",
             "# layers = 40               # default: the stacks grow until the layer height reaches the spacing",
-            "#", "# First-cell height for y+ = 1, in reference lengths: Cf = (2 log10 Re - 0.65)^-2.3,",
+            "#"] + first_height_comment()
+
+
+def first_height_comment(reynolds: Sequence[float] | None = None) -> list[str]:
+    """Comment lines: the formula and the table of first heights of y+ = 1 at ``reynolds`` (default
+    :data:`~airfoilmesh.geometry.wall_units.TABLE_REYNOLDS`), from :func:`~airfoilmesh.geometry.first_height`."""
+    from ..geometry.wall_units import TABLE_REYNOLDS, first_height_table
+
+    rows = first_height_table(TABLE_REYNOLDS if reynolds is None else reynolds)
+    return ["# First-cell height for y+ = 1, in reference lengths: Cf = (2 log10 Re - 0.65)^-2.3,",
             "# u_tau = U sqrt(Cf / 2), y = y+ nu / u_tau = y+ L / (Re sqrt(Cf / 2)).",
             "#   Re          Cf         first height"] + [
-            f"#   {f'{r:.3g}'.replace('e+0', 'e'):<11} {cf:<10.5f} {h:.3e}" for r, cf, h in first_height_table()]
+            f"#   {f'{r:.3g}'.replace('e+0', 'e'):<11} {cf:<10.5f} {h:.3e}" for r, cf, h in rows]
 
 
 def naca0012_config_toml() -> str:
     """The viscous NACA 0012 preset's config as TOML: the NASA TMR's section at Re = 6e6, y+ = 1 layers, a
     circular far field 500 chords out (docs/design/layers.md)."""
-    from ..geometry.wall_units import first_height
+    from ..geometry.wall_units import CHORD_REYNOLDS, first_height
 
     return "\n".join([
         "# airfoilmesh config: the viscous NACA 0012 of the NASA Turbulence Modeling Resource (TMR): its",
         "# sharp-trailing-edge section, chord 1, boundary layers of y+ = 1 at Re = 6 million, a circular",
-        "# far field 500 chords out. Lengths are in chords.", "",
+        "# far field 500 chords out. Lengths are in chords.", "#", *first_height_comment(CHORD_REYNOLDS), "",
         "[farfield]", 'shape = "circle"', "radius = 500.0", "",
         "[mesh]                     # no elements: the sizes as given (most of the cells are the layers')",
         "wall_size = 0.02", "wall_angle = 10.0", "box_size = 0.065", "farfield_size = 50.0", "",
         "[boundary_layer]", "y_plus = 1.0".ljust(27) + f"# a first height of {first_height(1.0, 6e6):.4g} chords",
         "reynolds = 6e6", "growth = 1.15", "",
         "[[element]]", 'name = "Airfoil"', 'naca = "0012"',
-        "tmr = true                 # the TMR's scaled formula, its trailing edge sharp"]) + "\n"
+        "tmr = true                 # the TMR's scaled formula, its trailing edge sharp", "",
+        "[study]                    # run --preset naca0012: the coarse mesh and its uniform levels",
+        "uniform_levels = 3         # level 3: about 1.15 million elements (a 53 MB .gri)"]) + "\n"
 
 
 def preset_config(name: str = "three-element") -> Config | PassageConfig:

@@ -9,10 +9,12 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["skin_friction", "first_height", "first_height_table", "TABLE_REYNOLDS"]
+__all__ = ["skin_friction", "first_height", "first_height_table", "TABLE_REYNOLDS", "CHORD_REYNOLDS"]
 
 #: The Reynolds numbers of the table that ``generate --print-config`` and docs/guide/generate.md show.
 TABLE_REYNOLDS = (1e5, 5e5, 1e6, 3e6, 6e6, 9e6, 1.5e7, 3e7)
+#: The short table of the README and of the NACA 0012 preset's config (the TMR's 6e6, the three-element's 9e6).
+CHORD_REYNOLDS = (1e6, 3e6, 6e6, 9e6)
 
 
 def skin_friction(reynolds):

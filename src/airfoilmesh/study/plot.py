@@ -2,7 +2,7 @@
 
 These modules are the only ones that import matplotlib (its Agg backend, never pyplot); the CLI and the studies
 import them when a figure is made. The code lives in :mod:`.edges` (which edges a view draws), :mod:`.layout`
-(sizes in inches, ticks), :mod:`.canvas` and :mod:`.png` (the file), :mod:`.draw` and :mod:`.figures`.
+(sizes in inches, ticks), :mod:`.canvas` and :mod:`.png` (the file), :mod:`.draw`, :mod:`.figures` and :mod:`.layerfig`.
 """
 
 from .canvas import FORMATS, save_figure
@@ -19,6 +19,7 @@ from .figures import (
                       relabel,
                       sampling_figure,
 )
+from .layerfig import first_height_figure
 
 __all__ = [
     "check_window",
@@ -36,6 +37,7 @@ __all__ = [
     "curved_edges",
     "field_figure",
     "projection_figure",
+    "first_height_figure",
     "save_figure",
     "relabel",
     "FORMATS",
