@@ -278,7 +278,7 @@ def _curved(result, order: int):
 def _args_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("config", nargs="?", type=Path, metavar="CONFIG.toml",
                    help="generate config plus a [study] table (default: the built-in three-element airfoil; a "
-                        "[passage] config runs the passage study)")
+                        "[passage] config runs the passage study, one with [boundary_layer] the viscous study)")
     p.add_argument("-o", "--output", type=Path, default=Path("airfoilmesh-study"), metavar="DIR",
                    help="output folder (default ./airfoilmesh-study)")
     p.add_argument("--quiet", action="store_true", help="print only errors")
@@ -295,6 +295,8 @@ def _cmd_run(args) -> int:
     cfg = _config(args.config, args.preset)
     if hasattr(cfg, "passage"):
         from ..study.passage import run_passage_study as study
+    elif cfg.spec.boundary_layer is not None:  # a layer mesh: the viscous study (run --preset naca0012)
+        from ..study.viscous import run_viscous_study as study
     else:
         from ..study import run_study as study
     result = study(cfg, args.output, quiet=args.quiet, figures=not args.no_figures, case=args.case)
@@ -353,7 +355,8 @@ def _cmd_bench(args) -> int:
 COMMANDS = {
     "bench": (_args_bench, _cmd_bench, "time airfoilmesh against scikit-fem, Gmsh and meshio on the same meshes"),
     "run": (_args_run, _cmd_run, "the three-element airfoil's whole study: coarse mesh, local and uniform "
-                                 "refinement, figures, report (--preset passage: the blade passage's study)"),
+                                 "refinement, figures, report (--preset passage: the blade passage's study; "
+                                 "--preset naca0012 or a config with [boundary_layer]: the viscous study)"),
     "generate": (_args_generate, _cmd_generate, "coarse mesh with Gmsh around the preset or a config's airfoil, or "
                                                 "of a periodic blade passage (--preset passage)"),
     "info": (_args_info, _cmd_info, "nodes, elements per group and order, boundary groups, bounding box"),

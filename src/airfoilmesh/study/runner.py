@@ -138,10 +138,10 @@ def check_meshes(result: StudyOutputs, meshes: Mapping[str, Mesh]) -> None:
 
 
 def write_meshes(folder: Path, meshes: Mapping[str, Mesh], curves) -> None:
-    """Write each mesh as ``folder / NAME.gri`` with its curves' sidecar."""
+    """Write each mesh as ``folder / NAME.gri`` with its curves' sidecar (and its quads, on a layer mesh)."""
     for name, mesh in meshes.items():
         write_gri(mesh, folder / f"{name}.gri")
-        write_sidecar(folder / f"{name}.gri", curves)
+        write_sidecar(folder / f"{name}.gri", curves, mesh.quads)
 
 
 def read_back(result: StudyOutputs, names: Iterable[str]) -> None:
