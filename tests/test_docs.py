@@ -248,3 +248,28 @@ def test_every_relative_link_points_to_a_file_and_heading_that_exist():
 
 def test_the_design_pages_docs_index_links_exist():
     assert sorted(str(p.relative_to(ROOT)) for p in DESIGN if not p.exists()) == []
+
+
+def test_readme_first_height_table_is_the_wall_units_correlation():
+    """The README's table of first heights (y+ = 1, c = 1) is geometry/wall_units' to the digits it prints, and
+    its formula is the one wall_units computes: the README cannot drift from the code."""
+    from airfoilmesh.geometry.wall_units import CHORD_REYNOLDS, first_height_table
+
+    text = README.read_text()
+    assert "Cf = (2 log10 Re − 0.65)^−2.3" in text and "y = y+ c / (Re √(Cf / 2))" in text
+    rows = re.findall(r"^\| (\d(?:\.\d+)?e\d+) \| (0\.\d+) \| (\d\.\d+e-\d+) \|$", text, flags=re.M)
+    assert [float(re_) for re_, _, _ in rows] == list(CHORD_REYNOLDS)
+    for (re_, cf, h), (_, cf_code, h_code) in zip(rows, first_height_table(CHORD_REYNOLDS)):
+        assert cf == f"{cf_code:.5f}", re_
+        assert h == f"{h_code:.3e}".replace("e-0", "e-"), re_
+
+
+def test_readme_viscous_config_is_the_example_file():
+    """The README's three-element config at Re = 9e6 is examples/three-element-viscous.toml (same elements,
+    mesh and layers; the file adds comments and its [study])."""
+    from airfoilmesh.config import load_config, parse_config
+
+    (block,) = [b for b in blocks(README) if b.note == "file: viscous.toml"]
+    shown, example = parse_config(block.body), load_config(ROOT / "examples" / "three-element-viscous.toml")
+    assert shown.spec == example.spec
+    assert [e.name for e in shown.elements] == [e.name for e in example.elements] == ["Slat", "Main", "Flap"]
