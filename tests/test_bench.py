@@ -51,6 +51,13 @@ def test_run_bench_small():
     assert notes[(op, "gmsh setOrder(3), wall on its circle")] == notes[(op, "airfoilmesh")]
     assert all(r.seconds is not None and r.seconds > 0 for r in result.rows)
     assert any(r.peak_bytes for r in result.rows if r.library.startswith("airfoilmesh"))
+    for op, low, high in (("generate NACA 0012 preset (layers, y+ 1)", 15_000, 22_000),  # issue 20's rows
+                          ("generate three-element with layers (y+ 1)", 25_000, 36_000)):
+        rows = [r for r in result.rows if r.operation == op]
+        assert len(rows) == 2  # at each size (both small): its own mesh, the same each time
+        for row in rows:
+            assert low <= row.elements <= high and row.note.endswith(" quads"), (op, row)
+            assert row.note.startswith(f"{row.elements:,} elements")
     assert len(result.slopes) >= 5 and all(np.isfinite(v) for v in result.slopes.values())
     table = format_table(result)
     assert "| uniform refinement |" in table and "x |" in table and "bytes per output element" in table

@@ -164,3 +164,11 @@ def test_three_element_viscous_example_meets_its_first_height():
     assert report.inverted == 0 and report.max_angle <= MAX_ANGLE
     assert cfg.spec.layers_of("Slat").growth == 1.12 and cfg.study.uniform_levels == 2
     assert re.search(r"uniform_levels = 2\b", EXAMPLE.read_text())
+
+
+def test_the_example_file_is_the_three_element_viscous_preset(capsys):
+    assert main(["generate", "--print-config", "--preset", "three-element-viscous"]) == 0
+    assert capsys.readouterr().out == EXAMPLE.read_text()
+    from airfoilmesh.config import preset_config
+
+    assert preset_config("three-element-viscous").spec == load_config(EXAMPLE).spec

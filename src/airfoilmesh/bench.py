@@ -173,6 +173,26 @@ def _ours_passage(n_elements: int) -> list[Op]:
     return ops
 
 
+def _ours_layers(n_elements: int) -> list[Op]:
+    """Generation of the viscous presets (issue 20: at most 2 s each): the NASA TMR's NACA 0012 and the
+    three-element airfoil with layers of y+ = 1, the Gmsh session, the layers, the merge and the ``Mesh``. Their
+    size does not grow with N: at the small sizes only, as the passage's refine size loop."""
+    if n_elements > 20_000:
+        return []
+    from .config import preset_config
+    from .generate import generate
+
+    ops = []
+    for name, preset in (("generate NACA 0012 preset (layers, y+ 1)", "naca0012"),
+                         ("generate three-element with layers (y+ 1)", "three-element-viscous")):
+        cfg = preset_config(preset)
+        made = generate(cfg.elements, cfg.spec).mesh
+        ops.append(Op(name, "airfoilmesh (Gmsh)", lambda cfg=cfg: cfg, lambda c: generate(c.elements, c.spec),
+                      elements=made.n_elements,
+                      note=lambda r: f"{r.mesh.n_elements:,} elements, {len(r.mesh.quads):,} quads"))
+    return ops
+
+
 def _our_families(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> list[Callable[[], list[Op]]]:
     """Our operations on the annulus as families, each built when called (a family shares its inputs), so that
     a process timing one first call builds only that operation's family."""
@@ -204,6 +224,7 @@ def _our_families(mesh: Mesh, curves: dict, marked: np.ndarray, tmp: Path) -> li
                  Op("file read", "airfoilmesh .gri", written, read_gri)],
         lambda: _ours_adapt(fresh, curves, tmp),
         lambda: _ours_passage(mesh.n_elements),
+        lambda: _ours_layers(mesh.n_elements),
         lambda: _ours_formats(fresh, tmp),
         lambda: [Op(f"partition {PARTITION_PARTS} parts", "airfoilmesh", fresh,
                     lambda m: partition(m, PARTITION_PARTS))],

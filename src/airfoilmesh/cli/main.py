@@ -146,10 +146,12 @@ def _args_generate(p: argparse.ArgumentParser) -> None:
 
 
 def _add_preset(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--preset", choices=("three-element", "passage", "naca0012"), default=None,
+    p.add_argument("--preset", choices=("three-element", "passage", "naca0012", "three-element-viscous"),
+                   default=None,
                    help="the built-in config: three-element (slat, main element and flap; the default), passage "
-                        "(a periodic turbine blade passage) or naca0012 (the NASA TMR's NACA 0012 with boundary "
-                        "layers of y+ = 1 at Re = 6e6, a circular far field 500 chords out)")
+                        "(a periodic turbine blade passage), naca0012 (the NASA TMR's NACA 0012 with boundary "
+                        "layers of y+ = 1 at Re = 6e6, a circular far field 500 chords out) or "
+                        "three-element-viscous (the three-element airfoil with layers of y+ = 1 at Re = 9e6)")
 
 
 def _config(path: Path | None, preset: str | None):

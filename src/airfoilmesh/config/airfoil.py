@@ -35,7 +35,7 @@ from .passage import PassageConfig, parse_passage_config, passage_config_toml
 
 __all__ = ["Config", "Spot", "StudySpec", "parse_config", "load_config", "preset_config", "config_toml",
            "default_spots", "preset_toml", "PRESETS", "MESH_KEYS", "naca0012_config_toml", "layers_toml_comment",
-           "first_height_comment"]
+           "first_height_comment", "three_element_viscous_toml"]
 
 #: The MeshSpec fields as a config writes them (the far field's half width in [farfield], the rest in [mesh]).
 _FARFIELD_FIELDS = {"farfield_half_width": "half_width", "farfield_shape": "shape", "farfield_radius": "radius",
@@ -462,8 +462,9 @@ def naca0012_config_toml() -> str:
 
 def preset_config(name: str = "three-element") -> Config | PassageConfig:
     """A built-in config: the three-element airfoil with the default mesh and study (the default, docs/reference.md
-    [R13]), ``"passage"``, the blade passage of [R15] (:func:`passage_config_toml`), or ``"naca0012"``, the TMR's
-    viscous NACA 0012 (:func:`naca0012_config_toml`)."""
+    [R13]), ``"passage"``, the blade passage of [R15] (:func:`passage_config_toml`), ``"naca0012"``, the TMR's
+    viscous NACA 0012 (:func:`naca0012_config_toml`), or ``"three-element-viscous"``
+    (:func:`three_element_viscous_toml`)."""
     return parse_config(preset_toml(name))
 
 
@@ -498,9 +499,34 @@ def _ends(element: AirfoilElement) -> tuple[tuple[str, np.ndarray], tuple[str, n
     return ("leading edge", element.leading_edge), ("trailing edge", element.trailing_edge)
 
 
-PRESETS = ("three-element", "passage", "naca0012")
+def three_element_viscous_toml() -> str:
+    """The three-element airfoil with boundary layers of y+ = 1 at Re = 9e6 as TOML (the preset
+    ``three-element-viscous``, ``examples/three-element-viscous.toml``)."""
+    from ..geometry.wall_units import first_height
+
+    return "\n".join([
+        "# airfoilmesh config: the built-in three-element airfoil (slat, main element, flap) with boundary",
+        "# layers of y+ = 1 at Re = 9 million on every element, a circular far field 500 chords out. Lengths",
+        "# are in chords of the main element. No [[element]] tables: the preset's three elements.",
+        "#   airfoilmesh generate --config three-element-viscous.toml -o viscous.gri",
+        "#   airfoilmesh run three-element-viscous.toml -o viscous-study      (the viscous study)", "",
+        "[farfield]", 'shape = "circle"', "radius = 500.0", "",
+        "[mesh]                     # no elements: the sizes as given (most of the cells are the layers')",
+        "wall_size = 0.02", "wall_angle = 10.0", "",
+        "[boundary_layer]",
+        "y_plus = 1.0".ljust(27) + f"# the first cell's y+ (a first height of {first_height(1.0, 9e6):.4g} chords)",
+        "reynolds = 9e6             # of reference_length: by default the largest element's chord",
+        "growth = 1.15", "",
+        "[boundary_layer.Slat]      # the slat's own keys: a gentler growth in its cove",
+        "growth = 1.12", "",
+        "[study]                    # run: the coarse layer mesh and its uniform levels",
+        "uniform_levels = 2         # 3 makes about 1.9 million elements"]) + "\n"
+
+
+PRESETS = ("three-element", "passage", "naca0012", "three-element-viscous")
 """The built-in configs: the three-element airfoil (the default, docs/reference.md [R13]), the blade passage
-([R15]) and the viscous NACA 0012 of the NASA TMR (docs/design/layers.md)."""
+([R15]), the viscous NACA 0012 of the NASA TMR (docs/design/layers.md) and the three-element airfoil with layers
+at Re = 9e6."""
 
 
 def preset_toml(name: str = "three-element") -> str:
@@ -509,6 +535,8 @@ def preset_toml(name: str = "three-element") -> str:
         raise ConfigError(f"unknown preset {quote(name)}; expected one of {', '.join(PRESETS)}")
     if name == "naca0012":
         return naca0012_config_toml()
+    if name == "three-element-viscous":
+        return three_element_viscous_toml()
     return passage_config_toml() if name == "passage" else config_toml()
 
 
