@@ -134,6 +134,10 @@ def test_first_height_figure_draws_every_level_against_its_target(study):
         colours = {line.get_color() for line in measured[2 * k: 2 * k + 2]}
         assert len(colours) == 1  # one colour per level
     assert len({line.get_color() for line in measured}) == 3
+    y0, y1 = ax.get_ylim()
+    shown = [t for t in ax.get_yticks() if y0 <= t <= y1]
+    assert len(shown) >= 3  # the decade the heights lie in is ticked at 1, 2, 3, 5 times a power of ten
+    assert y0 < H6 / 4 * 0.95 and y1 > H6 * 1.05  # every level and its band in view
 
 
 def test_run_dispatches_layer_configs_to_the_viscous_study(tmp_path, capsys):

@@ -36,7 +36,7 @@ def _sides(w) -> list[tuple[str, np.ndarray]]:
 
 
 def _log_axis(ax, reports, group: str) -> None:
-    """A log y axis spanning the group's heights and targets, at least a factor 4, ticked at 1, 2 and 5 times
+    """A log y axis spanning the group's heights and targets, at least a factor 4, ticked at 1, 2, 3 and 5 times
     powers of ten (the heights of a y+ = 1 mesh lie within one decade)."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
@@ -48,7 +48,7 @@ def _log_axis(ax, reports, group: str) -> None:
         lo, hi = mid / 2.0, mid * 2.0
     ax.set_yscale("log")
     ax.set_ylim(lo / 1.25, hi * 1.25)
-    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 3.0, 5.0)))
     ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.0e}".replace("e-0", "e-")))
     ax.yaxis.set_minor_formatter(NullFormatter())
 
