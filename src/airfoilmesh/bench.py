@@ -146,13 +146,7 @@ def _ours_passage(n_elements: int) -> list[Op]:
     curves = dict(gen.curves)
     big = refine_uniform(gen.mesh, curves=curves, levels=levels).mesh if levels else gen.mesh
 
-    def copier(m: Mesh) -> Callable[[], Mesh]:
-        nodes, tri = m.nodes.copy(), m.elements.copy()
-        groups = {k: v.copy() for k, v in m.boundaries.items()}
-        pairs = [(k, v.copy()) for k, v in m.periodic]
-        return lambda: Mesh(nodes, tri, groups, pairs)
-
-    fresh = copier(big)
+    fresh = _copier(big)
     walls = Walls(curves, passage.axial)
     rng = np.random.default_rng(0)
     box = passage.boundary()
@@ -165,7 +159,7 @@ def _ours_passage(n_elements: int) -> list[Op]:
     if n_elements <= 20_000:
         coarse = generate_passage(passage).mesh
         sizing = SizingFunction.for_walls(walls)
-        ops.append(Op(f"refine size loop to ~{PASSAGE_REFINED_ELEMENTS:,} (passage)", "airfoilmesh", copier(coarse),
+        ops.append(Op(f"refine size loop to ~{PASSAGE_REFINED_ELEMENTS:,} (passage)", "airfoilmesh", _copier(coarse),
                       lambda m: refine_size(m, sizing, elements=PASSAGE_REFINED_ELEMENTS, curves=curves, walls=walls),
                       elements=coarse.n_elements,
                       note=lambda r: f"{r.counts[0]:,} -> {r.mesh.n_elements:,} in {r.cycles} cycles, "
@@ -173,16 +167,38 @@ def _ours_passage(n_elements: int) -> list[Op]:
     return ops
 
 
-def _ours_layers(n_elements: int) -> list[Op]:
-    """Generation of the viscous presets (issue 20: at most 2 s each): the NASA TMR's NACA 0012 and the
-    three-element airfoil with layers of y+ = 1, the Gmsh session, the layers, the merge and the ``Mesh``. Their
-    size does not grow with N: at the small sizes only, as the passage's refine size loop."""
-    if n_elements > 20_000:
-        return []
-    from .config import preset_config
-    from .generate import generate
+def _copier(m: Mesh) -> Callable[[], Mesh]:
+    """A maker of fresh copies of ``m`` (nothing cached on them), its quads included."""
+    nodes, tri = m.nodes.copy(), m.elements.copy()
+    groups = {k: v.copy() for k, v in m.boundaries.items()}
+    pairs = [(k, v.copy()) for k, v in m.periodic]
+    quads = m.quads.copy()
+    return lambda: Mesh(nodes, tri, groups, pairs, quads=quads)
 
-    ops = []
+
+def _ours_layers(n_elements: int) -> list[Op]:
+    """The viscous NACA 0012 preset's layer mesh refined uniformly to about N elements: its uniform refinement
+    (N/4 in, walls snapped, the stacks moved with them, the quads kept) and its walls curved to q = 3 (the
+    curvature carried up the layers, every moved element certified), beside the isotropic annulus's rows. And,
+    at the small sizes only (it does not grow with N), the generation of the viscous presets (at most 2 s
+    each): the TMR's NACA 0012 and the three-element airfoil with layers of y+ = 1."""
+    from .config import preset_config
+    from .curving import curve
+    from .generate import generate
+    from .refine import refine_uniform
+
+    naca = generate(*(lambda c: (c.elements, c.spec))(preset_config("naca0012")))
+    curves = dict(naca.curves)
+    levels = max(0, int(round(math.log(max(n_elements, 1) / naca.mesh.n_elements, 4))))
+    inner = refine_uniform(naca.mesh, curves=curves, levels=levels - 1).mesh if levels > 1 else naca.mesh
+    outer = refine_uniform(inner, curves=curves).mesh if levels else naca.mesh
+    ops = [Op("uniform refinement (layer mesh, N/4 in)", "airfoilmesh (snapped)", _copier(inner),
+              lambda m: refine_uniform(m, curves=curves), elements=inner.n_elements,
+              note=lambda r: f"{len(r.mesh.quads):,} quads"),
+           Op("curve walls to q=3 (layer mesh)", "airfoilmesh", _copier(outer), lambda m: curve(m, 3, curves=curves),
+              elements=outer.n_elements, note=lambda r: scaled_note(r.bounds))]
+    if n_elements > 20_000:
+        return ops
     for name, preset in (("generate NACA 0012 preset (layers, y+ 1)", "naca0012"),
                          ("generate three-element with layers (y+ 1)", "three-element-viscous")):
         cfg = preset_config(preset)
