@@ -279,9 +279,9 @@ def test_the_curved_preset_round_trips(tmp_path):
 
 
 # ------------------------------------------------------------------------------------------ bad input
-def test_quadrangles_are_a_clear_error(session, tmp_path):
-    path = gmsh_mesh(session, SQUARE_GEO + "Recombine Surface{1};\n", tmp_path / "quads.msh")
-    with pytest.raises(FormatError, match=r"quadrangle.*expected triangles") as err:
+def test_curved_quadrangles_are_a_clear_error(session, tmp_path):
+    path = gmsh_mesh(session, SQUARE_GEO + "Recombine Surface{1};\n", tmp_path / "quads.msh", order=2)
+    with pytest.raises(FormatError, match=r"quadrangle element.*Gmsh type 10.*expected triangles and 4-node") as err:
         read_msh(path)
     assert str(err.value).startswith(str(path))
 

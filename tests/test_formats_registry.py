@@ -113,8 +113,11 @@ def test_content_not_matching_its_extension(tmp_path, capsys, test_gri, wrong):
     assert not (tmp_path / "out.su2").exists()
 
 
-def test_msh_with_quads(tmp_path, capsys):
+def test_a_gmsh_quad_mesh_converts_to_paired_triangles_and_back_to_hexahedra(tmp_path, capsys):
     import gmsh
+
+    from airfoilmesh.formats.openfoam import load_polymesh
+    from airfoilmesh.formats.sidecar import find_sidecar_quads
 
     gmsh.initialize(readConfigFiles=False, interruptible=False)
     gmsh.option.setNumber("General.Terminal", 0)
@@ -123,11 +126,18 @@ def test_msh_with_quads(tmp_path, capsys):
     gmsh.model.occ.synchronize()
     gmsh.model.mesh.setRecombine(2, 1)
     gmsh.model.mesh.generate(2)
+    n_quads = len(gmsh.model.mesh.getElementsByType(3)[0])
     gmsh.write(str(tmp_path / "quads.msh"))
     gmsh.finalize()
-    err = one_line_error(capsys, convert(tmp_path / "quads.msh", tmp_path / "out.gri"))
-    assert "quadrangle element(s)" in err and "expected triangles" in err
-    assert not (tmp_path / "out.gri").exists()
+    assert convert(tmp_path / "quads.msh", tmp_path / "out.gri") == 0
+    capsys.readouterr()
+    tri = read_gri(tmp_path / "out.gri")  # .gri: the triangles; the sidecar: their pairs
+    quads = find_sidecar_quads(tmp_path / "out.gri")
+    assert n_quads > 4 and tri.n_elements == 2 * n_quads and len(quads) == n_quads
+    assert am.verify(tri.replace(quads=quads)).ok
+    assert convert(tmp_path / "out.gri", f"{tmp_path}/case/") == 0
+    pm = load_polymesh(tmp_path / "case" / "constant" / "polyMesh")
+    assert pm.n_cells == n_quads and (pm.sizes[-2 * n_quads:] == 4).all()  # front and back: 4-point faces
 
 
 def test_su2_with_3d_elements(tmp_path, capsys):

@@ -211,12 +211,14 @@ def test_lines_without_groups_become_one_group(tmp_path):
 
 
 # ------------------------------------------------------------------------------------------ bad input
-def test_quads_and_3d_cells_are_errors(tmp_path):
+def test_curved_quads_and_3d_cells_are_errors(tmp_path):
     meshio = pytest.importorskip("meshio")
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1.0]])
-    meshio.write(tmp_path / "quad.vtu", meshio.Mesh(pts[:4] * [1, 1, 0], [("quad", [[0, 1, 2, 3]])]))
-    with pytest.raises(FormatError, match=r"1 quadrilateral cell\(s\) \(VTK type 9, not a triangle\)"):
-        read_vtu(tmp_path / "quad.vtu")
+    quad8 = np.array([[0, 0, 0], [2, 0, 0], [2, 2, 0], [0, 2, 0], [1, 0, 0], [2, 1, 0], [1, 2, 0], [0, 1, 0.0]])
+    meshio.write(tmp_path / "quad8.vtu", meshio.Mesh(quad8, [("quad8", [list(range(8))])]))
+    with pytest.raises(FormatError, match=r"1 quadratic quadrilateral cell\(s\) \(VTK type 23, not a triangle or "
+                                          r"4-point quad\)"):
+        read_vtu(tmp_path / "quad8.vtu")
     meshio.write(tmp_path / "tet.vtu", meshio.Mesh(pts, [("tetra", [[0, 1, 3, 4]])]))
     with pytest.raises(FormatError, match=r"tetrahedron cell\(s\) \(VTK type 10, a 3D cell\)"):
         read_vtu(tmp_path / "tet.vtu")

@@ -57,7 +57,7 @@ def _cmd_adapt(args) -> int:
                    curves=curves, faces=args.faces, omega=omega)
 
     files = {side["history"]: history_bytes(result.history), side["parents"]: parent_map_text(result.parents)}
-    written = write_mesh(result.mesh, out, curves, fmt, args.strict)  # first: it may refuse (--strict)
+    written = write_mesh(result.mesh, out, curves, fmt, args.strict, args.triangles)  # first: it may refuse (--strict)
     for path, data in files.items():
         atomic_write(path, data)
     if result.n_marked == 0:

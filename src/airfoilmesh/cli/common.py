@@ -16,11 +16,14 @@ from pathlib import Path
 from ..errors import InputError
 
 __all__ = ["add_input", "add_output", "read_mesh", "check_output", "check_order", "read_checked", "write_mesh",
-           "side_path", "load_geometry", "curves_for", "checked_omega", "summary", "MESH_INPUT", "MESH_OUTPUT"]
+           "side_path", "load_geometry", "curves_for", "checked_omega", "summary", "MESH_INPUT", "MESH_OUTPUT",
+           "TRIANGLES_HELP"]
 
 MESH_INPUT = "a .gri, .msh, .su2 or .vtu file or an OpenFOAM case folder (any format convert reads)"
 MESH_OUTPUT = ("the mesh to write, in the format its name says: .gri, .su2, .msh, .vtu, or an OpenFOAM case "
                "folder NAME/; NAME.geom.json (the curves) goes beside it")
+TRIANGLES_HELP = ("write each boundary-layer quad as its two triangles (by default .msh, .su2, .vtu and OpenFOAM "
+                  "write the quads as quadrilaterals, hexahedra in OpenFOAM; .gri always writes triangles)")
 # What the sniffed first bytes of a file say (formats.common.sniff) -> the format that reads it.
 _SNIFFED = {"a .gri file": "gri", "a Gmsh .msh file": "msh", "an SU2 file": "su2", "an XML file (VTK .vtu?)": "vtu"}
 
@@ -34,7 +37,8 @@ def add_input(p: argparse.ArgumentParser, help: str = MESH_INPUT) -> None:
 
 
 def add_output(p: argparse.ArgumentParser, default: str | None = None, side: str = "") -> None:
-    """``-o OUT`` (kept as written: a trailing / names an OpenFOAM folder), ``--format`` and ``--strict``."""
+    """``-o OUT`` (kept as written: a trailing / names an OpenFOAM folder), ``--format``, ``--strict`` and
+    ``--triangles``."""
     need = {"default": default} if default is not None else {"required": True}
     p.add_argument("-o", "--output", metavar="OUT", **need,
                    help=MESH_OUTPUT + side + (f" (default {default})" if default else ""))
@@ -44,6 +48,7 @@ def add_output(p: argparse.ArgumentParser, default: str | None = None, side: str
     p.add_argument("--strict", action="store_true",
                    help="refuse to write what the format cannot hold (curved elements in SU2 and OpenFOAM, periodic "
                         "pairs in SU2) instead of writing the rest with one warning")
+    p.add_argument("--triangles", action="store_true", help=TRIANGLES_HELP)
 
 
 # ---------------------------------------------------------------------------------------------- reading
@@ -140,12 +145,15 @@ def read_checked(args):
 
 
 def write_mesh(mesh, out: str | os.PathLike, curves: dict | None, fmt=None, strict: bool = False,
-               **options) -> list[Path]:
-    """Write ``mesh`` to ``out`` in ``fmt`` (default: the name's) and, with ``curves``, its sidecar beside it."""
+               triangles: bool = False, **options) -> list[Path]:
+    """Write ``mesh`` to ``out`` in ``fmt`` (default: the name's) and, with ``curves`` or quads, its sidecar beside it
+    (``triangles``: the quads written as their two triangles, and left out of the sidecar)."""
     from ..formats.registry import format_of
     from ..formats.sidecar import write_sidecar
 
     fmt = fmt or format_of(out)
+    if triangles and len(mesh.quads):
+        mesh = mesh.replace(quads=None)
     try:
         written = [fmt.write(mesh, out, strict=strict, **options)]
     except InputError as exc:  # a refusal of the writer's own (--strict): name the file

@@ -12,7 +12,7 @@ import argparse
 import logging
 from pathlib import Path
 
-from .common import check_output, read_mesh, write_mesh
+from .common import TRIANGLES_HELP, check_output, read_mesh, write_mesh
 
 log = logging.getLogger("airfoilmesh")
 
@@ -29,6 +29,7 @@ def _args_convert(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strict", action="store_true",
                    help="refuse to write what the format cannot hold (curved elements in SU2 and OpenFOAM, periodic "
                         "pairs in SU2) instead of writing the rest with one warning")
+    p.add_argument("--triangles", action="store_true", help=TRIANGLES_HELP)
     p.add_argument("--thickness", type=float, default=1.0, metavar="T",
                    help="OpenFOAM: extrusion depth of the one cell thick mesh (default 1)")
 
@@ -44,7 +45,7 @@ def _cmd_convert(args) -> int:
     curves = find_sidecar(args.input)  # the curves go with the mesh: beside the output too
     log.info("read %s: %d nodes, %d elements", args.input, mesh.n_nodes, mesh.n_elements)
     options = {"thickness": args.thickness} if out.name == "openfoam" else {}
-    written = write_mesh(mesh, args.output, curves, out, args.strict, **options)
+    written = write_mesh(mesh, args.output, curves, out, args.strict, args.triangles, **options)
     print(*written, sep="\n")
     return 0
 

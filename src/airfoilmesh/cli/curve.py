@@ -95,7 +95,7 @@ def _cmd_curve(args) -> int:
     for w in caught:  # the library's warnings, each one line naming the file
         warnings.warn(f"{args.mesh}: {w.message}", stacklevel=1)
     out = result.mesh
-    written = write_mesh(out, args.output, curves, fmt, args.strict)
+    written = write_mesh(out, args.output, curves, fmt, args.strict, args.triangles)
     sizes = [len(g) for g in out.element_groups]
     groups = ", ".join(f"{n:,} of order {k}" for n, k in zip(sizes, out.orders))
     print(f"{out.n_elements:,} elements ({groups}), {mesh.n_nodes:,} -> {out.n_nodes:,} nodes")

@@ -215,7 +215,7 @@ def _cmd_generate(args) -> int:
     if order > 1:
         result, curved = _curved(result, order)
         counts += "\n" + curved
-    mesh, *sidecar = write_mesh(result.mesh, args.output, result.curves, fmt, args.strict)
+    mesh, *sidecar = write_mesh(result.mesh, args.output, result.curves, fmt, args.strict, args.triangles)
     for path in (mesh, atomic_write(geo, result.geo), *sidecar):
         print(path)
     print(counts, file=sys.stderr)
@@ -244,7 +244,7 @@ def _generate_passage(args, cfg, order: int | None, fmt, geo: Path) -> int:
     if spec.size == "sizing":
         sizing = cfg.sizing.function(Walls(cfg.passage.walls, cfg.passage.axial))
     result = generate_passage(cfg.passage, spec=spec, sizing=sizing)
-    mesh, *sidecar = write_mesh(result.mesh, args.output, result.curves, fmt, args.strict)
+    mesh, *sidecar = write_mesh(result.mesh, args.output, result.curves, fmt, args.strict, args.triangles)
     for path in (mesh, atomic_write(geo, result.geo), *sidecar):
         print(path)
     asked = f"asked for {spec.elements:,} ± {spec.tolerance:.0%}" if spec.elements else "sizes as given"

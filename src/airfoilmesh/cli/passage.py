@@ -95,7 +95,7 @@ def _size(args) -> int:
         result = refine_size(mesh, sizing, curves=curves, **kw)
     else:
         result = refine_size(mesh, sizing, elements=target, curves=curves, **kw)
-    written = write_mesh(result.mesh, args.output, curves, fmt, args.strict)
+    written = write_mesh(result.mesh, args.output, curves, fmt, args.strict, args.triangles)
     print(result.format())
     summary(mesh, result.mesh, written)
     return 0

@@ -107,7 +107,7 @@ def _cmd_uniform(args) -> int:
                          f"{mesh.n_elements:,}; expected at most {MAX_ELEMENTS:,}")
     curves = curves_for(args.mesh, args.geometry, mesh)
     out = refine_uniform(mesh, curves=curves, levels=args.levels).mesh
-    summary(mesh, out, write_mesh(out, args.output, curves, fmt, args.strict))
+    summary(mesh, out, write_mesh(out, args.output, curves, fmt, args.strict, args.triangles))
     return 0
 
 
@@ -129,7 +129,7 @@ def _cmd_local(args) -> int:
     result = refine_marked(mesh, marked, omega=omega, curves=curves)
     log.info("%d elements marked, %d edges split, %d green elements", result.marked, result.split_edges,
              result.n_green)
-    summary(mesh, result.mesh, write_mesh(result.mesh, args.output, curves, fmt, args.strict))
+    summary(mesh, result.mesh, write_mesh(result.mesh, args.output, curves, fmt, args.strict, args.triangles))
     return 0
 
 
@@ -161,7 +161,7 @@ def _cmd_smooth(args) -> int:
     else:
         curves = find_sidecar(args.mesh)  # only passed on to the output: boundary nodes stay fixed
     result = smooth(mesh, omega=omega, iterations=args.iterations, curves=curves if args.slide else None)
-    written = write_mesh(result.mesh, args.output, curves, fmt, args.strict)
+    written = write_mesh(result.mesh, args.output, curves, fmt, args.strict, args.triangles)
     print(f"smoothed {result.moved.size} nodes (omega = {omega:g}, {args.iterations} iteration(s)); "
           f"{result.guarded_nodes} move(s) reduced by the guard")
     for path in written:

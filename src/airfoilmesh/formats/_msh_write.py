@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from ..mesh import Mesh, periodic_transform
-from ._gmsh import DOMAIN_NAME, LINE_OF_ORDER, TRIANGLE_OF_ORDER
+from ._gmsh import DOMAIN_NAME, LINE_OF_ORDER, QUADRANGLE_TYPE, TRIANGLE_OF_ORDER
 from ._msh_binary import msh41_binary, pieces, total_size
+from .cells import mesh_cells
 from .common import FormatError, boundary_half_edges, face_node_columns
 from .nodeorder import line_order, recursive_from_gri
 from .textio import atomic_write, atomic_write_parts, format_floats, format_uints, join_columns, text_column, uint_table
@@ -25,18 +26,31 @@ def _affine(nodes: np.ndarray, kind: str, pairs: np.ndarray) -> list[float]:
 
 
 class Layout:
-    """What a mesh becomes in Gmsh's terms: entities, element blocks, periodic links (shared by all versions)."""
+    """What a mesh becomes in Gmsh's terms: entities, element blocks, periodic links (shared by all versions).
 
-    def __init__(self, mesh: Mesh):
+    A straight mesh's quads (:attr:`~airfoilmesh.Mesh.quads`) are a block of quadrangles after the triangles of
+    the surface entity of their lower element, unless ``triangles``; a curved mesh's stay curved triangles."""
+
+    def __init__(self, mesh: Mesh, triangles: bool = False):
         self.mesh = mesh
         self.names = list(mesh.boundaries)
         n_groups = len(self.names)
         # element blocks: (dim, entity tag, gmsh type, (n, k) 0-based nodes in Gmsh order)
         blocks = []
+        cells = mesh_cells(mesh, triangles or mesh.order > 1)
+        bounds = np.cumsum([len(g) for g in mesh.element_groups])
+        group_of_tri = np.searchsorted(bounds, cells.triangles, side="right")
+        group_of_quad = np.searchsorted(bounds, cells.quads.min(axis=1), side="right")
         for g, (elems, q) in enumerate(zip(mesh.element_groups, mesh.orders)):
             if q not in TRIANGLE_OF_ORDER:
                 raise FormatError("<mesh>", None, f"element group {g + 1} has order {q}; Gmsh .msh holds "
                                                   "triangles of order 1 to 10")
+            if len(cells.quads):  # straight: the group's unpaired triangles, then its quads
+                start = bounds[g] - len(elems)
+                tri, quads = elems[cells.triangles[group_of_tri == g] - start], cells.quad_nodes[group_of_quad == g]
+                blocks += [(2, g + 1, t, c) for t, c in ((TRIANGLE_OF_ORDER[1], tri), (QUADRANGLE_TYPE, quads))
+                           if len(c)]
+                continue
             blocks.append((2, g + 1, TRIANGLE_OF_ORDER[q], elems if q == 1 else elems[:, recursive_from_gri(q)]))
         # boundary lines at the order of their element, with the domain on their left (corner j to corner j+1 of
         # their element, however the face is stored)
@@ -220,7 +234,7 @@ def msh22_ascii(lay: Layout) -> bytes:
     return b"".join(out)
 
 
-def msh_bytes(mesh: Mesh, version: str = "4.1", binary: bool = False) -> bytes:
+def msh_bytes(mesh: Mesh, version: str = "4.1", binary: bool = False, triangles: bool = False) -> bytes:
     """The ``.msh`` file of a mesh.
 
     Parameters
@@ -229,8 +243,11 @@ def msh_bytes(mesh: Mesh, version: str = "4.1", binary: bool = False) -> bytes:
     version : {"4.1", "2.2"}
     binary : bool
         4.1 only: Gmsh's binary form (little-endian, 8-byte sizes).
+    triangles : bool
+        Write each quad of :attr:`~airfoilmesh.Mesh.quads` as its two triangles instead of one quadrangle (a curved
+        mesh's quads are always written as their curved triangles).
     """
-    lay = Layout(mesh)
+    lay = Layout(mesh, triangles)
     if version == "4.1":
         return b"".join(bytes(part) for part in pieces(msh41_binary(lay))) if binary else msh41_ascii(lay)
     if version == "2.2":
@@ -240,9 +257,11 @@ def msh_bytes(mesh: Mesh, version: str = "4.1", binary: bool = False) -> bytes:
     raise ValueError(f"msh version {version!r}; expected '4.1' or '2.2'")
 
 
-def write_msh(mesh: Mesh, path: str | os.PathLike, version: str = "4.1", binary: bool = False) -> Path:
-    """Write a mesh as a Gmsh ``.msh`` file (4.1 ASCII by default), atomically; returns the path."""
+def write_msh(mesh: Mesh, path: str | os.PathLike, version: str = "4.1", binary: bool = False,
+              triangles: bool = False) -> Path:
+    """Write a mesh as a Gmsh ``.msh`` file (4.1 ASCII by default), atomically; returns the path (``triangles``: as
+    :func:`msh_bytes`)."""
     if version == "4.1" and binary:
-        parts = msh41_binary(Layout(mesh))
+        parts = msh41_binary(Layout(mesh, triangles))
         return atomic_write_parts(path, pieces(parts), total_size(parts))  # never joined into one copy
-    return atomic_write(path, msh_bytes(mesh, version, binary))
+    return atomic_write(path, msh_bytes(mesh, version, binary, triangles))

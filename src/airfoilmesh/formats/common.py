@@ -92,7 +92,8 @@ def face_node_columns(q: int) -> np.ndarray:
 
 
 def linear_mesh(mesh: Mesh, what: str) -> tuple[Mesh, np.ndarray, list[str]]:
-    """The order-1 mesh of the corners, with its unused nodes removed, for the formats that hold only that.
+    """The order-1 mesh of the corners (its quads kept), with its unused nodes removed, for the formats that hold
+    only that.
 
     Returns
     -------
@@ -121,14 +122,15 @@ def linear_mesh(mesh: Mesh, what: str) -> tuple[Mesh, np.ndarray, list[str]]:
                     "renumbered")
     if kept.size == mesh.n_nodes:
         return (mesh if mesh.order == 1 and len(mesh.element_groups) == 1 else
-                Mesh(mesh.nodes, corners, dict(mesh.boundaries), list(mesh.periodic))), kept, lost
+                Mesh(mesh.nodes, corners, dict(mesh.boundaries), list(mesh.periodic), mesh.quads)), kept, lost
     new = np.full(mesh.n_nodes, -1, dtype=np.int64)
     new[kept] = np.arange(kept.size)
     periodic = []
     for kind, pairs in mesh.periodic:
         both = used[pairs].all(axis=1)
         periodic.append((kind, new[pairs[both]]))
-    return Mesh(mesh.nodes[kept], new[corners], {k: new[v] for k, v in mesh.boundaries.items()}, periodic), kept, lost
+    return Mesh(mesh.nodes[kept], new[corners], {k: new[v] for k, v in mesh.boundaries.items()}, periodic,
+                mesh.quads), kept, lost
 
 
 def curved_loss(holds: str, order: int) -> str:

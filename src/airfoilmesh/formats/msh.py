@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import quote
 from ..mesh import Mesh
-from ._gmsh import LINE_TYPES, TRIANGLE_TYPES, Raw, Source
+from ._gmsh import LINE_TYPES, QUADRANGLE_TYPE, TRIANGLE_TYPES, Raw, Source
 from ._msh_ascii import (
     elements22,
     elements41_ascii,
@@ -28,6 +28,7 @@ from ._msh_ascii import (
 )
 from ._msh_binary import BINARY_PARSERS, elements_binary, entities_binary, nodes_binary, periodic_binary
 from ._msh_write import msh_bytes, write_msh
+from .cells import paired_triangles
 from .common import (
     BOUND_EXPECTED,
     FormatError,
@@ -87,14 +88,15 @@ def read_msh(path: str | os.PathLike) -> Mesh:
     Returns
     -------
     Mesh
-        Nodes in file order, an element group per surface entity (0-based, counter-clockwise), boundary groups
-        from the physical curves, periodic groups from ``$Periodic``.
+        Nodes in file order, an element group per surface entity (0-based, counter-clockwise; each 4-node
+        quadrangle two triangles after the entity's triangles, paired in ``quads``), boundary groups from the
+        physical curves, periodic groups from ``$Periodic``.
 
     Raises
     ------
     FormatError
         Naming the file (and the line of an ASCII file) for anything the format does not allow or this project
-        cannot hold (quadrangles, 3D elements).
+        cannot hold (curved quadrangles, 3D elements).
     """
     path = os.fspath(path)
     data = read_bytes(path)
@@ -187,8 +189,9 @@ def _build(src: Source, raw: Raw, version: str, notes: list[str]) -> Mesh:
                 src.fail_binary(f"an element refers to node {bad}, which is not in $Nodes")
         return out
 
-    # element groups: a run of blocks of one surface entity and one type
+    # element groups: a run of blocks of one surface entity and one type; its quadrangles go after its triangles
     groups: list[tuple[int, int, list[np.ndarray]]] = []
+    quads_of: dict[int, list[np.ndarray]] = {}  # group number -> its quadrangles' blocks
     lines: list[tuple[int, int, np.ndarray, np.ndarray | None]] = []  # entity, q, nodes, physical per element
     phys22 = raw.element_physicals if version == "2.2" else [None] * len(raw.blocks)
     for (_dim, ent, etype, conn, offset), phys in zip(raw.blocks, phys22):
@@ -201,15 +204,26 @@ def _build(src: Source, raw: Raw, version: str, notes: list[str]) -> Mesh:
                 groups[-1][2].append(tri)
             else:
                 groups.append((ent, q, [tri]))
+        elif etype == QUADRANGLE_TYPE:
+            if not (groups and groups[-1][:2] == (ent, 1)):
+                groups.append((ent, 1, []))
+            quads_of.setdefault(len(groups) - 1, []).append(index(conn, offset))
         elif etype in LINE_TYPES:
             lines.append((ent, LINE_TYPES[etype], index(conn[:, :2], offset), phys))
     if not groups:
         raise FormatError(path, None, "the file has no triangles; expected a 2D triangular mesh")
-    elements = []
-    for _, q, parts in groups:
-        e = np.concatenate(parts) if len(parts) > 1 else parts[0]
-        elements.append(counter_clockwise(path, nodes, e, np.ascontiguousarray(corner_view(e, q)),
-                                          reflect_permutation(q), notes))
+    elements, pairs, start = [], [], 0
+    for g, (_, q, parts) in enumerate(groups):
+        e = (np.concatenate(parts) if len(parts) > 1 else parts[0]) if parts else np.zeros((0, 3), dtype=np.int64)
+        e = counter_clockwise(path, nodes, e, np.ascontiguousarray(corner_view(e, q)), reflect_permutation(q), notes)
+        if g in quads_of:
+            quads = np.concatenate(quads_of[g])
+            a, b = paired_triangles(path, nodes, quads, notes)
+            at = start + len(e) + 2 * np.arange(len(quads))
+            pairs.append(np.stack([at, at + 1], axis=1))
+            e = np.concatenate([e, np.stack([a, b], axis=1).reshape(-1, 3)])
+        elements.append(e)
+        start += len(e)
     corner_parts = [corner_view(e, q) for e, (_, q, _) in zip(elements, groups)]
     corners = corner_parts[0] if len(corner_parts) == 1 else np.concatenate(corner_parts)
     boundaries = _boundary_groups(path, raw, version, lines, corners, n, notes)
@@ -219,7 +233,8 @@ def _build(src: Source, raw: Raw, version: str, notes: list[str]) -> Mesh:
         notes.append(f"{path}: {n_unused} node(s) are used by no triangle (kept)")
     for a in (nodes, *elements):
         a.flags.writeable = False  # handed to the Mesh without another copy
-    return Mesh(nodes, elements[0] if len(elements) == 1 else elements, boundaries, periodic)
+    return Mesh(nodes, elements[0] if len(elements) == 1 else elements, boundaries, periodic,
+                np.concatenate(pairs) if pairs else None)
 
 
 def _tag_lookup(path: str, tags: np.ndarray):

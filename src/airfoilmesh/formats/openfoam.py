@@ -22,6 +22,7 @@ from ..errors import InputError, quote
 from ..mesh import Mesh
 from ..topology import match_faces, mesh_edges
 from ._polymesh_files import Patch, PolyMesh, load_polymesh, polymesh_files
+from .cells import interleaved, mesh_cells, paired_triangles
 from .common import BOUND_EXPECTED, FormatError, counter_clockwise, curved_loss, linear_mesh, safe_name, unbounded_node
 from .textio import check_output_folder
 
@@ -69,9 +70,13 @@ def strict_refusal(order: int, periodic: bool) -> str | None:
     return curved_loss("OpenFOAM holds straight cells only", order) if order > 1 else None
 
 
-def polymesh(mesh: Mesh, thickness: float = 1.0, strict: bool = False,
-             notes: list[str] | None = None) -> tuple[PolyMesh, np.ndarray]:
+def polymesh(mesh: Mesh, thickness: float = 1.0, strict: bool = False, notes: list[str] | None = None,
+             triangles: bool = False) -> tuple[PolyMesh, np.ndarray]:
     """The one-cell-thick polyMesh of a 2D mesh (see the module docstring), and the original index of each node.
+
+    Each quad of :attr:`~airfoilmesh.Mesh.quads` becomes one hexahedron (its diagonal face left out), every other
+    element a prism; ``triangles=True`` makes every element a prism. Cells are numbered in
+    :func:`~airfoilmesh.formats.cells.mesh_cells` order.
 
     Raises
     ------
@@ -86,7 +91,10 @@ def polymesh(mesh: Mesh, thickness: float = 1.0, strict: bool = False,
     lin, kept, lost = linear_mesh(mesh, "OpenFOAM")
     if notes is not None:
         notes += lost
-    n, m = lin.n_nodes, lin.n_elements
+    n = lin.n_nodes
+    cells = mesh_cells(lin, triangles)
+    cell_of = cells.cell_of
+    m = len(cells.is_quad)
     corners = np.asarray(lin.corners)
     flat = corners.ravel()
     topo = mesh_edges(lin)
@@ -98,10 +106,14 @@ def polymesh(mesh: Mesh, thickness: float = 1.0, strict: bool = False,
         b = flat[3 * (h // 3) + nxt[h % 3]]
         return np.stack([a, b, b + n, a + n], axis=1)
 
-    # internal faces, upper-triangular
+    # internal faces between two cells (not a quad's diagonal), owned by the lower cell, upper-triangular
     two = topo.second >= 0
-    h_own = topo.first[two]
-    own, nb = h_own // 3, topo.second[two] // 3
+    h1, h2 = topo.first[two], topo.second[two]
+    c1, c2 = cell_of[h1 // 3], cell_of[h2 // 3]
+    apart = c1 != c2
+    h1, h2, c1, c2 = h1[apart], h2[apart], c1[apart], c2[apart]
+    h_own = np.where(c1 < c2, h1, h2)
+    own, nb = np.minimum(c1, c2), np.maximum(c1, c2)
     order = np.lexsort((nb, own))
     h_own, own, nb = h_own[order], own[order], nb[order]
 
@@ -174,17 +186,22 @@ def polymesh(mesh: Mesh, thickness: float = 1.0, strict: bool = False,
             quads = quads[:, [1, 2, 3, 0]]
         blocks.append(quads)
         sizes.append(np.full(len(h), 4))
-        owner.append(h // 3)
+        owner.append(cell_of[h // 3])
         kind = "cyclic" if kind.startswith("cyclic") else kind
         patch_list.append(Patch(name, kind, start, len(h), dict(extra, **({"matchTolerance": "0.0001"}
                                                                           if kind == "cyclic" else {}))))
         start += len(h)
     # front (z = 0, normal -z) and back (z = thickness, normal +z)
-    cells = np.arange(m)
-    blocks += [np.column_stack([corners[:, [0, 2, 1]], corners[:, 1]]),
-               np.column_stack([corners + n, corners[:, 2] + n])]
-    sizes += [np.full(m, 3), np.full(m, 3)]
-    owner += [cells, cells]
+    front, back = np.empty((m, 4), dtype=np.int64), np.empty((m, 4), dtype=np.int64)
+    tri = corners[cells.triangles]
+    front[~cells.is_quad] = np.column_stack([tri[:, [0, 2, 1]], tri[:, 1]])  # a triangle repeats its last point
+    back[~cells.is_quad] = np.column_stack([tri + n, tri[:, 2] + n])
+    front[cells.is_quad] = cells.quad_nodes[:, [0, 3, 2, 1]]
+    back[cells.is_quad] = cells.quad_nodes + n
+    every = np.arange(m)
+    blocks += [front, back]
+    sizes += [np.where(cells.is_quad, 4, 3)] * 2
+    owner += [every, every]
     for name in EMPTY_PATCHES:
         patch_list.append(Patch(name, "empty", start, m))
         start += m
@@ -361,7 +378,7 @@ def _verdict(mesh: Mesh) -> str:
 
 
 def write_openfoam(mesh: Mesh, case: str | os.PathLike, strict: bool = False, thickness: float = 1.0,
-                   patches: Mapping[str, Mapping[str, object]] | None = None) -> Path:
+                   patches: Mapping[str, Mapping[str, object]] | None = None, triangles: bool = False) -> Path:
     """Write a mesh as ``CASE/constant/polyMesh`` (the folder returned), extruded, checked, atomically.
 
     Parameters
@@ -376,6 +393,8 @@ def write_openfoam(mesh: Mesh, case: str | os.PathLike, strict: bool = False, th
         Entries of the ``boundary`` file per patch name (a group's name made an OpenFOAM word): ``type`` (e.g.
         ``"wall"``), ``inGroups`` (a sequence of group names) and any other entry written as given (e.g.
         ``transform``, ``separationVector``). A patch not listed keeps what the writer gives it.
+    triangles : bool
+        Write each quad of :attr:`~airfoilmesh.Mesh.quads` as two prisms instead of one hexahedron.
 
     Raises
     ------
@@ -395,7 +414,7 @@ def write_openfoam(mesh: Mesh, case: str | os.PathLike, strict: bool = False, th
                          f"{'expected finite numbers' if bad[1] else BOUND_EXPECTED}")
     notes: list[str] = []
     try:
-        pm, _ = polymesh(mesh, thickness, strict, notes)
+        pm, _ = polymesh(mesh, thickness, strict, notes, triangles)
     except InputError as exc:
         raise InputError(f"{os.fspath(case)}: {exc}") from None
     if patches:
@@ -448,7 +467,8 @@ def read_openfoam(path: str | os.PathLike) -> Mesh:
     ------
     FormatError
         A binary or malformed file, a mesh that breaks OpenFOAM's rules, or one that is not a single layer of
-        prisms between two empty patches.
+        prisms and hexahedra between two empty patches (each hexahedron a quad, read as two triangles paired in
+        :attr:`~airfoilmesh.Mesh.quads`).
     """
     folder = _polymesh_folder(Path(path))
     pm = load_polymesh(folder)
@@ -482,12 +502,13 @@ def _to_mesh(folder: Path, pm: PolyMesh) -> Mesh:
     if (front < 0).any():
         raise FormatError(folder, None, f"{int((front < 0).sum())} cell(s) have no empty face at z = {z0:g}; "
                                         "expected front and back empty patches on every cell")
-    if (pm.sizes[front] != 3).any():
-        raise FormatError(folder, None, "a cell's front face has 4 points (a quadrilateral); expected triangles "
-                                        "(airfoilmesh meshes are triangular)")
-    tri = node_of[pm.faces[front][:, [0, 2, 1]]]  # the front face looks to -z: reversed, counter-clockwise
+    is_quad = pm.sizes[front] == 4  # a hexahedron: a quad, read as its two triangles (docs/design/formats.md)
+    face = node_of[pm.faces[front]]  # the front face looks to -z: reversed, counter-clockwise
     notes: list[str] = []
+    tri = np.ascontiguousarray(face[~is_quad][:, [0, 2, 1]])
     tri = counter_clockwise(str(folder), nodes, tri, tri, np.array([0, 2, 1]), notes)
+    first, second = paired_triangles(str(folder), nodes, face[is_quad][:, [0, 3, 2, 1]], notes)
+    tri, quads = interleaved(is_quad, tri, first, second)
     boundaries: dict[str, np.ndarray] = {}
     periodic = []
     done = set()
@@ -539,4 +560,4 @@ def _to_mesh(folder: Path, pm: PolyMesh) -> Mesh:
     boundaries = {p.name: boundaries[p.name] for p in pm.patches if p.name in boundaries}
     for note in notes:
         warnings.warn(note, stacklevel=3)
-    return Mesh(nodes, tri, boundaries, periodic)
+    return Mesh(nodes, tri, boundaries, periodic, quads)

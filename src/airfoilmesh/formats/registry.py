@@ -51,6 +51,8 @@ class Format:
     def write(self, mesh, path, **options):
         if not self.lossy:
             options.pop("strict", None)  # a format that holds every mesh has nothing to refuse
+        if options.pop("triangles", False) and len(mesh.quads):
+            mesh = mesh.replace(quads=None)  # every format writes the triangles of a mesh without quads
         return self._load(self.writer)(mesh, path, **{**self.write_options, **options})
 
     def strict_refusal(self, order: int, periodic: bool = False) -> str | None:
@@ -192,7 +194,8 @@ def read(path: str | os.PathLike, format: str | None = None):
     return fmt.read(path)
 
 
-def write(mesh, path: str | os.PathLike, format: str | None = None, *, strict: bool = False) -> Path:
+def write(mesh, path: str | os.PathLike, format: str | None = None, *, strict: bool = False,
+          triangles: bool = False) -> Path:
     """Write a mesh in any known format, chosen by extension (or ``format``), atomically; returns the file (or
     folder) written.
 
@@ -205,6 +208,9 @@ def write(mesh, path: str | os.PathLike, format: str | None = None, *, strict: b
     strict : bool
         Refuse (InputError) to write what the format cannot hold exactly (curved elements and periodic pairs
         in SU2, curved elements in OpenFOAM) instead of writing the rest with one warning.
+    triangles : bool
+        Write each quad of :attr:`~airfoilmesh.Mesh.quads` as two triangles (by default ``.msh``, ``.su2``,
+        ``.vtu`` write quadrilaterals, OpenFOAM hexahedra; ``.gri`` always triangles).
 
     Examples
     --------
@@ -213,12 +219,10 @@ def write(mesh, path: str | os.PathLike, format: str | None = None, *, strict: b
     >>> square = Mesh([[0.0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1, 2], [0, 2, 3]],
     ...               {"Wall": [[0, 1], [1, 2], [2, 3], [3, 0]]})
     >>> folder = tempfile.mkdtemp()
-    >>> write(square, f"{folder}/square.msh", "msh22").read_text().splitlines()[1]
-    '2.2 0 8'
     >>> write(square, f"{folder}/case/").relative_to(folder).as_posix()
     'case/constant/polyMesh'
     """
-    return format_of(path, format).write(mesh, path, strict=strict)
+    return format_of(path, format).write(mesh, path, strict=strict, triangles=triangles)
 
 
 def check_writable(path: str | os.PathLike, format: str | None = None, mesh_order: int | None = None,

@@ -1,7 +1,9 @@
 """SU2 native meshes (``.su2``), read and written by our own code (docs/design/formats.md, "SU2").
 
-SU2 holds straight triangles, every point used, and no periodic pairs: a writer that leaves something out says
-so in one warning (``strict=True`` refuses instead).
+SU2 holds straight triangles and quadrilaterals, every point used, and no periodic pairs: a writer that leaves
+something out says so in one warning (``strict=True`` refuses instead). The quads of a mesh
+(:attr:`~airfoilmesh.Mesh.quads`) are written as quadrilaterals (type 9) after the triangles, unless
+``triangles=True``; a file's quadrilaterals are read as two triangles paired in the mesh's quads.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import numpy as np
 
 from ..errors import InputError, quote
 from ..mesh import Mesh
+from .cells import interleaved, mesh_cells, paired_triangles
 from .common import (
     BOUND_EXPECTED,
     FormatError,
@@ -31,8 +34,8 @@ from .textscan import fixed_width_ints, parse_numbers, scan_lines
 
 __all__ = ["read_su2", "write_su2", "su2_bytes", "strict_refusal"]
 
-TRIANGLE, LINE = 5, 3
-_OTHER = {9: ("quadrilateral", 2), 10: ("tetrahedron", 3), 12: ("hexahedron", 3), 13: ("prism", 3),
+TRIANGLE, QUADRILATERAL, LINE = 5, 9, 3
+_OTHER = {10: ("tetrahedron", 3), 12: ("hexahedron", 3), 13: ("prism", 3),
           14: ("pyramid", 3), 1: ("vertex", 0)}
 
 
@@ -54,8 +57,9 @@ def strict_refusal(order: int, periodic: bool) -> str | None:
     return None
 
 
-def su2_bytes(mesh: Mesh, strict: bool = False, notes: list[str] | None = None) -> bytes:
-    """The ``.su2`` text of a mesh (see the module docstring); what is left out is added to ``notes``.
+def su2_bytes(mesh: Mesh, strict: bool = False, notes: list[str] | None = None, triangles: bool = False) -> bytes:
+    """The ``.su2`` text of a mesh (see the module docstring; ``triangles``: every element a triangle); what is left
+    out is added to ``notes``.
 
     Raises
     ------
@@ -71,12 +75,16 @@ def su2_bytes(mesh: Mesh, strict: bool = False, notes: list[str] | None = None) 
         if mesh.periodic:
             notes.append(f"{sum(len(p) for _, p in mesh.periodic)} periodic node pair(s) not written (SU2 sets "
                          "periodicity in its config: MARKER_PERIODIC)")
-    elems = lin.corners
-    m, n = len(elems), lin.n_nodes
+    cells = mesh_cells(lin, triangles)
+    elems = np.asarray(lin.corners)[cells.triangles]
+    quads = cells.quad_nodes
+    m, n = len(cells.is_quad), lin.n_nodes
     # the element and point indices are implied by the order (SU2's legacy trailing index is left out)
     out = [b"NDIME= 2\n", f"NELEM= {m}\n".encode()]
-    if m:
-        out.append(join_columns([text_column(b"5", m), *(format_uints(elems[:, k]) for k in range(3))]))
+    if len(elems):
+        out.append(join_columns([text_column(b"5", len(elems)), *(format_uints(elems[:, k]) for k in range(3))]))
+    if len(quads):
+        out.append(join_columns([text_column(b"9", len(quads)), *(format_uints(quads[:, k]) for k in range(4))]))
     out.append(f"NPOIN= {n}\n".encode())
     if n:
         out.append(join_columns([format_floats(lin.nodes[:, 0]), format_floats(lin.nodes[:, 1])]))
@@ -112,7 +120,7 @@ def _marker_names(groups: list[str], notes: list[str] | None) -> list[str]:
     return out
 
 
-def write_su2(mesh: Mesh, path: str | os.PathLike, strict: bool = False) -> Path:
+def write_su2(mesh: Mesh, path: str | os.PathLike, strict: bool = False, triangles: bool = False) -> Path:
     """Write a mesh as an SU2 file, atomically; returns the path.
 
     Parameters
@@ -120,12 +128,15 @@ def write_su2(mesh: Mesh, path: str | os.PathLike, strict: bool = False) -> Path
     strict : bool
         Refuse curved elements and periodic pairs (InputError naming ``path``: :func:`strict_refusal`) instead of
         leaving them out with one warning.
+    triangles : bool
+        Write each quad of :attr:`~airfoilmesh.Mesh.quads` as its two triangles (type 5) instead of one
+        quadrilateral (type 9).
     """
     notes: list[str] = []
     refusal = strict_refusal(mesh.order, bool(mesh.periodic)) if strict else None
     if refusal:
         raise InputError(f"{os.fspath(path)}: {refusal}")
-    data = su2_bytes(mesh, False, notes)
+    data = su2_bytes(mesh, False, notes, triangles)
     written = atomic_write(path, data)
     if notes:
         warnings.warn(f"{path}: " + "; ".join(notes), stacklevel=2)
@@ -225,14 +236,15 @@ def read_su2(path: str | os.PathLike) -> Mesh:
     Returns
     -------
     Mesh
-        Nodes and triangles in file order (0-based; clockwise triangles are reoriented, with one warning), one
-        boundary group per marker, named by its MARKER_TAG.
+        Nodes and triangles in file order (0-based; clockwise triangles are reoriented, with one warning), each
+        quadrilateral two triangles in its place, paired in ``quads``; one boundary group per marker, named by its
+        MARKER_TAG.
 
     Raises
     ------
     FormatError
-        Naming the file and line: 3D meshes or elements, quadrilaterals, counts that disagree with what follows,
-        indices out of range, missing sections.
+        Naming the file and line: 3D meshes or elements, self-crossing quadrilaterals, counts that disagree with
+        what follows, indices out of range, missing sections.
     """
     path = os.fspath(path)
     data = read_bytes(path)
@@ -292,9 +304,9 @@ def read_su2(path: str | os.PathLike) -> Mesh:
     i = where["NELEM"]
     m = count(i)
     fast = fixed_width_ints(data, keys[i][3], m) if m else None
-    if fast is not None and fast[0].shape[1] in (4, 5) and not data[fast[1] : region_end[i]].strip(b" \t\r\n%"):
+    if fast is not None and fast[0].shape[1] in (4, 5, 6) and not data[fast[1] : region_end[i]].strip(b" \t\r\n%"):
         table = fast[0]
-        etype, elems = table[:, 0], np.ascontiguousarray(table[:, 1:4])
+        etype, elems = table[:, 0], table[:, 1:]
         line_start = None
     else:
         line_start, first, v = f.block(keys[i][3], region_end[i], m, np.int64, "element lines 'type nodes... "
@@ -308,23 +320,44 @@ def read_su2(path: str | os.PathLike) -> Mesh:
         width = data.find(b"\n", keys[i][3]) - keys[i][3] + 1
         return keys[i][3] + k * width
 
-    bad = np.flatnonzero(etype != TRIANGLE)
+    is_quad = etype == QUADRILATERAL
+    bad = np.flatnonzero((etype != TRIANGLE) & ~is_quad)
     if bad.size:
         t = int(etype[bad[0]])
         name, d = _OTHER.get(t, (f"element of type {t}", None))
-        kind = "a 3D element" if d == 3 else "not a triangle"
-        f.fail(element_line(int(bad[0])), f"found a {name} (SU2 type {t}, {kind}); expected triangles (type 5) in a "
-                                          "2D mesh")
+        kind = "a 3D element" if d == 3 else "not a triangle or quadrilateral"
+        f.fail(element_line(int(bad[0])), f"found a {name} (SU2 type {t}, {kind}); expected triangles (type 5) and "
+                                          "quadrilaterals (type 9) in a 2D mesh")
+    has_quads = bool(is_quad.any())
+    at_tri = np.flatnonzero(~is_quad) if has_quads else None
+    at_quad = np.flatnonzero(is_quad)
     if elems is None:
         c = np.diff(np.append(first, v.size))
-        short = np.flatnonzero(c < 4)
+        short = np.flatnonzero(c < np.where(is_quad, 5, 4))
         if short.size:
-            f.fail(element_line(int(short[0])), "a triangle line has fewer than 3 nodes; expected '5 a b c [index]'")
-        elems = np.stack([v[first + 1], v[first + 2], v[first + 3]], axis=1) if m else np.zeros((0, 3), np.int64)
-    _check_range(f, elems, element_line, n, "element")
+            f.fail(element_line(int(short[0])), "an element line has fewer nodes than its type; expected '5 a b c "
+                                                "[index]' or '9 a b c d [index]'")
+        rows = first if at_tri is None else first[at_tri]
+        elems = np.stack([v[rows + 1], v[rows + 2], v[rows + 3]], axis=1) if m else np.zeros((0, 3), np.int64)
+        quads = np.stack([v[first[at_quad] + k] for k in range(1, 5)], axis=1) if has_quads else None
+    else:
+        if has_quads and elems.shape[1] < 4:
+            f.fail(element_line(int(at_quad[0])), "a quadrilateral line has fewer than 4 nodes; expected "
+                                                  "'9 a b c d [index]'")
+        quads = np.ascontiguousarray(elems[at_quad, :4]) if has_quads else None
+        elems = np.ascontiguousarray(elems[:, :3] if at_tri is None else elems[at_tri, :3])
+    tri_line = element_line if at_tri is None else (lambda k: element_line(int(at_tri[k])))
+    _check_range(f, elems, tri_line, n, "element")
     notes: list[str] = []
-    if m:
-        elems = counter_clockwise(path, nodes, elems, elems, np.array([0, 2, 1]), notes, element_line)
+    if len(elems):
+        elems = counter_clockwise(path, nodes, elems, elems, np.array([0, 2, 1]), notes,
+                                  lambda k: f.line_no(tri_line(k)))
+    pairs = None
+    if has_quads:
+        quad_line = lambda k: element_line(int(at_quad[k]))  # noqa: E731
+        _check_range(f, quads, quad_line, n, "element")
+        a, b = paired_triangles(path, nodes, quads, notes, lambda k: f.line_no(quad_line(k)))
+        elems, pairs = interleaved(is_quad, elems, a, b)
 
     # markers
     boundaries: dict[str, np.ndarray] = {}
@@ -360,7 +393,7 @@ def read_su2(path: str | os.PathLike) -> Mesh:
         boundaries[name] = faces
     for a in (nodes, elems):
         a.flags.writeable = False  # handed to the Mesh without another copy
-    mesh = Mesh(nodes, elems, boundaries)
+    mesh = Mesh(nodes, elems, boundaries, quads=pairs)
     for note in notes:
         warnings.warn(note, stacklevel=2)
     return mesh

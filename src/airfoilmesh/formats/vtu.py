@@ -2,6 +2,8 @@
 
 Triangles (Lagrange triangles when curved) and the boundary faces as line cells, quality measures as cell data,
 group names and periodic pairs as field data, appended raw binary (docs/design/formats.md, ".vtu appended data").
+A straight mesh's quads (:attr:`~airfoilmesh.Mesh.quads`) are VTK_QUAD cells unless ``triangles=True``; a file's
+quads are read as two triangles paired in the mesh's quads.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 
 from ..errors import quote
 from ..mesh import Mesh, corner_columns
+from .cells import Cells, interleaved, mesh_cells, paired_triangles
 from .common import (
     BOUND_EXPECTED,
     FormatError,
@@ -35,11 +38,11 @@ from .textio import atomic_write
 from .textscan import parse_numbers
 
 __all__ = ["read_vtu", "write_vtu", "vtu_bytes", "VTK_TRIANGLE", "VTK_LAGRANGE_TRIANGLE", "VTK_LINE",
-           "VTK_LAGRANGE_CURVE"]
+           "VTK_LAGRANGE_CURVE", "VTK_QUAD"]
 
 VTK_VERTEX, VTK_LINE, VTK_TRIANGLE, VTK_QUADRATIC_EDGE, VTK_QUADRATIC_TRIANGLE = 1, 3, 5, 21, 22
-VTK_LAGRANGE_CURVE, VTK_LAGRANGE_TRIANGLE = 68, 69
-_OTHER_CELLS = {7: "polygon", 8: "pixel", 9: "quadrilateral", 23: "quadratic quadrilateral", 28: "biquadratic quad",
+VTK_LAGRANGE_CURVE, VTK_LAGRANGE_TRIANGLE, VTK_QUAD = 68, 69, 9
+_OTHER_CELLS = {7: "polygon", 8: "pixel", 23: "quadratic quadrilateral", 28: "biquadratic quad",
                 70: "Lagrange quadrilateral", 10: "tetrahedron", 11: "voxel", 12: "hexahedron", 13: "wedge",
                 14: "pyramid", 24: "quadratic tetrahedron", 25: "quadratic hexahedron", 71: "Lagrange tetrahedron",
                 72: "Lagrange hexahedron", 73: "Lagrange wedge", 74: "Lagrange pyramid", 34: "biquadratic triangle"}
@@ -50,6 +53,7 @@ _CELL_KIND = np.zeros(256, dtype=np.int8)
 _CELL_KIND[VTK_VERTEX] = 1
 _CELL_KIND[[VTK_LINE, VTK_QUADRATIC_EDGE, VTK_LAGRANGE_CURVE]] = 2
 _CELL_KIND[[VTK_TRIANGLE, VTK_QUADRATIC_TRIANGLE, VTK_LAGRANGE_TRIANGLE]] = 3
+_CELL_KIND[VTK_QUAD] = 4
 
 
 # =============================================================================================== writing
@@ -172,21 +176,57 @@ def _array_tag(app: _Appended, name: str | None, a: np.ndarray, components: int 
             f'offset="{app.add(a)}"/>')
 
 
-def vtu_bytes(mesh: Mesh, cell_data: bool = True) -> bytes:
+def _quad_cells(mesh: Mesh, cells: Cells, cell_data: bool):
+    """The element cells of a straight mesh with quads, in cell order: connectivity, offsets, types, element group,
+    and the quality arrays of each cell (a quad's area the sum of its triangles', its other measures the worse of
+    its two triangles')."""
+    is_quad = cells.is_quad
+    size = np.where(is_quad, 4, 3)
+    offsets = np.cumsum(size)
+    conn = np.empty(int(offsets[-1]) if len(offsets) else 0, dtype=np.int64)
+    start = offsets - size
+    conn[start[~is_quad][:, None] + np.arange(3)] = np.asarray(mesh.corners)[cells.triangles]
+    conn[start[is_quad][:, None] + np.arange(4)] = cells.quad_nodes
+    lead = np.empty(len(is_quad), dtype=np.int64)
+    lead[~is_quad], lead[is_quad] = cells.triangles, cells.quads.min(axis=1)
+    group = np.searchsorted(np.cumsum([len(g) for g in mesh.element_groups]), lead, side="right") + 1
+    data = {}
+    if cell_data:
+        for name, values in _cell_data(mesh).items():
+            out = np.empty(len(is_quad))
+            out[~is_quad] = values[cells.triangles]
+            two = values[cells.quads]
+            out[is_quad] = (two.sum(axis=1) if name == "area" else two.min(axis=1) if name == "min_angle"
+                            else two.max(axis=1))
+            data[name] = out
+    return conn, offsets, np.where(is_quad, VTK_QUAD, VTK_TRIANGLE).astype(np.uint8), group.astype(np.int32), data
+
+
+def vtu_bytes(mesh: Mesh, cell_data: bool = True, triangles: bool = False) -> bytes:
     """The ``.vtu`` file of a mesh (see the module docstring); ``cell_data=False`` leaves out the quality arrays
-    (the group arrays are always written)."""
+    (the group arrays are always written); ``triangles=True`` writes each quad as its two triangles (a curved
+    mesh's quads are always written as their curved triangles)."""
     n = mesh.n_nodes
     app = _Appended()
     conn_parts, offsets_parts, types_parts, egroup, bgroup = [], [], [], [], []
     end = 0
-    for g, (elems, q) in enumerate(zip(mesh.element_groups, mesh.orders)):
+    cells = mesh_cells(mesh, triangles or mesh.order > 1)
+    quad_data = None
+    if len(cells.quads):
+        conn, offsets, kinds, group, quad_data = _quad_cells(mesh, cells, cell_data)
+        conn_parts.append(conn)
+        offsets_parts.append(offsets)
+        end = int(offsets[-1])
+        types_parts.append(kinds)
+        egroup.append(group)
+    for g, (elems, q) in enumerate(zip(mesh.element_groups, mesh.orders) if quad_data is None else ()):
         k = elems.shape[1]
         conn_parts.append(elems if q == 1 else elems[:, recursive_from_gri(q)])
         offsets_parts.append(end + k * np.arange(1, len(elems) + 1, dtype=np.int64))
         end += k * len(elems)
         types_parts.append(np.full(len(elems), VTK_TRIANGLE if q == 1 else VTK_LAGRANGE_TRIANGLE, dtype=np.uint8))
         egroup.append(np.full(len(elems), g + 1, dtype=np.int32))
-    m = mesh.n_elements
+    m = len(cells.is_quad)
     lines = _lines(mesh)
     for b, vtk_type, pts in lines:
         k = pts.shape[1]
@@ -214,7 +254,7 @@ def vtu_bytes(mesh: Mesh, cell_data: bool = True) -> bytes:
     data = []
     if cell_data:
         nan = np.full(n_lines, np.nan)
-        for name, values in _cell_data(mesh).items():
+        for name, values in (_cell_data(mesh) if quad_data is None else quad_data).items():
             data.append(_array_tag(app, name, np.concatenate([values, nan])))
     zeros_e, zeros_b = np.zeros(n_lines, dtype=np.int32), np.zeros(m, dtype=np.int32)
     data.append(_array_tag(app, "element_group", np.concatenate([*egroup, zeros_e])))
@@ -237,15 +277,17 @@ def vtu_bytes(mesh: Mesh, cell_data: bool = True) -> bytes:
     return b"".join([head.encode("utf-8"), *app.parts, b"\n</AppendedData>\n</VTKFile>\n"])
 
 
-def write_vtu(mesh: Mesh, path: str | os.PathLike, cell_data: bool = True) -> Path:
+def write_vtu(mesh: Mesh, path: str | os.PathLike, cell_data: bool = True, triangles: bool = False) -> Path:
     """Write a mesh as a ``.vtu`` file for ParaView, atomically; returns the path.
 
     Parameters
     ----------
     cell_data : bool
         Also write the quality arrays (area, min angle, aspect ratio, closure error).
+    triangles : bool
+        Write each quad of :attr:`~airfoilmesh.Mesh.quads` as its two triangles instead of one VTK_QUAD.
     """
-    return atomic_write(path, vtu_bytes(mesh, cell_data))
+    return atomic_write(path, vtu_bytes(mesh, cell_data, triangles))
 
 
 # =============================================================================================== reading
@@ -523,60 +565,41 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
 
     if ctype.size and (ctype.min() < 0 or ctype.max() > 255):
         r.fail(f"found cell type {int(ctype.max() if ctype.max() > 255 else ctype.min())}; expected VTK cell types")
-    kind = _CELL_KIND[ctype]  # 0: other, 1: vertex, 2: line, 3: triangle
+    kind = _CELL_KIND[ctype]  # 0: other, 1: vertex, 2: line, 3: triangle, 4: quad
     other = kind == 0
     if other.any():
         t = int(ctype[np.flatnonzero(other)[0]])
         name = _OTHER_CELLS.get(t, f"cell type {t}")
-        dim = "a 3D cell" if t in (10, 11, 12, 13, 14, 24, 25, 71, 72, 73, 74) else "not a triangle"
-        r.fail(f"found {int((ctype == t).sum())} {name} cell(s) (VTK type {t}, {dim}); expected triangles, with "
-               "lines as boundaries")
+        dim = "a 3D cell" if t in (10, 11, 12, 13, 14, 24, 25, 71, 72, 73, 74) else "not a triangle or 4-point quad"
+        r.fail(f"found {int((ctype == t).sum())} {name} cell(s) (VTK type {t}, {dim}); expected triangles and quads "
+               "(VTK type 9), with lines as boundaries")
 
     if xyz.shape[1] == 3 and n and not planar(xyz):
         r.fail(f"point z coordinates range over [{xyz[:, 2].min():.6g}, {xyz[:, 2].max():.6g}]; expected a planar "
                "mesh (all points at one z)")
 
-    # triangles: element groups by element_group if given, else runs of one order
+    # triangles: element groups by element_group if given, else runs of one order; quads paired triangles
     tri = np.flatnonzero(kind == 3)
-    if tri.size == 0:
+    quad = np.flatnonzero(kind == 4)
+    if tri.size == 0 and quad.size == 0:
         r.fail("the file has no triangles; expected a 2D triangular mesh")
-    # the triangles first, as we write them: slices instead of gathers
-    of_tri = slice(0, tri.size) if tri[-1] == tri.size - 1 else tri
-    k = size[of_tri]
-    if (k == 3).all():  # straight triangles: no square roots
-        q = np.broadcast_to(np.int64(1), tri.size)  # read-only ones without allocating them
-        bad = ctype[of_tri] == VTK_QUADRATIC_TRIANGLE
-    else:
-        q = np.rint((np.sqrt(8 * k + 1) - 3) / 2).astype(np.int64)
-        bad = (q < 1) | ((q + 1) * (q + 2) // 2 != k) | ((ctype[of_tri] == VTK_TRIANGLE) & (k != 3)) | (
-            (ctype[of_tri] == VTK_QUADRATIC_TRIANGLE) & (k != 6))
-    if bad.any():
-        i = int(tri[np.flatnonzero(bad)[0]])
-        r.fail(f"cell {i} (a triangle, VTK type {int(ctype[i])}) has {int(size[i])} points; expected (q+1)(q+2)/2")
-    g = egroup[of_tri] if egroup is not None else None
-    if tri[-1] == tri.size - 1 and (q == q[0]).all() and (g is None or (g == g[0]).all()):
-        bounds = np.array([0, tri.size])  # one order, the triangles first: one group (without a key to sort)
-    else:
-        key = (g if g is not None else np.zeros(tri.size, np.int64)) * 64 + q
-        runs = np.flatnonzero(np.diff(key)) + 1
-        bounds = np.concatenate([[0], runs, [tri.size]])
-    elements, orders = [], []
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        order = int(q[a])
-        kk = (order + 1) * (order + 2) // 2
-        first, last = int(cstart[tri[a]]), int(cstart[tri[b - 1]])
-        if tri[b - 1] - tri[a] == b - a - 1 and last - first == kk * (b - a - 1):
-            # consecutive cells of kk points each, starts increasing: no gap, a view of the connectivity
-            e = flat[first : first + kk * (b - a)].reshape(b - a, kk)
-        else:
-            e = flat[cstart[tri[a:b]][:, None] + np.arange(kk)]
-        elements.append(e if order == 1 else e[:, gri_from_recursive(order)])
-        orders.append(order)
     notes: list[str] = []
-    fixed = []
-    for e, order in zip(elements, orders):
-        c = e if order == 1 else e[:, list(corner_columns(order))]
-        fixed.append(counter_clockwise(path, nodes, e, np.ascontiguousarray(c), reflect_permutation(order), notes))
+    fixed, orders = _triangle_groups(r, nodes, tri, size, ctype, cstart, flat, egroup, notes) if tri.size else ([], [])
+    quad_pairs = None
+    if quad.size:
+        bad = np.flatnonzero(size[quad] != 4)
+        if bad.size:
+            r.fail(f"cell {int(quad[bad[0]])} (a quad, VTK type 9) has {int(size[quad[bad[0]]])} points; expected 4")
+        first, second = paired_triangles(path, nodes, flat[cstart[quad][:, None] + np.arange(4)], notes)
+        if all(o == 1 for o in orders):  # straight: one group, the cells in file order
+            tris = np.concatenate(fixed) if fixed else np.zeros((0, 3), dtype=np.int64)
+            e, quad_pairs = interleaved(kind[kind >= 3] == 4, tris, first, second)
+            fixed, orders = [e], [1]
+        else:  # curved triangles: the quads' triangles a group of their own, after them
+            at = sum(len(f) for f in fixed) + 2 * np.arange(quad.size)
+            quad_pairs = np.stack([at, at + 1], axis=1)
+            fixed.append(np.stack([first, second], axis=1).reshape(-1, 3))
+            orders.append(1)
     corner_parts = [f if o == 1 else f[:, list(corner_columns(o))] for f, o in zip(fixed, orders)]
     corners = corner_parts[0] if len(corner_parts) == 1 else np.concatenate(corner_parts)
 
@@ -610,10 +633,52 @@ def _to_mesh(r: _Reader, pts, conn, offs, types, cdata, names, periodic) -> Mesh
             r.fail(f"periodic pairs {quote(kind)} refer to a point outside 0..{n - 1}")
     for a in (nodes, *fixed):
         a.flags.writeable = False
-    mesh = Mesh(nodes, fixed[0] if len(fixed) == 1 else fixed, boundaries, periodic)
+    mesh = Mesh(nodes, fixed[0] if len(fixed) == 1 else fixed, boundaries, periodic, quad_pairs)
     for note in notes:
         warnings.warn(note, stacklevel=3)
     return mesh
+
+
+def _triangle_groups(r: _Reader, nodes, tri, size, ctype, cstart, flat, egroup, notes: list[str]):
+    """The triangle cells ``tri`` (0-based cell numbers) as element groups, counter-clockwise, and their orders."""
+    path = r.path
+    # the triangles first, as we write them: slices instead of gathers
+    of_tri = slice(0, tri.size) if tri[-1] == tri.size - 1 else tri
+    k = size[of_tri]
+    if (k == 3).all():  # straight triangles: no square roots
+        q = np.broadcast_to(np.int64(1), tri.size)  # read-only ones without allocating them
+        bad = ctype[of_tri] == VTK_QUADRATIC_TRIANGLE
+    else:
+        q = np.rint((np.sqrt(8 * k + 1) - 3) / 2).astype(np.int64)
+        bad = (q < 1) | ((q + 1) * (q + 2) // 2 != k) | ((ctype[of_tri] == VTK_TRIANGLE) & (k != 3)) | (
+            (ctype[of_tri] == VTK_QUADRATIC_TRIANGLE) & (k != 6))
+    if bad.any():
+        i = int(tri[np.flatnonzero(bad)[0]])
+        r.fail(f"cell {i} (a triangle, VTK type {int(ctype[i])}) has {int(size[i])} points; expected (q+1)(q+2)/2")
+    g = egroup[of_tri] if egroup is not None else None
+    if tri[-1] == tri.size - 1 and (q == q[0]).all() and (g is None or (g == g[0]).all()):
+        bounds = np.array([0, tri.size])  # one order, the triangles first: one group (without a key to sort)
+    else:
+        key = (g if g is not None else np.zeros(tri.size, np.int64)) * 64 + q
+        runs = np.flatnonzero(np.diff(key)) + 1
+        bounds = np.concatenate([[0], runs, [tri.size]])
+    elements, orders = [], []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        order = int(q[a])
+        kk = (order + 1) * (order + 2) // 2
+        first, last = int(cstart[tri[a]]), int(cstart[tri[b - 1]])
+        if tri[b - 1] - tri[a] == b - a - 1 and last - first == kk * (b - a - 1):
+            # consecutive cells of kk points each, starts increasing: no gap, a view of the connectivity
+            e = flat[first : first + kk * (b - a)].reshape(b - a, kk)
+        else:
+            e = flat[cstart[tri[a:b]][:, None] + np.arange(kk)]
+        elements.append(e if order == 1 else e[:, gri_from_recursive(order)])
+        orders.append(order)
+    fixed = []
+    for e, order in zip(elements, orders):
+        c = e if order == 1 else e[:, list(corner_columns(order))]
+        fixed.append(counter_clockwise(path, nodes, e, np.ascontiguousarray(c), reflect_permutation(order), notes))
+    return fixed, orders
 
 
 def _cell_array(cdata: list[dict], name: str, total: int) -> np.ndarray | None:
