@@ -43,3 +43,27 @@ def one_error_line(capsys, *parts) -> str:
     for part in parts:
         assert part in lines[0], lines[0]
     return lines[0]
+
+
+@cache
+def _layered(first_height: float | None):
+    import dataclasses
+
+    from airfoilmesh.config import preset_config
+    from airfoilmesh.generate import generate
+
+    cfg = preset_config("naca0012")
+    spec = cfg.spec
+    if first_height is not None:
+        (name, layers), = spec.boundary_layer
+        layers = dataclasses.replace(layers, first_height=first_height, y_plus=None, reynolds=None)
+        spec = dataclasses.replace(spec, boundary_layer=((name, layers),))
+    gen = generate(cfg.elements, spec)
+    return gen.mesh, dict(gen.curves)
+
+
+def layered_mesh(first_height: float | None = None):
+    """(mesh, curves) of the viscous NACA 0012 preset (y+ = 1 at Re = 6e6: a first height of 4.5e-6 chords, about
+    18,000 elements of which 7,300 quads), or the same with another ``first_height`` (in chords)."""
+    mesh, curves = _layered(first_height)
+    return mesh, dict(curves)

@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .common import TRIANGLES_HELP, with_sidecar_quads
+
 #: The flow options: (option, Flow field, type, help).
 FLOW_OPTIONS = (
     ("--mach", "mach", float, "free-stream Mach number (0.15); the velocity is mach x 340.29 m/s"),
@@ -35,6 +37,7 @@ def _args_case(p: argparse.ArgumentParser) -> None:
                                                   "geometry sidecar beside MESH, else those not named like a far "
                                                   "field, inflow or outflow)")
     p.add_argument("--force", action="store_true", help="write into an existing folder that is not a case")
+    p.add_argument("--triangles", action="store_true", help=TRIANGLES_HELP)
     for option, name, kind, text in FLOW_OPTIONS:
         p.add_argument(option, type=kind, metavar=name.upper(), help=text)
 
@@ -64,7 +67,9 @@ def _cmd_case(args) -> int:
         walls = [w.strip() for w in args.walls.split(",") if w.strip()]
         if not walls:
             raise InputError(f"--walls {args.walls!r}: expected group names, comma separated")
-    mesh = read(args.mesh)
+    mesh = with_sidecar_quads(read(args.mesh), args.mesh)  # a .gri's layer quads are in its sidecar
+    if args.triangles and len(mesh.quads):
+        mesh = mesh.replace(quads=None)
     curves = None if args.mesh.is_dir() else find_sidecar(args.mesh)  # the walls' curves: the reference chord
     result = write_case(mesh, args.output, args.solver, flow=flow, walls=walls, curves=curves,
                         name=args.mesh.stem, force=args.force, source=str(args.mesh))

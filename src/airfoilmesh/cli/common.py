@@ -17,7 +17,7 @@ from ..errors import InputError
 
 __all__ = ["add_input", "add_output", "read_mesh", "check_output", "check_order", "read_checked", "write_mesh",
            "side_path", "load_geometry", "curves_for", "checked_omega", "summary", "MESH_INPUT", "MESH_OUTPUT",
-           "TRIANGLES_HELP"]
+           "TRIANGLES_HELP", "with_sidecar_quads"]
 
 MESH_INPUT = "a .gri, .msh, .su2 or .vtu file or an OpenFOAM case folder (any format convert reads)"
 MESH_OUTPUT = ("the mesh to write, in the format its name says: .gri, .su2, .msh, .vtu, or an OpenFOAM case "
@@ -64,7 +64,7 @@ def read_mesh(path: Path, format: str | None = None):
                 format = _content_format(Path(path))
                 if format is None:
                     raise
-        return _with_sidecar_quads(read(path, format), Path(path))
+        return with_sidecar_quads(read(path, format), Path(path))
     except InputError as exc:  # the registry names its own option; this command's is --from
         text = str(exc)
         if text.endswith("(or give --format)"):
@@ -72,7 +72,7 @@ def read_mesh(path: Path, format: str | None = None):
         raise
 
 
-def _with_sidecar_quads(mesh, path: Path):
+def with_sidecar_quads(mesh, path: Path):
     """``mesh`` with the quads its sidecar lists (a ``.gri`` keeps its boundary layers' quads there)."""
     if len(mesh.quads) or not side_path(path, ".geom.json").is_file():  # the sidecar module loads scipy: only if needed
         return mesh
