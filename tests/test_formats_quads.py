@@ -279,3 +279,16 @@ def test_a_self_crossing_quad_names_the_file(tmp_path):
     meshio.write(tmp_path / "b.vtu", meshio.Mesh(np.column_stack([nodes, np.zeros(4)]), [("quad", [[0, 2, 1, 3]])]))
     with pytest.raises(FileInputError, match=r"b\.vtu: quadrilateral 1 .*self-crossing"):
         am.read(tmp_path / "b.vtu")
+
+
+def test_su2_quads_read_alike_from_our_columns_and_from_general_lines(tmp_path):
+    from airfoilmesh.formats.su2 import su2_bytes
+
+    mesh = circle_layers().mesh
+    ours = su2_bytes(mesh).decode()  # two blocks of fixed columns: the triangles', then the quads'
+    loose = "\n".join(" ".join(line.split()) for line in ours.splitlines()) + "\n"
+    (tmp_path / "a.su2").write_text(ours)
+    (tmp_path / "b.su2").write_text(loose)
+    a, b = am.read(tmp_path / "a.su2"), am.read(tmp_path / "b.su2")
+    assert np.array_equal(a.elements, b.elements) and np.array_equal(a.quads, b.quads)
+    assert_same_cells(mesh, a)

@@ -94,11 +94,7 @@ def paired_triangles(path: str, nodes: np.ndarray, quads: np.ndarray, notes: lis
     if len(q) == 0:
         empty = np.zeros((0, 3), dtype=np.int64)
         return empty, empty
-    p = nodes[q]
-    d = p - p[:, :1]  # from each quad's own first corner: rounding relative to its size
-    shoelace = 0.5 * (d[:, 1, 0] * d[:, 2, 1] - d[:, 2, 0] * d[:, 1, 1] + d[:, 2, 0] * d[:, 3, 1]
-                      - d[:, 3, 0] * d[:, 2, 1])
-    cw = shoelace < 0
+    cw = (_area(nodes, q[:, [0, 1, 2]]) + _area(nodes, q[:, [0, 2, 3]])) < 0  # from each one's first corner
     if cw.any():
         q = q.copy()
         q[cw] = q[cw][:, [0, 3, 2, 1]]
@@ -128,9 +124,9 @@ def paired_triangles(path: str, nodes: np.ndarray, quads: np.ndarray, notes: lis
 
 def _area(nodes: np.ndarray, t: np.ndarray) -> np.ndarray:
     """(K,) the signed areas of triangles ``t`` (K, 3), from each one's first corner."""
-    p = nodes[t]
-    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    return 0.5 * (d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1])
+    x, y = np.ascontiguousarray(nodes[:, 0]), np.ascontiguousarray(nodes[:, 1])  # a column at a time: quicker
+    px, py = [np.take(x, t[:, k]) for k in range(3)], [np.take(y, t[:, k]) for k in range(3)]
+    return 0.5 * ((px[1] - px[0]) * (py[2] - py[0]) - (px[2] - px[0]) * (py[1] - py[0]))
 
 
 def interleaved(is_quad: np.ndarray, triangles: np.ndarray, first: np.ndarray,

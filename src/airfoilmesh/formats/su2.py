@@ -303,7 +303,7 @@ def read_su2(path: str | os.PathLike) -> Mesh:
     # elements: our own files are fixed-width columns, parsed without a per-number parse
     i = where["NELEM"]
     m = count(i)
-    fast = fixed_width_ints(data, keys[i][3], m) if m else None
+    fast = (fixed_width_ints(data, keys[i][3], m) or _two_blocks(data, keys[i][3], region_end[i], m)) if m else None
     if fast is not None and fast[0].shape[1] in (4, 5, 6) and not data[fast[1] : region_end[i]].strip(b" \t\r\n%"):
         table = fast[0]
         etype, elems = table[:, 0], table[:, 1:]
@@ -397,6 +397,25 @@ def read_su2(path: str | os.PathLike) -> Mesh:
     for note in notes:
         warnings.warn(note, stacklevel=2)
     return mesh
+
+
+def _two_blocks(data: bytes, start: int, end: int, m: int) -> tuple[np.ndarray, int] | None:
+    """Our writer's element lines with quads: the triangle lines, then the quad lines, each block in fixed columns
+    of its own width, as one (m, 5) table (a triangle's fifth column 0) and the offset after it; None otherwise."""
+    buf = np.frombuffer(data, dtype=np.uint8, count=end - start, offset=start)
+    ends = np.flatnonzero(buf == 10)[:m]
+    if ends.size < m:
+        return None
+    widths = np.diff(ends, prepend=-1)
+    t = int(np.argmax(widths != widths[0]))
+    if t == 0:
+        return None
+    tri, quad = fixed_width_ints(data, start, t), fixed_width_ints(data, start + int(ends[t - 1]) + 1, m - t)
+    if tri is None or quad is None or tri[0].shape[1] != 4 or quad[0].shape[1] != 5:
+        return None
+    table = np.zeros((m, 5), dtype=np.int64)
+    table[:t, :4], table[t:] = tri[0], quad[0]
+    return table, quad[1]
 
 
 def _check_range(f: _File, idx: np.ndarray, line_of, n: int, what: str) -> None:
