@@ -248,8 +248,11 @@ def test_generate_writes_quads_unless_triangles(tmp_path, capsys):
     assert quads > 1000 and not any(c.type == "quad" for c in b.cells)
     assert sum(len(c.data) for c in b.cells if c.type == "triangle") == \
         sum(len(c.data) for c in a.cells if c.type == "triangle") + 2 * quads
-    # the sidecar of a quad file lists the quads, of a --triangles file none
-    assert find_sidecar_quads(tmp_path / "a.su2") is not None and find_sidecar_quads(tmp_path / "b.su2") is None
+    # the sidecar keeps the pairs either way (a .gri of the same name shares it): the commands read them back
+    from airfoilmesh.cli.common import read_mesh
+
+    assert len(am.read(tmp_path / "b.su2").quads) == 0
+    assert len(find_sidecar_quads(tmp_path / "b.su2")) == quads == len(read_mesh(tmp_path / "b.su2").quads)
 
 
 def test_refine_writes_quads_unless_triangles(tmp_path, capsys):

@@ -147,15 +147,14 @@ def read_checked(args):
 def write_mesh(mesh, out: str | os.PathLike, curves: dict | None, fmt=None, strict: bool = False,
                triangles: bool = False, **options) -> list[Path]:
     """Write ``mesh`` to ``out`` in ``fmt`` (default: the name's) and, with ``curves`` or quads, its sidecar beside it
-    (``triangles``: the quads written as their two triangles, and left out of the sidecar)."""
+    (``triangles``: the quads written as their two triangles; the sidecar, which a ``.gri`` of the same name
+    shares, keeps the pairs, in the element order of the file written)."""
     from ..formats.registry import format_of
     from ..formats.sidecar import write_sidecar
 
     fmt = fmt or format_of(out)
-    if triangles and len(mesh.quads):
-        mesh = mesh.replace(quads=None)
     try:
-        written = [fmt.write(mesh, out, strict=strict, **options)]
+        written = [fmt.write(mesh, out, strict=strict, triangles=triangles, **options)]
     except InputError as exc:  # a refusal of the writer's own (--strict): name the file
         if str(exc).startswith(os.fspath(out).rstrip("/" + os.sep)):
             raise
