@@ -35,6 +35,11 @@ VALIDATIONS = {
 }
 
 
+#: How steady the forces must be before a run ends (:attr:`~.cases.flow.Flow.steady`): on the finer levels the
+#: residuals fall below 1e-6 while Cd still drifts by several percent; a converged run's forces wander by ~1e-5.
+STEADY = 1e-4
+
+
 @dataclass(frozen=True)
 class ValidationRun:
     """One simpleFoam run: the level (0 the coarse mesh), its cells, the angle, the last Cl and Cd, the wall y+
@@ -111,7 +116,7 @@ def validate(case: str, folder: str | os.PathLike, *, levels: int = 3, alphas: S
     for level, mesh in enumerate(meshes):
         for alpha in alphas:
             flow = Flow(mach=mach, reynolds=reynolds, alpha=alpha, model="spalart-allmaras", iterations=iterations,
-                        wall="auto")
+                        wall="auto", steady=STEADY)
             where = folder / f"L{level}_a{alpha:g}"
             source = f"{case} level {level}: {_cells(mesh)} cells"
             if _done(where, source, flow):
@@ -143,8 +148,8 @@ def _done(case: Path, source: str, flow: Flow) -> bool:
         log = (case / "log.simpleFoam").read_text()
     except (InputError, OSError, UnicodeDecodeError):
         return False
-    same = {k: info["flow"].get(k) for k in ("alpha", "mach", "model", "iterations")} == {
-        "alpha": flow.alpha, "mach": flow.mach, "model": flow.model, "iterations": flow.iterations}
+    keys = ("alpha", "mach", "model", "iterations", "steady")
+    same = {k: info["flow"].get(k) for k in keys} == {k: getattr(flow, k) for k in keys}
     return info.get("mesh") == source and same and info["flow"].get("reynolds") == flow.re and \
         log.rstrip().endswith("End")
 
