@@ -276,11 +276,12 @@ class Mesh:
             # a's corner opposite the shared edge, then a's next two corners and b's corner that a lacks
             i = np.where(~in_b[0], 0, np.where(~in_b[1], 1, 2))
             far = np.where(~in_a[0], b[0], np.where(~in_a[1], b[1], b[2]))
+            first, second = i == 0, i == 1
             out = np.empty((len(i), 4), dtype=np.int64)
-            out[:, 0] = np.choose(i, a)
-            out[:, 1] = np.choose((i + 1) % 3, a)
+            out[:, 0] = np.where(first, a[0], np.where(second, a[1], a[2]))
+            out[:, 1] = np.where(first, a[1], np.where(second, a[2], a[0]))
             out[:, 2] = far
-            out[:, 3] = np.choose((i + 2) % 3, a)
+            out[:, 3] = np.where(first, a[2], np.where(second, a[0], a[1]))
             return frozen(out)
 
         return self.cached("quad_nodes", build)
