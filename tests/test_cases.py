@@ -240,6 +240,8 @@ def test_steady_forces_end_the_run_instead_of_the_residuals(alpha, fields):
     text = control_dict(flow, (0.25, 0.0))
     stop = _entries(text, "steadyForces")
     assert stop["type"] == "runTimeControl" and "satisfiedAction end;" in text
+    assert stop["timeStart"] == "500"  # half of the 1000 iterations; from 1000 in a longer run
+    assert _entries(control_dict(flow.replace(iterations=6000), (0.25, 0.0)), "steadyForces")["timeStart"] == "1000"
     conditions = [_entries(text, f"condition{k}") for k in range(1, len(fields) + 1)]
     assert [c["fields"] for c in conditions] == fields and "condition3" not in text
     for c in conditions:  # one group: every condition must hold

@@ -62,7 +62,8 @@ class Flow:
         Wall treatment of a turbulent case: ``"auto"`` (from the estimated y+), ``"low-re"`` or ``"wall-function"``.
     steady : float or None
         OpenFOAM stops when the forces are steady instead of on the residuals: when Cd and Cl (Cd alone at alpha
-        0) lie within ``steady`` (relative) of their 200-iteration averages. None: residuals < 1e-6.
+        0) lie within ``steady`` (relative) of their 200-iteration averages, from iteration 1000 (or half the
+        iterations). None: residuals < 1e-6.
     """
 
     mach: float = 0.15

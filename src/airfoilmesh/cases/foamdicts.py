@@ -51,6 +51,10 @@ def solved_fields(flow: Flow) -> list[str]:
 
 
 # ---------------------------------------------------------------------------------------------- system
+#: The iteration from which ``Flow.steady`` may end a run.
+STEADY_FROM = 1000
+
+
 def control_dict(flow: Flow, moment_point: Sequence[float], fluxes: Sequence[str] = ()) -> str:
     """``system/controlDict``: simpleFoam for ``flow.iterations`` steps, with forceCoeffs on the wall group (lift
     and drag directions from ``alpha``, moment about ``moment_point``, Aref = depth x chord), yPlus, the
@@ -83,8 +87,10 @@ def control_dict(flow: Flow, moment_point: Sequence[float], fluxes: Sequence[str
                                                    f"fields          ({field});", f"tolerance       {flow.steady:g};",
                                                    "window          200;", "windowType      exact;",
                                                    "groupID         1;  // all conditions of a group must hold"])
+        start = min(STEADY_FROM, n // 2)  # a window filled at a turning point of a transient is not steady
         body += _block("steadyForces", ["type            runTimeControl;",
                                         'libs            ("libutilityFunctionObjects.so");',
+                                        f"timeStart       {start};",
                                         "conditions", "{", *conditions, "}", "satisfiedAction end;"])
     for patch in fluxes:
         body += _block(f"flux_{patch}", [
