@@ -232,25 +232,14 @@ def test_control_dict_forces_are_set_from_the_flow(airfoil_case):
     assert "flux_" not in text  # fluxes are the passage's
 
 
-@pytest.mark.parametrize("alpha,fields", [(8.0, ["(Cd)", "(Cl)"]), (0.0, ["(Cd)"])])
-def test_steady_forces_end_the_run_instead_of_the_residuals(alpha, fields):
-    from airfoilmesh.cases.foamdicts import control_dict, fv_solution
+def test_residual_none_runs_every_iteration():
+    from airfoilmesh.cases.foamdicts import fv_solution
 
-    flow = Flow(alpha=alpha, steady=1e-4)
-    text = control_dict(flow, (0.25, 0.0))
-    stop = _entries(text, "steadyForces")
-    assert stop["type"] == "runTimeControl" and "satisfiedAction end;" in text
-    assert stop["timeStart"] == "500"  # half of the 1000 iterations; from 1000 in a longer run
-    assert _entries(control_dict(flow.replace(iterations=6000), (0.25, 0.0)), "steadyForces")["timeStart"] == "1000"
-    conditions = [_entries(text, f"condition{k}") for k in range(1, len(fields) + 1)]
-    assert [c["fields"] for c in conditions] == fields and "condition3" not in text
-    for c in conditions:  # one group: every condition must hold
-        assert c["type"] == "average" and c["functionObject"] == "forceCoeffs" and c["tolerance"] == "0.0001"
-        assert c["groupID"].split()[0] == "1" and c["window"] == "200"
-    assert "1e-12" in fv_solution(flow) and "1e-6" not in fv_solution(flow).split("residualControl")[1]
-    assert "steadyForces" not in control_dict(Flow(alpha=alpha), (0.25, 0.0))
-    with pytest.raises(ConfigError, match="steady = 0"):
-        Flow(steady=0)
+    assert "residualControl" in fv_solution(Flow()) and "1e-06;" in fv_solution(Flow())
+    assert "p               0.0001;" in fv_solution(Flow(residual=1e-4))
+    assert "residualControl" not in fv_solution(Flow(residual=None))  # simpleFoam runs to endTime
+    with pytest.raises(ConfigError, match="residual = 0"):
+        Flow(residual=0)
 
 
 def test_transport_properties_nu_from_reynolds(airfoil_case):

@@ -15,7 +15,7 @@ from airfoilmesh.validate import Validation, ValidationRun, family_convergence, 
 from cases_support import one_error_line
 
 
-def runs_of(cl: list[float], cells=(1000, 4000, 16000), status="converged") -> list[ValidationRun]:
+def runs_of(cl: list[float], cells=(1000, 4000, 16000), status="steady") -> list[ValidationRun]:
     return [ValidationRun(k, n, 10.0, c, 0.01 + 0.001 * c, 0.5 / 2**k, 1.0, 500, status, 1.0)
             for k, (n, c) in enumerate(zip(cells, cl))]
 
@@ -61,7 +61,7 @@ def test_a_short_real_run_through_the_command(tmp_path, capsys):
     table = (out / "validation.md").read_text()
     row = next(line for line in table.splitlines() if line.startswith("| 0 |"))
     cells = int(row.split("|")[2].replace(",", ""))
-    assert 1000 < cells < 3000 and "| 8 |" in row and "20 (iteration limit)" in row
+    assert 1000 < cells < 3000 and "| 8 |" in row and "20 (drifting: Cl" in row and "over the last 20)" in row
     assert (out / "L0_a8" / "log.simpleFoam").is_file()
 
 

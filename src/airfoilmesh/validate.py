@@ -35,16 +35,18 @@ VALIDATIONS = {
 }
 
 
-#: How steady the forces must be before a run ends (:attr:`~.cases.flow.Flow.steady`): on the finer levels the
-#: residuals fall below 1e-6 while Cd still drifts by several percent; a converged run's forces wander by ~1e-5.
-STEADY = 1e-4
+#: A run is steady when over its last :data:`WINDOW` iterations Cl and Cd vary by less than this, relative (Cl
+#: relative to max(|Cl|, 0.1)). On the finer levels the residuals fall below 1e-6 while Cd still drifts by
+#: percents, so every run goes its whole count and is judged by its forces; a converged one wanders by ~1e-5.
+STEADY = 1e-3
+WINDOW = 500
 
 
 @dataclass(frozen=True)
 class ValidationRun:
     """One simpleFoam run: the level (0 the coarse mesh), its cells, the angle, the last Cl and Cd, the wall y+
-    (largest average over the walls, largest maximum), the iterations, ``status`` ("converged": every residual
-    below 1e-6; "iteration limit"; "failed": the solver stopped or diverged) and its seconds."""
+    (largest average over the walls, largest maximum), the iterations, ``status`` ("steady": the forces settled,
+    :data:`STEADY`; "drifting: ..." with their ranges; "failed": the solver stopped or diverged), its seconds."""
 
     level: int
     cells: int
@@ -94,9 +96,9 @@ def validate(case: str, folder: str | os.PathLike, *, levels: int = 3, alphas: S
     """Run the family of validation ``case`` (a key of :data:`VALIDATIONS`) with simpleFoam and SA in ``folder``.
 
     Each level and angle is a case folder ``L<level>_a<alpha>`` (kept, with its logs; a finished run of the same
-    mesh and flow found there is read, not run again); ``iterations`` bounds each run (it stops earlier when
-    every residual is below 1e-6). Writes ``validation.md`` (:func:`validation_table`) and ``validation.png`` (Cl
-    and Cd against the cell size). Needs OpenFOAM (FileNotFoundError otherwise).
+    mesh and flow found there is read, not run again); each runs ``iterations`` iterations (the residuals do not
+    stop it) and is judged by its forces (:data:`STEADY`). Writes ``validation.md`` (:func:`validation_table`)
+    and ``validation.png`` (Cl and Cd against the cell size). Needs OpenFOAM (FileNotFoundError otherwise).
 
     Raises
     ------
@@ -116,7 +118,7 @@ def validate(case: str, folder: str | os.PathLike, *, levels: int = 3, alphas: S
     for level, mesh in enumerate(meshes):
         for alpha in alphas:
             flow = Flow(mach=mach, reynolds=reynolds, alpha=alpha, model="spalart-allmaras", iterations=iterations,
-                        wall="auto", steady=STEADY)
+                        wall="auto", residual=None)
             where = folder / f"L{level}_a{alpha:g}"
             source = f"{case} level {level}: {_cells(mesh)} cells"
             if _done(where, source, flow):
@@ -148,10 +150,21 @@ def _done(case: Path, source: str, flow: Flow) -> bool:
         log = (case / "log.simpleFoam").read_text()
     except (InputError, OSError, UnicodeDecodeError):
         return False
-    keys = ("alpha", "mach", "model", "iterations", "steady")
+    keys = ("alpha", "mach", "model", "iterations", "residual")
     same = {k: info["flow"].get(k) for k in keys} == {k: getattr(flow, k) for k in keys}
     return info.get("mesh") == source and same and info["flow"].get("reynolds") == flow.re and \
         log.rstrip().endswith("End")
+
+
+def _steadiness(coeffs: dict) -> str:
+    """"steady" when Cl and Cd vary by less than :data:`STEADY` over the last :data:`WINDOW` iterations, else
+    "drifting" with their relative ranges."""
+    cl, cd = coeffs["Cl"][-WINDOW:], coeffs["Cd"][-WINDOW:]
+    d_cl = float(cl.max() - cl.min()) / max(abs(float(cl[-1])), 0.1)
+    d_cd = float(cd.max() - cd.min()) / max(abs(float(cd[-1])), 1e-12)
+    if len(cl) == WINDOW and d_cl < STEADY and d_cd < STEADY:
+        return "steady"
+    return f"drifting: Cl {d_cl:.1e}, Cd {d_cd:.1e} over the last {len(cl)}"
 
 
 def _result(case: Path, level: int, cells: int, alpha: float, seconds: float, ran: bool) -> ValidationRun:
@@ -164,7 +177,7 @@ def _result(case: Path, level: int, cells: int, alpha: float, seconds: float, ra
     except (FormatError, IndexError):  # stopped before the first forces were written
         cl = cd = math.nan
     walls = yplus(case) if ran else {}
-    status = "converged" if run.converged else "iteration limit"
+    status = _steadiness(coeffs) if not math.isnan(cl) else "failed"
     if not ran or not (abs(cl) < 100 and abs(cd) < 100):
         cl = cd = math.nan
         status = "failed"

@@ -60,10 +60,9 @@ class Flow:
         Solver iterations at most (1000); OpenFOAM also stops when every residual is below 1e-6.
     wall : str
         Wall treatment of a turbulent case: ``"auto"`` (from the estimated y+), ``"low-re"`` or ``"wall-function"``.
-    steady : float or None
-        OpenFOAM stops when the forces are steady instead of on the residuals: when Cd and Cl (Cd alone at alpha
-        0) lie within ``steady`` (relative) of their 200-iteration averages, from iteration 1000 (or half the
-        iterations). None: residuals < 1e-6.
+    residual : float or None
+        SIMPLE stops once every initial residual is below it (1e-6); None: every iteration is run (on fine meshes
+        the residuals fall below 1e-6 while the forces still drift).
     """
 
     mach: float = 0.15
@@ -76,7 +75,7 @@ class Flow:
     model: str = "spalart-allmaras"
     iterations: int = 1000
     wall: str = "auto"
-    steady: float | None = None
+    residual: float | None = 1e-6
 
     def __post_init__(self):
         if self.model not in MODELS:
@@ -88,8 +87,8 @@ class Flow:
             if value is not None or name in ("mach", "depth"):
                 _positive(name, value)
         _positive("iterations", self.iterations, integer=True)
-        if self.steady is not None:
-            _positive("steady", self.steady)
+        if self.residual is not None:
+            _positive("residual", self.residual)
         a = self.alpha
         if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a) or abs(a) > 180:
             raise ConfigError(f"alpha = {quote(a)}; expected an angle in degrees from -180 to 180")

@@ -51,15 +51,10 @@ def solved_fields(flow: Flow) -> list[str]:
 
 
 # ---------------------------------------------------------------------------------------------- system
-#: The iteration from which ``Flow.steady`` may end a run.
-STEADY_FROM = 1000
-
-
 def control_dict(flow: Flow, moment_point: Sequence[float], fluxes: Sequence[str] = ()) -> str:
     """``system/controlDict``: simpleFoam for ``flow.iterations`` steps, with forceCoeffs on the wall group (lift
     and drag directions from ``alpha``, moment about ``moment_point``, Aref = depth x chord), yPlus, the
-    residuals, per patch of ``fluxes`` the sum of phi through it and, with ``flow.steady``, the run's end when the
-    forces are steady (a runTimeControl on the forceCoeffs' Cd and Cl)."""
+    residuals and, per patch of ``fluxes``, the sum of phi through it."""
     a = math.radians(flow.alpha)
     n = flow.iterations
     body = ["application     simpleFoam;", "startFrom       latestTime;", "startTime       0;",
@@ -80,18 +75,6 @@ def control_dict(flow: Flow, moment_point: Sequence[float], fluxes: Sequence[str
                              "writeControl    writeTime;"])
     body += _block("residuals", ["type            solverInfo;", 'libs            ("libutilityFunctionObjects.so");',
                                  f"fields          ({' '.join(solved_fields(flow))});"])
-    if flow.steady is not None:  # the forces' window averages: residuals fall below 1e-6 long before on fine meshes
-        conditions = []
-        for k, field in enumerate(("Cd", "Cl") if flow.alpha else ("Cd",), 1):  # Cl of 0 has no relative change
-            conditions += _block(f"condition{k}", ["type            average;", "functionObject  forceCoeffs;",
-                                                   f"fields          ({field});", f"tolerance       {flow.steady:g};",
-                                                   "window          200;", "windowType      exact;",
-                                                   "groupID         1;  // all conditions of a group must hold"])
-        start = min(STEADY_FROM, n // 2)  # a window filled at a turning point of a transient is not steady
-        body += _block("steadyForces", ["type            runTimeControl;",
-                                        'libs            ("libutilityFunctionObjects.so");',
-                                        f"timeStart       {start};",
-                                        "conditions", "{", *conditions, "}", "satisfiedAction end;"])
     for patch in fluxes:
         body += _block(f"flux_{patch}", [
             "type            surfaceFieldValue;", 'libs            ("libfieldFunctionObjects.so");',
@@ -115,17 +98,17 @@ def fv_schemes(flow: Flow) -> str:
 
 
 def fv_solution(flow: Flow) -> str:
-    """``system/fvSolution``: GAMG for p, symmetric Gauss-Seidel for the rest, SIMPLEC, residuals to 1e-6 (to
-    1e-12 when ``flow.steady`` stops the run on the forces)."""
+    """``system/fvSolution``: GAMG for p, symmetric Gauss-Seidel for the rest, SIMPLEC, stopping once the
+    residuals are below ``flow.residual`` (no stop when it is None)."""
     names = "|".join(["U", *solved_fields(flow)[2:]])
     solvers = _block("p", ["solver          GAMG;", "smoother        GaussSeidel;", "tolerance       1e-7;",
                            "relTol          0.05;"])
     solvers += _block(f'"({names})"', ["solver          smoothSolver;", "smoother        symGaussSeidel;",
                                        "nSweeps         2;", "tolerance       1e-8;", "relTol          0.1;"])
     body = ["solvers", "{", *solvers, "}"]
-    stop = "1e-6" if flow.steady is None else "1e-12"  # with steady: the forces decide (control_dict)
-    body += _block("SIMPLE", ["nNonOrthogonalCorrectors 0;", "consistent      yes;", "residualControl", "{",
-                              f"    p               {stop};", f'    "({names})"     {stop};', "}"], "")
+    stop = [] if flow.residual is None else ["residualControl", "{", f"    p               {flow.residual:g};",
+                                             f'    "({names})"     {flow.residual:g};', "}"]
+    body += _block("SIMPLE", ["nNonOrthogonalCorrectors 0;", "consistent      yes;", *stop], "")
     body += _block("relaxationFactors", ["equations", "{", "    U               0.9;", '    ".*"            0.7;',
                                          "}"], "")
     return foam_file("dictionary", "system", "fvSolution", "\n".join(body))

@@ -145,8 +145,7 @@ def checkmesh_failures(log: str) -> list[str]:
 
 @dataclass(frozen=True)
 class SolverLog:
-    """From a solver log: the last iteration, whether it converged (SIMPLE's residuals, or steady forces ending
-    the run), execution and clock time (s)."""
+    """From a solver log: the last iteration, whether SIMPLE converged, execution and clock time (s)."""
 
     iterations: int
     converged: bool
@@ -165,5 +164,5 @@ def solver_log(case: str | os.PathLike, log: str = "log.simpleFoam") -> SolverLo
     times = re.findall(r"ExecutionTime = (\S+) s\s+ClockTime = (\S+) s", text)
     if not steps or not times:
         raise FormatError(path, None, "no 'Time =' and 'ExecutionTime' lines; expected a solver's log")
-    converged = "SIMPLE solution converged" in text or "condition satisfied\n    Stopping calculation" in text
-    return SolverLog(int(float(steps[-1])), converged, float(times[-1][0]), float(times[-1][1]))
+    return SolverLog(int(float(steps[-1])), "SIMPLE solution converged" in text, float(times[-1][0]),
+                     float(times[-1][1]))

@@ -90,7 +90,7 @@ def _info(result: CaseResult, source: str | None) -> str:
            "roles": result.roles.to_dict(),
            "flow": {"mach": flow.mach, "reynolds": flow.re, "velocity": flow.speed, "viscosity": flow.nu,
                     "alpha": flow.alpha, "chord": flow.length, "depth": flow.depth, "model": flow.model,
-                    "iterations": flow.iterations, "wall": flow.wall, "steady": flow.steady},
+                    "iterations": flow.iterations, "wall": flow.wall, "residual": flow.residual},
            "reference": {"group": result.reference.group, "chord": result.reference.chord,
                          "moment_point": result.reference.quarter_chord.tolist()},
            "yplus": {"median": float(np.median(result.yplus)) if len(result.yplus) else None,
