@@ -34,7 +34,7 @@ def convergence_figure(runs: Sequence[Any], convergence: Mapping[float, Mapping[
     check_output(path)
     alphas = sorted({float(r.alpha) for r in runs})
     fig = new_figure(2.0 + 2.6 * len(alphas), 5.2, dpi)
-    grid = fig.add_gridspec(2, len(alphas), left=0.12 if len(alphas) == 1 else 0.08, right=0.97, top=0.86,
+    grid = fig.add_gridspec(2, len(alphas), left=0.17 if len(alphas) == 1 else 0.08, right=0.97, top=0.86,
                             bottom=0.11, hspace=0.32, wspace=0.38)
     for j, alpha in enumerate(alphas):
         rows = sorted((r for r in runs if float(r.alpha) == alpha and math.isfinite(r.cl)), key=lambda r: r.cells)
