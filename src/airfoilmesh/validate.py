@@ -207,7 +207,14 @@ def _number(v: float | None, digits: int) -> str:
 
 def validation_table(v: Validation) -> str:
     """The Markdown report of a :class:`Validation`: a row per run, the TMR's values beside (for ``naca0012``)
-    and the observed order and extrapolated value per angle."""
+    and the observed order and extrapolated value per angle.
+
+    Examples
+    --------
+    >>> run = ValidationRun(0, 10671, 10.0, 1.0538, 0.01713, 0.57, 1.65, 4000, "steady", 53.0)
+    >>> validation_table(Validation("naca0012", 6e6, 0.15, (run,))).splitlines()[-1]
+    '| 0 | 10,671 | 10 | 1.0538 | 0.01713 | 1.0909 | 0.01231 | 0.57 | 1.65 | 4000 (steady) |'
+    """
     reference = TMR_NACA0012_SA if v.case == "naca0012" else {}
     lines = [f"# Validation: {v.case}, Spalart-Allmaras, Re = {v.reynolds:.3g}, M = {v.mach:g} (simpleFoam, "
              "incompressible)", ""]
