@@ -35,9 +35,9 @@ VALIDATIONS = {
 }
 
 
-#: A run is steady when over its last :data:`WINDOW` iterations Cl and Cd vary by less than this, relative (Cl
-#: relative to max(|Cl|, 0.1)). On the finer levels the residuals fall below 1e-6 while Cd still drifts by
-#: percents, so every run goes its whole count and is judged by its forces; a converged one wanders by ~1e-5.
+#: A run is steady when the means of Cl and Cd over the two halves of its last :data:`WINDOW` iterations differ by
+#: less than this, relative (Cl relative to max(|Cl|, 0.1)). On the finer levels the residuals fall below 1e-6
+#: while Cd still drifts by percents, so every run goes its whole count and is judged by its forces.
 STEADY = 1e-3
 WINDOW = 500
 
@@ -157,14 +157,18 @@ def _done(case: Path, source: str, flow: Flow) -> bool:
 
 
 def _steadiness(coeffs: dict) -> str:
-    """"steady" when Cl and Cd vary by less than :data:`STEADY` over the last :data:`WINDOW` iterations, else
-    "drifting" with their relative ranges."""
-    cl, cd = coeffs["Cl"][-WINDOW:], coeffs["Cd"][-WINDOW:]
-    d_cl = float(cl.max() - cl.min()) / max(abs(float(cl[-1])), 0.1)
-    d_cd = float(cd.max() - cd.min()) / max(abs(float(cd[-1])), 1e-12)
-    if len(cl) == WINDOW and d_cl < STEADY and d_cd < STEADY:
+    """"steady" when the means of Cl and Cd over the two halves of the last :data:`WINDOW` iterations differ by
+    less than :data:`STEADY` (relative; a converged run's forces wander about their mean without drifting), else
+    "drifting" with those relative changes."""
+    drift = {}
+    for name, floor in (("Cl", 0.1), ("Cd", 1e-12)):
+        v = coeffs[name][-WINDOW:]
+        half = len(v) // 2
+        change = abs(float(v[half:].mean() - v[:half].mean())) if half else float("inf")
+        drift[name] = change / max(abs(float(v[-1])), floor)
+    if len(coeffs["Cl"]) >= WINDOW and max(drift.values()) < STEADY:
         return "steady"
-    return f"drifting: Cl {d_cl:.1e}, Cd {d_cd:.1e} over the last {len(cl)}"
+    return f"drifting: Cl {drift['Cl']:.1e}, Cd {drift['Cd']:.1e} over the last {min(len(coeffs['Cl']), WINDOW)}"
 
 
 def _result(case: Path, level: int, cells: int, alpha: float, seconds: float, ran: bool) -> ValidationRun:
