@@ -10,6 +10,7 @@ the runs are set up and what the numbers mean: docs/guide/validate.md.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import time
@@ -95,10 +96,11 @@ def validate(case: str, folder: str | os.PathLike, *, levels: int = 3, alphas: S
              iterations: int = 4000, log: Callable[[str], None] = print) -> Validation:
     """Run the family of validation ``case`` (a key of :data:`VALIDATIONS`) with simpleFoam and SA in ``folder``.
 
-    Each level and angle is a case folder ``L<level>_a<alpha>`` (kept, with its logs; a finished run of the same
-    mesh and flow found there is read, not run again); each runs ``iterations`` iterations (the residuals do not
-    stop it) and is judged by its forces (:data:`STEADY`). Writes ``validation.md`` (:func:`validation_table`)
-    and ``validation.png`` (Cl and Cd against the cell size). Needs OpenFOAM (FileNotFoundError otherwise).
+    Each level and angle is a case folder ``L<level>_a<alpha>`` (kept, with its logs); each runs ``iterations``
+    iterations (the residuals do not stop it) and is judged by its forces (:data:`STEADY`). A finished run found
+    there is read, or, when it still drifts after fewer iterations, continued to ``iterations``. Writes
+    ``validation.md`` (:func:`validation_table`) and ``validation.png`` (Cl and Cd against the cell size). Needs
+    OpenFOAM (FileNotFoundError otherwise).
 
     Raises
     ------
@@ -121,10 +123,14 @@ def validate(case: str, folder: str | os.PathLike, *, levels: int = 3, alphas: S
                         wall="auto", residual=None)
             where = folder / f"L{level}_a{alpha:g}"
             source = f"{case} level {level}: {_cells(mesh)} cells"
-            if _done(where, source, flow):
+            earlier = _earlier(where, source, flow)
+            if earlier == "read":
                 r = _result(where, level, _cells(mesh), alpha, math.nan, True)
             else:
-                write_case(mesh, where, flow=flow, curves=curves, force=True, source=source)
+                if earlier == "continue":  # from its last iteration (startFrom latestTime) to the new count
+                    _extend(where, iterations)
+                else:
+                    write_case(mesh, where, flow=flow, curves=curves, force=True, source=source)
                 start = time.perf_counter()
                 done = run_openfoam(where, ["simpleFoam"], log="log.simpleFoam", timeout=None)
                 r = _result(where, level, _cells(mesh), alpha, time.perf_counter() - start, done.returncode == 0)
@@ -143,17 +149,31 @@ def validate(case: str, folder: str | os.PathLike, *, levels: int = 3, alphas: S
     return out
 
 
-def _done(case: Path, source: str, flow: Flow) -> bool:
-    """Whether ``case`` holds a finished simpleFoam run of this mesh and flow (then it is read, not run again)."""
+def _earlier(case: Path, source: str, flow: Flow) -> str | None:
+    """What ``case`` already holds of this mesh and flow: "read" (a finished run of as many iterations or more,
+    or of fewer that is steady), "continue" (a finished run of fewer that still drifts), or None (run it anew)."""
     try:
         info = read_case_info(case)
         log = (case / "log.simpleFoam").read_text()
-    except (InputError, OSError, UnicodeDecodeError):
-        return False
-    keys = ("alpha", "mach", "model", "iterations", "residual")
-    same = {k: info["flow"].get(k) for k in keys} == {k: getattr(flow, k) for k in keys}
-    return info.get("mesh") == source and same and info["flow"].get("reynolds") == flow.re and \
-        log.rstrip().endswith("End")
+        keys = ("alpha", "mach", "model", "residual")
+        same = {k: info["flow"].get(k) for k in keys} == {k: getattr(flow, k) for k in keys}
+        if not (info.get("mesh") == source and same and info["flow"].get("reynolds") == flow.re
+                and log.rstrip().endswith("End")):
+            return None
+        if int(info["flow"]["iterations"]) >= flow.iterations or _steadiness(force_coeffs(case)) == "steady":
+            return "read"
+    except (InputError, OSError, UnicodeDecodeError, FormatError, KeyError, ValueError):
+        return None
+    return "continue"
+
+
+def _extend(case: Path, iterations: int) -> None:
+    """Set the case's end (and last write) to ``iterations``, in its controlDict and its case.json."""
+    for entry in ("endTime", "writeInterval"):
+        run_openfoam(case, ["foamDictionary", "system/controlDict", "-entry", entry, "-set", str(iterations)])
+    info = read_case_info(case)
+    info["flow"]["iterations"] = iterations
+    atomic_write(case / "case.json", json.dumps(info, indent=1) + "\n")
 
 
 def _steadiness(coeffs: dict) -> str:
