@@ -41,6 +41,9 @@ def test_a_failed_run_has_no_numbers_and_no_order():
     table = validation_table(Validation("naca0012", 6e6, 0.15, tuple(runs)))
     assert "| 1 | 4,000 | 10 | - | - |" in table and "19 (failed)" in table
     assert family_convergence(runs[:2], [10.0], 2) == {}  # two levels: no order
+    drifting = runs_of([1.0, 1.05, 1.1])
+    drifting[2] = ValidationRun(2, 16000, 10.0, 1.1, 0.011, 0.1, 0.2, 4000, "drifting: Cl 1.0e-02", 1.0)
+    assert family_convergence(drifting, [10.0], 3) == {}  # an unfinished run is no level of the family
 
 
 @pytest.mark.parametrize("argv,expected", [(["--levels", "0"], "levels = 0; expected 1 to 4"),

@@ -211,14 +211,14 @@ def _result(case: Path, level: int, cells: int, alpha: float, seconds: float, ra
 
 def family_convergence(runs: Sequence[ValidationRun], alphas: Sequence[float],
                        levels: int) -> dict[float, dict[str, GridConvergence]]:
-    """Cl and Cd's grid convergence per angle over the three finest of ``levels`` levels; an angle with a failed
-    run, or fewer than three levels, has none."""
+    """Cl and Cd's grid convergence per angle over the three finest of ``levels`` levels; an angle with a run
+    that is not steady (failed or drifting), or fewer than three levels, has none."""
     if levels < 3:
         return {}
     out = {}
     for alpha in alphas:
         rows = [r for r in runs if r.alpha == alpha][-3:]
-        if any(r.status == "failed" for r in rows):
+        if any(r.status != "steady" for r in rows):  # an unfinished run's value is no level of a family
             continue
         h = [cell_size(r.cells) for r in rows]
         out[alpha] = {"Cl": grid_convergence(h, [r.cl for r in rows]), "Cd": grid_convergence(h, [r.cd for r in rows])}
