@@ -1,9 +1,12 @@
 """What the solver-case tests share: the meshes they write cases of (made once per session) and the check of a
-command's one-line error."""
+command's one-line error, and the OpenFOAM the tests that run it need."""
 
 from __future__ import annotations
 
+import os
 from functools import cache
+
+import pytest
 
 
 @cache
@@ -67,3 +70,15 @@ def layered_mesh(first_height: float | None = None):
     18,000 elements of which 7,300 quads), or the same with another ``first_height`` (in chords)."""
     mesh, curves = _layered(first_height)
     return mesh, dict(curves)
+
+
+def require_openfoam() -> None:
+    """Skip the calling test where OpenFOAM is not installed, with how to install it; fail instead in CI
+    (AIRFOILMESH_CI set), where .ci/run installs it."""
+    from airfoilmesh.cases.foamrun import INSTALL_HINT, openfoam_bashrc
+
+    if openfoam_bashrc() is None:
+        if os.environ.get("AIRFOILMESH_CI"):
+            pytest.fail("OpenFOAM is missing in CI (AIRFOILMESH_CI is set): .ci/run installs it with apt-get install "
+                        "openfoam")
+        pytest.skip(f"OpenFOAM not found; to run these tests install it ({INSTALL_HINT})")

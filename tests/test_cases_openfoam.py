@@ -7,24 +7,18 @@ these tests fail instead of skipping when it is missing. Each run takes a few se
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
 from airfoilmesh.cases import Flow, write_case
 from airfoilmesh.cases.foamresults import checkmesh_failures, fluxes, force_coeffs, residuals, solver_log, yplus
-from airfoilmesh.cases.foamrun import INSTALL_HINT, openfoam_bashrc, run_allrun, run_openfoam
-from cases_support import layered_mesh, passage_mesh, preset_mesh
+from airfoilmesh.cases.foamrun import run_allrun, run_openfoam
+from cases_support import layered_mesh, passage_mesh, preset_mesh, require_openfoam
 
 
 @pytest.fixture(scope="module", autouse=True)
 def openfoam():
-    if openfoam_bashrc() is None:
-        if os.environ.get("AIRFOILMESH_CI"):
-            pytest.fail("OpenFOAM is missing in CI (AIRFOILMESH_CI is set): .ci/run installs it with apt-get install "
-                        "openfoam")
-        pytest.skip(f"OpenFOAM not found; to run these tests install it ({INSTALL_HINT})")
+    require_openfoam()
 
 
 preset = pytest.fixture(scope="module", name="preset")(preset_mesh)

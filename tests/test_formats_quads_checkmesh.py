@@ -8,15 +8,14 @@ tests fail instead of skipping when it is missing.
 
 from __future__ import annotations
 
-import os
 import re
 
 import pytest
 
 import airfoilmesh as am
 from airfoilmesh.cases.foamresults import checkmesh_failures
-from airfoilmesh.cases.foamrun import INSTALL_HINT, openfoam_bashrc, run_openfoam
-from cases_support import layered_mesh
+from airfoilmesh.cases.foamrun import run_openfoam
+from cases_support import layered_mesh, require_openfoam
 
 #: A first height (chords) whose layer cells stay under checkMesh's aspect-ratio limit of 1000 at the preset's
 #: wall spacing (0.02 chords): y+ of about 11 at Re = 6e6.
@@ -25,11 +24,7 @@ COARSE_FIRST_HEIGHT = 5e-5
 
 @pytest.fixture(scope="module", autouse=True)
 def openfoam():
-    if openfoam_bashrc() is None:
-        if os.environ.get("AIRFOILMESH_CI"):
-            pytest.fail("OpenFOAM is missing in CI (AIRFOILMESH_CI is set): .ci/run installs it with apt-get install "
-                        "openfoam")
-        pytest.skip(f"OpenFOAM not found; to run these tests install it ({INSTALL_HINT})")
+    require_openfoam()
 
 
 _HEAD = "FoamFile { version 2.0; format ascii; class dictionary; object %s; }\n"

@@ -4,15 +4,13 @@ simpleFoam run through the command (where OpenFOAM is installed; CI installs it)
 from __future__ import annotations
 
 import math
-import os
 
 import pytest
 
-from airfoilmesh.cases.foamrun import INSTALL_HINT, openfoam_bashrc
 from airfoilmesh.cases.gridconv import TMR_NACA0012_SA
 from airfoilmesh.cli import main
 from airfoilmesh.validate import Validation, ValidationRun, family_convergence, validation_table
-from cases_support import one_error_line
+from cases_support import one_error_line, require_openfoam
 
 
 def runs_of(cl: list[float], cells=(1000, 4000, 16000), status="steady") -> list[ValidationRun]:
@@ -55,10 +53,7 @@ def test_bad_options_exit_2_writing_nothing(tmp_path, capsys, argv, expected):
 
 
 def test_a_short_real_run_through_the_command(tmp_path, capsys):
-    if openfoam_bashrc() is None:
-        if os.environ.get("AIRFOILMESH_CI"):
-            pytest.fail("OpenFOAM is missing in CI (AIRFOILMESH_CI is set)")
-        pytest.skip(f"OpenFOAM not found; to run this test install it ({INSTALL_HINT})")
+    require_openfoam()
     out = tmp_path / "v"
     assert main(["validate", "three-element", "-o", str(out), "--levels", "1", "--iterations", "20"]) == 0
     table = (out / "validation.md").read_text()
